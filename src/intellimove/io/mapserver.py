@@ -1,0 +1,230 @@
+"""ROS ``map_server`` maps: a YAML metadata file plus a PGM or PNG image.
+
+Reading follows Nav2's ``nav2_map_server/map_io.cpp`` (which keeps ROS 1 ``map_server``'s
+trinary behaviour) exactly:
+
+* ``image`` is relative to the YAML file's folder unless absolute.
+* Required keys: ``image``, ``resolution`` (m/cell, > 0), ``origin`` ``[x, y, yaw]`` (pose of
+  the lower-left corner of the lower-left pixel), ``negate`` (0/1 or bool),
+  ``occupied_thresh`` and ``free_thresh`` (in [0, 1]). ``mode`` is optional: ``trinary``
+  (default), ``scale`` or ``raw``.
+* Per pixel, ``shade`` is the mean of the R, G, B channels scaled to [0, 1] (grey images: the
+  grey value). In *trinary* mode an alpha channel is averaged in as a fourth channel, as
+  map_server has always done. ``occ = shade`` if ``negate`` else ``1 - shade``.
+* trinary: ``occ > occupied_thresh`` -> 100, ``occ < free_thresh`` -> 0, else -1.
+* scale: a pixel that is not fully opaque -> -1; otherwise as trinary, except that values
+  between the thresholds become ``rint((occ - free) / (occupied - free) * 100)``.
+* raw: ``round(shade * 255)``, values above 100 -> -1 (``negate`` is ignored).
+* The image's top row is the map's top row (largest y); in memory we keep that order.
+
+Writing follows Nav2's ``map_saver``: trinary images hold 254 free, 0 occupied, 205 unknown.
+We write ``free_thresh: 0.196`` (ROS 1 ``map_saver``'s value) rather than Nav2's 0.25,
+because with 0.25 the unknown grey 205 (``occ = 0.196``) reads back as *free*; with 0.196 the
+map loads unchanged in ROS 1 ``map_server``, Nav2 and here. Grids with values other than
+-1/0/100 are written in ``scale`` mode as a PNG with alpha (thresholds 0 and 1), which reads
+back unchanged in Nav2 and here.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+import yaml
+from PIL import Image, UnidentifiedImageError
+
+from ..errors import MapFormatError, MapValueError
+from ..grid import OccupancyGrid
+from .atomic import atomic_file
+
+MODES = ("trinary", "scale", "raw")
+SAVE_OCCUPIED_THRESH = 0.65
+SAVE_FREE_THRESH = 0.196
+
+
+def _number(doc: dict, key: str, where: str, *, lo: float | None = None, hi: float | None = None,
+            positive: bool = False) -> float:
+    if key not in doc:
+        raise MapFormatError(f"{where}: missing key '{key}'")
+    value = doc[key]
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise MapFormatError(f"{where}: '{key}' must be a number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise MapFormatError(f"{where}: '{key}' must be finite, got {value}")
+    if positive and value <= 0:
+        raise MapFormatError(f"{where}: '{key}' must be > 0, got {value}")
+    if (lo is not None and value < lo) or (hi is not None and value > hi):
+        raise MapFormatError(f"{where}: '{key}' must lie in [{lo}, {hi}], got {value}")
+    return value
+
+
+def read_image_channels(path: Path) -> tuple[np.ndarray, np.ndarray | None]:
+    """Pixels of a PGM/PNG/... image as ``(rgb_mean, alpha)`` in [0, 1], shape (H, W).
+
+    Raises :class:`MapFormatError` naming the file when it is missing, not an image, or
+    truncated.
+    """
+    if not path.is_file():
+        raise MapFormatError(f"{path}: image file does not exist")
+    try:
+        with Image.open(path) as img:
+            img.load()
+            mode = img.mode
+            if mode == "P":
+                img = img.convert("RGBA" if "transparency" in img.info else "RGB")
+                mode = img.mode
+            if mode in ("I;16", "I;16B", "I;16L", "I"):
+                arr = np.asarray(img, dtype=np.float64)
+                top = 65535.0 if arr.max() > 255 or mode.startswith("I;16") else 255.0
+                return np.clip(arr / top, 0.0, 1.0), None
+            if mode == "1":
+                img = img.convert("L")
+                mode = "L"
+            if mode not in ("L", "LA", "RGB", "RGBA"):
+                raise MapFormatError(f"{path}: unsupported image mode {mode!r} (expected grey or RGB)")
+            arr = np.asarray(img, dtype=np.float64) / 255.0
+    except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as err:
+        raise MapFormatError(f"{path}: not a readable image ({err})") from err
+    if arr.ndim == 2:
+        return arr, None
+    if mode == "LA":
+        return arr[..., 0], arr[..., 1]
+    rgb = arr[..., :3].mean(axis=2)
+    return rgb, (arr[..., 3] if mode == "RGBA" else None)
+
+
+def parse_map_yaml(path: str | os.PathLike) -> dict:
+    """Read and validate map_server metadata; returns the fields with ``image`` resolved."""
+    path = Path(path)
+    if not path.is_file():
+        raise MapFormatError(f"{path}: map YAML file does not exist")
+    try:
+        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (yaml.YAMLError, UnicodeDecodeError) as err:
+        raise MapFormatError(f"{path}: not valid YAML ({' '.join(str(err).split())})") from err
+    if not isinstance(doc, dict):
+        raise MapFormatError(f"{path}: expected a YAML mapping of map_server keys, got {type(doc).__name__}")
+    where = str(path)
+    image = doc.get("image")
+    if not isinstance(image, str) or not image.strip():
+        raise MapFormatError(f"{where}: 'image' must be a non-empty file name, got {image!r}")
+    origin = doc.get("origin")
+    if (not isinstance(origin, list) or len(origin) != 3
+            or any(isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v)
+                   for v in origin)):
+        raise MapFormatError(f"{where}: 'origin' must be a list of three finite numbers [x, y, yaw], got {origin!r}")
+    negate = doc.get("negate")
+    if negate not in (0, 1, True, False) or negate is None:
+        raise MapFormatError(f"{where}: 'negate' must be 0 or 1, got {negate!r}")
+    mode = doc.get("mode", "trinary")
+    if mode not in MODES:
+        raise MapFormatError(f"{where}: 'mode' must be one of {', '.join(MODES)}, got {mode!r}")
+    meta = {
+        "image": (path.parent / image) if not os.path.isabs(image) else Path(image),
+        "resolution": _number(doc, "resolution", where, positive=True),
+        "origin": tuple(float(v) for v in origin),
+        "negate": bool(negate),
+        "occupied_thresh": _number(doc, "occupied_thresh", where, lo=0.0, hi=1.0),
+        "free_thresh": _number(doc, "free_thresh", where, lo=0.0, hi=1.0),
+        "mode": mode,
+    }
+    if meta["free_thresh"] > meta["occupied_thresh"]:
+        raise MapFormatError(
+            f"{where}: 'free_thresh' ({meta['free_thresh']}) must not exceed 'occupied_thresh' "
+            f"({meta['occupied_thresh']})"
+        )
+    return meta
+
+
+def occupancy_from_pixels(shade: np.ndarray, alpha: np.ndarray | None, *, negate: bool,
+                          occupied_thresh: float, free_thresh: float, mode: str) -> np.ndarray:
+    """Occupancy values (int8) of image pixels, by map_server's rules (module docstring)."""
+    if mode == "raw":
+        value = np.round(shade * 255.0)
+        return np.where(value <= 100, value, -1).astype(np.int8)
+    if mode == "trinary" and alpha is not None:
+        shade = (3.0 * shade + alpha) / 4.0
+    occ = shade if negate else 1.0 - shade
+    out = np.full(shade.shape, -1, np.int8)
+    out[occ > occupied_thresh] = 100
+    out[occ < free_thresh] = 0
+    if mode == "scale":
+        between = (occ <= occupied_thresh) & (occ >= free_thresh)
+        span = occupied_thresh - free_thresh
+        if span > 0:
+            out[between] = np.rint((occ[between] - free_thresh) / span * 100.0).astype(np.int8)
+        if alpha is not None:
+            out[alpha < 1.0] = -1
+    return out
+
+
+def load_map(path: str | os.PathLike) -> OccupancyGrid:
+    """Load a map_server map (``map.yaml`` and its image) as an :class:`OccupancyGrid`."""
+    meta = parse_map_yaml(path)
+    shade, alpha = read_image_channels(meta["image"])
+    data = occupancy_from_pixels(
+        shade, alpha, negate=meta["negate"], occupied_thresh=meta["occupied_thresh"],
+        free_thresh=meta["free_thresh"], mode=meta["mode"],
+    )
+    try:
+        return OccupancyGrid(data, meta["resolution"], meta["origin"])
+    except MapValueError as err:
+        raise MapFormatError(f"{path}: {err}") from err
+
+
+def _is_trinary(data: np.ndarray) -> bool:
+    return bool(np.isin(data, (-1, 0, 100)).all())
+
+
+def save_map(grid: OccupancyGrid, path: str | os.PathLike, *, mode: str | None = None,
+             image_name: str | None = None) -> Path:
+    """Write ``grid`` as ``path`` (YAML) plus an image next to it; returns the image path.
+
+    ``mode`` defaults to ``trinary`` (PGM) when every cell is -1, 0 or 100 and to ``scale``
+    (PNG with alpha) otherwise, so the saved map always loads back unchanged. Both files
+    are written to temporary names first and renamed into place.
+    """
+    path = Path(path)
+    if mode is None:
+        mode = "trinary" if _is_trinary(grid.data) else "scale"
+    if mode not in MODES:
+        raise MapValueError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
+    if image_name is None:
+        image_name = path.with_suffix(".png" if mode == "scale" else ".pgm").name
+    data = grid.data.astype(np.int16)
+    unknown = (data < 0) | (data > 100)
+    if mode == "trinary":
+        pixels = np.full(data.shape, 205, np.uint8)
+        pixels[~unknown & (data <= round(SAVE_FREE_THRESH * 100))] = 254
+        pixels[~unknown & (data >= round(SAVE_OCCUPIED_THRESH * 100))] = 0
+        image = Image.fromarray(pixels, "L")
+        occupied_thresh, free_thresh = SAVE_OCCUPIED_THRESH, SAVE_FREE_THRESH
+    elif mode == "scale":
+        grey = np.round((100.0 - np.clip(data, 0, 100)) / 100.0 * 255.0).astype(np.uint8)
+        grey[unknown] = 128
+        alpha = np.where(unknown, 0, 255).astype(np.uint8)
+        image = Image.fromarray(np.dstack([grey, grey, grey, alpha]), "RGBA")
+        occupied_thresh, free_thresh = 1.0, 0.0
+    else:
+        pixels = np.where(unknown, 255, data).astype(np.uint8)
+        image = Image.fromarray(pixels, "L")
+        occupied_thresh, free_thresh = SAVE_OCCUPIED_THRESH, SAVE_FREE_THRESH
+    image_path = path.parent / image_name
+    fmt = "PNG" if image_path.suffix.lower() == ".png" else "PPM"
+    with atomic_file(image_path) as handle:
+        image.save(handle, format=fmt)
+    meta = {
+        "image": image_name,
+        "mode": mode,
+        "resolution": grid.resolution,
+        "origin": [float(v) for v in grid.origin],
+        "negate": 0,
+        "occupied_thresh": occupied_thresh,
+        "free_thresh": free_thresh,
+    }
+    with atomic_file(path, "w") as handle:
+        yaml.safe_dump(meta, handle, sort_keys=False, default_flow_style=None)
+    return image_path
