@@ -101,8 +101,8 @@ class _Canvas:
         lo = pts.min(axis=0) - margin
         hi = pts.max(axis=0) + margin
         self.res = resolution
-        self.w = int(math.ceil((hi[0] - lo[0]) / resolution))
-        self.h = int(math.ceil((hi[1] - lo[1]) / resolution))
+        self.w = math.ceil((hi[0] - lo[0]) / resolution)
+        self.h = math.ceil((hi[1] - lo[1]) / resolution)
         self.origin = (float(lo[0]), float(lo[1]), 0.0)
         self.labels = np.zeros((self.h, self.w), np.uint16)
         self.occ = np.full((self.h, self.w), UNKNOWN, np.int8)
@@ -121,7 +121,7 @@ class _Canvas:
 
     def window(self, center_rc: tuple[float, float], radius_cells: float) -> tuple[slice, slice]:
         r, c = center_rc
-        k = int(math.ceil(radius_cells)) + 2
+        k = math.ceil(radius_cells) + 2
         return (slice(max(0, int(r) - k), min(self.h, int(r) + k + 1)),
                 slice(max(0, int(c) - k), min(self.w, int(c) + k + 1)))
 
@@ -327,7 +327,7 @@ def _bridge(cv: _Canvas, portal: PlanPortal, a: int, b: int, door_width: float,
     if ha is None or hb is None or ha[2] > radius or hb[2] > radius:
         return np.zeros((0, 2), int)
     line = np.zeros(lw.shape, np.uint8)
-    cv2.line(line, (ha[1], ha[0]), (hb[1], hb[0]), 1, thickness=max(1, int(round(2 * half))))
+    cv2.line(line, (ha[1], ha[0]), (hb[1], hb[0]), 1, thickness=max(1, round(2 * half)))
     cut = line.astype(bool) & ((lw == 0) | (lw == a) | (lw == b)) & (ow != FREE)
     rr, cc = np.nonzero(cut & (lw == 0))
     closer_a = (rr - ha[0]) ** 2 + (cc - ha[1]) ** 2 <= (rr - hb[0]) ** 2 + (cc - hb[1]) ** 2
@@ -399,7 +399,7 @@ def _rooms(cv: _Canvas, spaces: list[PlanSpace], categories: dict[int, str]) -> 
             id=rid,
             name=f"{categories[rid]} {counters[categories[rid]]}",
             category=categories[rid],
-            anchor=(float(x), float(y)),
+            anchor=(round(float(x), 4), round(float(y), 4)),
             area=round(area, 3),
             label=s.label,
             polygon=tuple((round(px, 4), round(py, 4)) for px, py in s.polygon),

@@ -39,7 +39,7 @@ class RoomSpace:
         """Nodes within ``reach`` metres of map point ``(x, y)`` and their distances to it."""
         row, col = costmap.world_to_cell(x, y)
         r0, c0 = self.window[0].start, self.window[1].start
-        k = int(math.ceil(reach / costmap.resolution)) + 1
+        k = math.ceil(reach / costmap.resolution) + 1
         h, w = self.graph.index.shape
         lr, lc = int(row) - r0, int(col) - c0
         rs, re = max(0, lr - k), min(h, lr + k + 1)
@@ -71,6 +71,24 @@ def room_spaces(smap: SemanticMap, costmap: Costmap) -> dict[int, RoomSpace]:
     return out
 
 
+def door_passable(costmap: Costmap, center: tuple[float, float], width: float, yaw: float) -> bool:
+    """Whether the robot's centre fits through the opening: a traversable cell lies on the
+    door line (within one cell of it, and within ``width / 2`` metres of the centre along
+    the direction ``yaw``)."""
+    row, col = costmap.world_to_cell(*center)
+    k = math.ceil(width / 2.0 / costmap.resolution)
+    r0, r1 = max(0, int(row) - k), min(costmap.height, int(row) + k + 1)
+    c0, c1 = max(0, int(col) - k), min(costmap.width, int(col) + k + 1)
+    if r0 >= r1 or c0 >= c1:
+        return False
+    rr, cc = np.nonzero(costmap.traversable[r0:r1, c0:c1])
+    x, y = costmap.cell_to_world(rr + r0, cc + c0)
+    dx, dy = x - center[0], y - center[1]
+    along = dx * math.cos(yaw) + dy * math.sin(yaw)
+    across = -dx * math.sin(yaw) + dy * math.cos(yaw)
+    return bool(((np.abs(along) <= width / 2.0) & (np.abs(across) <= costmap.resolution * 1.01)).any())
+
+
 def door_reach(width: float, resolution: float) -> float:
     return width / 2.0 + resolution
 
@@ -89,9 +107,16 @@ def build_graph(smap: SemanticMap, *, robot_radius: float | None = None) -> Sema
     res = costmap.resolution
     best: dict[tuple[str, str], Edge] = {}  # two doors between the same rooms: keep the shorter
     warnings = [w for w in smap.warnings if not w.startswith("graph: ")]
+    closed = set()
+    for d in smap.doors.values():
+        if not door_passable(costmap, d.center, d.width, d.yaw):
+            closed.add(d.id)
+            names = " - ".join(smap.rooms[r].name for r in d.rooms)
+            warnings.append(f"graph: door:{d.id} ({names}, {d.width:.2f} m wide) is too narrow for a robot "
+                            f"of radius {radius} m")
     for rid, room in smap.rooms.items():
         space = spaces.get(rid)
-        doors = smap.doors_of(rid)
+        doors = [d for d in smap.doors_of(rid) if d.id not in closed]
         objects = smap.objects_in(rid)
         if space is None or space.graph.n == 0:
             warnings.append(f"graph: {room.name} (room:{rid}) has no cell a robot of radius {radius} m can stand on")

@@ -200,17 +200,17 @@ def save_map(grid: OccupancyGrid, path: str | os.PathLike, *, mode: str | None =
         pixels = np.full(data.shape, 205, np.uint8)
         pixels[~unknown & (data <= round(SAVE_FREE_THRESH * 100))] = 254
         pixels[~unknown & (data >= round(SAVE_OCCUPIED_THRESH * 100))] = 0
-        image = Image.fromarray(pixels, "L")
+        image = Image.fromarray(pixels)
         occupied_thresh, free_thresh = SAVE_OCCUPIED_THRESH, SAVE_FREE_THRESH
     elif mode == "scale":
         grey = np.round((100.0 - np.clip(data, 0, 100)) / 100.0 * 255.0).astype(np.uint8)
         grey[unknown] = 128
         alpha = np.where(unknown, 0, 255).astype(np.uint8)
-        image = Image.fromarray(np.dstack([grey, grey, grey, alpha]), "RGBA")
+        image = Image.fromarray(np.dstack([grey, grey, grey, alpha]))
         occupied_thresh, free_thresh = 1.0, 0.0
     else:
         pixels = np.where(unknown, 255, data).astype(np.uint8)
-        image = Image.fromarray(pixels, "L")
+        image = Image.fromarray(pixels)
         occupied_thresh, free_thresh = SAVE_OCCUPIED_THRESH, SAVE_FREE_THRESH
     image_path = path.parent / image_name
     fmt = "PNG" if image_path.suffix.lower() == ".png" else "PPM"

@@ -1,0 +1,190 @@
+"""The ``intellimove`` command.
+
+Every command turns library errors (:class:`IntelliMoveError`) into one line on stderr and
+exit code 2; nothing here is imported by the library.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import click
+from rich.console import Console
+from rich.table import Table
+
+from .errors import IntelliMoveError
+
+out = Console(highlight=False, soft_wrap=True)
+err = Console(stderr=True, highlight=False, soft_wrap=True)
+PATH = click.Path(path_type=Path)
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="intellimove")
+def app() -> None:
+    """Semantic robot navigation: build hierarchical semantic maps and plan on them."""
+
+
+def _print_summary(smap, *, title: str) -> None:
+    s = smap.summary()
+    g = s["grid"]
+    out.print(f"[bold]{title}[/bold]")
+    out.print(f"  metric layer : {g['cols']} x {g['rows']} cells at {g['resolution']} m "
+              f"({g['size_m'][0]} x {g['size_m'][1]} m, {g['free_area_m2']} m^2 free)")
+    cats = ", ".join(f"{k} {v}" for k, v in s["categories"].items())
+    out.print(f"  room layer   : {s['rooms']} rooms ({cats}); {s['doors']} doors")
+    synthetic = sum(o.source == "synthetic" for o in smap.objects.values())
+    tag = f", {synthetic} synthetic" if synthetic else ""
+    out.print(f"  object layer : {s['objects']} objects in {len(s['object_labels'])} labels{tag}")
+    kinds = ", ".join(f"{v} {k}" for k, v in sorted(s["edges"].items()))
+    out.print(f"  graph        : {len(smap.node_ids())} nodes, {len(smap.edges)} edges ({kinds}); "
+              f"weights in metres for a robot of radius {smap.robot_radius} m")
+
+
+@app.command("import-floorplan")
+@click.argument("floorplan", type=PATH)
+@click.option("-o", "--output", type=PATH, required=True, help="Bundle directory to write.")
+@click.option("--resolution", default=0.05, show_default=True, help="Cell size in metres.")
+@click.option("--robot-radius", default=0.2, show_default=True, help="Robot radius (m) for graph weights.")
+@click.option("--furnish", is_flag=True, help="Add synthetic furniture (marked synthetic).")
+@click.option("--seed", default=0, show_default=True, help="Seed for the synthetic furniture.")
+def import_floorplan_cmd(floorplan: Path, output: Path, resolution: float, robot_radius: float,
+                         furnish: bool, seed: int) -> None:
+    """Convert floor-plan XML FLOORPLAN into a bundle (map.yaml, map.pgm, rooms.png, semantic.json)."""
+    from .io.bundle import save_bundle
+    from .pipeline import import_floorplan
+
+    if not (resolution > 0):
+        raise IntelliMoveError(f"--resolution must be > 0 metres, got {resolution}")
+    t0 = time.perf_counter()
+    smap, raster = import_floorplan(floorplan, resolution=resolution, robot_radius=robot_radius,
+                                    furnished=furnish, seed=seed)
+    save_bundle(smap, output)
+    dt = time.perf_counter() - t0
+    _print_summary(smap, title=f"{floorplan.name} -> {output}/")
+    n_ok = sum(p.connected for p in raster.portals)
+    out.print(f"  portals      : {n_ok}/{len(raster.portals)} connect their rooms in the grid")
+    for p in raster.portals:
+        if not p.connected:
+            names = " - ".join(smap.rooms[r].name if r in smap.rooms else f"room {r}" for r in p.rooms)
+            out.print(f"    not connected: portal {p.portal_id} ({names})")
+    if smap.warnings:
+        out.print(f"  warnings     : {len(smap.warnings)} (see `intellimove info {output}`)")
+    out.print(f"  done in {dt:.2f} s")
+
+
+@app.command()
+@click.argument("bundle", type=PATH)
+@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
+def info(bundle: Path, as_json: bool) -> None:
+    """Layers, counts, categories, connectivity and warnings of BUNDLE."""
+    import rustworkx as rx
+
+    from .io.bundle import load_bundle
+
+    smap = load_bundle(bundle)
+    rooms_graph = rx.PyGraph()
+    idx = {rid: rooms_graph.add_node(rid) for rid in smap.rooms}
+    for a, b, _ in smap.room_connectivity():
+        rooms_graph.add_edge(idx[a], idx[b], None)
+    parts = sorted((sorted(rooms_graph[i] for i in comp) for comp in rx.connected_components(rooms_graph)),
+                   key=len, reverse=True)
+    isolated = [smap.rooms[p[0]].name for p in parts if len(p) == 1]
+    summary = smap.summary()
+    summary["connectivity"] = {
+        "room_pairs_with_doors": len(smap.room_connectivity()),
+        "components": len(parts),
+        "largest_component_rooms": len(parts[0]) if parts else 0,
+        "isolated_rooms": isolated,
+    }
+    summary["warnings"] = smap.warnings
+    summary["provenance"] = smap.provenance
+    if as_json:
+        out.print_json(json.dumps(summary))
+        return
+    _print_summary(smap, title=str(bundle))
+    c = summary["connectivity"]
+    out.print(f"  connectivity : {c['room_pairs_with_doors']} room pairs joined by doors; "
+              f"{c['components']} connected part(s), largest {c['largest_component_rooms']} rooms")
+    if isolated:
+        out.print(f"                 isolated rooms: {', '.join(isolated)}")
+    table = Table(title="rooms", show_edge=False, pad_edge=False)
+    for col in ("id", "name", "category", "label", "area m^2", "doors", "objects"):
+        table.add_column(col, justify="right" if col in ("id", "area m^2", "doors", "objects") else "left")
+    for r in smap.rooms.values():
+        table.add_row(str(r.id), r.name, r.category, r.label, f"{r.area:.1f}",
+                      str(len(smap.doors_of(r.id))), str(len(smap.objects_in(r.id))))
+    out.print(table)
+    if smap.warnings:
+        out.print(f"[bold]warnings ({len(smap.warnings)})[/bold]")
+        for w in smap.warnings:
+            out.print(f"  - {w}")
+
+
+@app.command()
+@click.argument("bundle", type=PATH)
+@click.option("-o", "--output", type=PATH, required=True, help="PNG file to write.")
+@click.option("--objects/--no-objects", default=True, show_default=True, help="Draw objects.")
+@click.option("--graph/--no-graph", default=True, show_default=True, help="Draw the room graph.")
+def render(bundle: Path, output: Path, objects: bool, graph: bool) -> None:
+    """Draw BUNDLE: grid, rooms by category, doors, objects and the room graph."""
+    from .io.bundle import load_bundle
+    from .render import render_map
+
+    smap = load_bundle(bundle)
+    render_map(smap, output, title=bundle.name, show_objects=objects, show_graph=graph)
+    out.print(f"wrote {output}")
+
+
+@app.command()
+@click.option("-o", "--output", type=PATH, default=Path("intellimove-demo"), show_default=True,
+              help="Folder for the demo's files.")
+def demo(output: Path) -> None:
+    """Import and furnish the bundled example office, summarise it and draw it."""
+    from .io.bundle import save_bundle
+    from .pipeline import example_office_path, import_floorplan
+    from .render import render_map
+
+    t0 = time.perf_counter()
+    smap, raster = import_floorplan(example_office_path(), furnished=True, seed=0)
+    bundle = output / "example_office"
+    save_bundle(smap, bundle)
+    t1 = time.perf_counter()
+    _print_summary(smap, title=f"IntelliMove demo: the example office -> {bundle}/")
+    n_ok = sum(p.connected for p in raster.portals)
+    out.print(f"  portals      : {n_ok}/{len(raster.portals)} connect their rooms in the grid")
+    out.print(f"  import + furnish + graph + save: {t1 - t0:.2f} s")
+    picture = render_map(smap, output / "example_office.png", title="example office (synthetic furniture)")
+    out.print(f"  picture      : {picture}")
+
+
+def main() -> None:
+    """Entry point: run the app, turning IntelliMove errors into one line and exit code 2."""
+    try:
+        code = app(standalone_mode=False)
+    except IntelliMoveError as e:
+        err.print(f"intellimove: error: {e}", markup=False)
+        sys.exit(2)
+    except click.ClickException as e:
+        e.show()
+        sys.exit(e.exit_code)
+    except click.exceptions.Abort:
+        err.print("intellimove: aborted", markup=False)
+        sys.exit(130)
+    except KeyboardInterrupt:
+        sys.exit(130)
+    except Exception as e:  # a bug: one line unless asked for the traceback
+        if os.environ.get("INTELLIMOVE_DEBUG"):
+            raise
+        err.print(f"intellimove: internal error: {type(e).__name__}: {e} "
+                  "(set INTELLIMOVE_DEBUG=1 for the traceback and please report it)", markup=False)
+        sys.exit(1)
+    sys.exit(code or 0)
+
+
+if __name__ == "__main__":
+    main()

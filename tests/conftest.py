@@ -1,0 +1,72 @@
+"""Shared fixtures: tiny hand-made maps and the shared real data (skipped when absent)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED_DATA = (REPO / ".." / "shared" / "data").resolve()
+OFFICE_FLOORS = SHARED_DATA / "floorplans" / "offices"
+
+
+def shared_floors() -> list[Path]:
+    return sorted(OFFICE_FLOORS.glob("*.xml")) if OFFICE_FLOORS.is_dir() else []
+
+
+needs_floors = pytest.mark.skipif(
+    not shared_floors(), reason=f"shared office/school floors not found at {OFFICE_FLOORS}"
+)
+
+
+def floorplan_xml(spaces: list[tuple[str, str, list[tuple[int, int]]]],
+                  portals: list[tuple[str, str, str, tuple[int, int], str]],
+                  *, scale: str | None = "<scale><represented_distance><value>10</value><um>pixel</um>"
+                  "</represented_distance><real_distance><value>90</value><um>cm</um></real_distance></scale>",
+                  missing_segments: tuple[str, ...] = ()) -> str:
+    """A floor-plan XML document: ``spaces`` = (id, label, polygon px), ``portals`` =
+    (segment id, space a, space b, point px, "EXPLICIT"|"IMPLICIT")."""
+    parts = ['<?xml version="1.0" encoding="UTF-8"?>', '<building id="b1"><name>test</name>']
+    if scale:
+        parts.append(scale)
+    parts.append("<building_type><main_type>OFFICE</main_type></building_type><floor><spaces>")
+    for sid, label, poly in spaces:
+        parts.append(f'<space id="{sid}"><labels><type>R</type><label>{label}</label></labels>')
+        parts.append("<bounding_polygon>" + "".join(f'<point x="{x}" y="{y}"/>' for x, y in poly)
+                     + "</bounding_polygon><space_representation>")
+        for seg, a, b, (px, py), kind in portals:
+            if sid in (a, b) and seg not in missing_segments:
+                parts.append(f'<linesegment id="{seg}"><point x="{px}" y="{py}"/><point x="{px}" y="{py}"/>'
+                             f"<class>PORTAL</class><type>{kind}</type></linesegment>")
+        parts.append("</space_representation><portals>")
+        for seg, a, b, _, kind in portals:
+            if sid in (a, b):
+                parts.append(f"<portal><linesegment>{seg}</linesegment><class>HORIZONTAL</class>"
+                             f"<type>{kind}</type><direction>BOTH</direction>"
+                             f"<target><id>{a}</id><id>{b}</id></target></portal>")
+        parts.append("</portals></space>")
+    parts.append("</spaces></floor></building>")
+    return "\n".join(parts)
+
+
+# Three rooms in a row (each 4.5 m x 2.7 m at 0.09 m/px): office | corridor | corridor,
+# a door between office and corridor A, an open cut between the two corridors, and a
+# kitchen below corridor A with no portal at all.
+TINY_SPACES = [
+    ("s_office", "OFFICE", [(0, 0), (50, 0), (50, 30), (0, 30)]),
+    ("s_corr_a", "CORRIDOR", [(50, 0), (100, 0), (100, 30), (50, 30)]),
+    ("s_corr_b", "CORRIDOR", [(100, 0), (150, 0), (150, 30), (100, 30)]),
+    ("s_kitchen", "KITCHEN", [(50, 30), (100, 30), (100, 60), (50, 60)]),
+]
+TINY_PORTALS = [
+    ("p_door", "s_office", "s_corr_a", (50, 15), "EXPLICIT"),
+    ("p_cut", "s_corr_a", "s_corr_b", (100, 15), "IMPLICIT"),
+]
+
+
+@pytest.fixture
+def tiny_floor(tmp_path: Path) -> Path:
+    path = tmp_path / "tiny.xml"
+    path.write_text(floorplan_xml(TINY_SPACES, TINY_PORTALS))
+    return path

@@ -1,0 +1,22 @@
+"""The documented tables list what the code does."""
+
+from pathlib import Path
+
+from intellimove.categories import label_table
+from intellimove.objects.furnish import FURNISHING
+
+DOCS = Path(__file__).resolve().parents[1] / "docs"
+
+
+def test_label_normalisation_table_is_documented():
+    text = (DOCS / "floorplans.md").read_text()
+    for label, category in label_table().items():
+        row = next((line for line in text.splitlines() if line.startswith(f"| {category} |")), "")
+        assert f"`{label}`" in row, (label, category)
+
+
+def test_furnishing_table_is_documented():
+    text = (DOCS / "furnishing.md").read_text()
+    for category, items in FURNISHING.items():
+        for f in items:
+            assert f"| {category} | {f.label} |" in text and f.placement in text, (category, f.label)
