@@ -1,6 +1,5 @@
+import math
 from collections import Counter
-
-import pytest
 
 from conftest import needs_floors, shared_floors
 from intellimove.floorplan import rasterise_floorplan
@@ -29,15 +28,13 @@ def test_furnishing_is_deterministic_and_on_free_cells(tiny_floor):
     assert len(ids) == len(set(ids)) and all("#" in i and " " not in i for i in ids)
 
 
-def test_monitors_stand_on_desks():
-    smap_objects = None
-    for path in shared_floors()[:1]:
-        smap = rasterise_floorplan(read_floorplan_xml(path)).map
-        smap_objects = furnish(smap)
-    if smap_objects is None:
-        pytest.skip("shared floors not found")
-    desks = {(o.x, o.y) for o in smap_objects if o.label == "desk"}
-    assert all((o.x, o.y) in desks for o in smap_objects if o.label == "monitor")
+def test_monitors_stand_on_desks_and_chairs_at_them(tiny_floor):
+    objects = furnish(rasterise_floorplan(read_floorplan_xml(tiny_floor)).map)
+    desks = [o for o in objects if o.label == "desk"]
+    assert desks and {(o.x, o.y) for o in objects if o.label == "monitor"} == {(d.x, d.y) for d in desks}
+    chairs = [o for o in objects if o.label == "office chair"]
+    assert len(chairs) == len(desks)
+    assert all(min(math.dist((c.x, c.y), (d.x, d.y)) for d in desks) < 1.0 for c in chairs)
 
 
 def test_categories_holding():
