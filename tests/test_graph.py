@@ -89,32 +89,51 @@ def test_graph_weights_equal_brute_force_geodesics():
     trav = costmap.traversable
     res = smap.grid.resolution
 
-    def seeds(room, point, reach):
-        rows, cols = np.nonzero(trav & (smap.room_labels == room))
+    def seeds(rooms, point, reach):
+        """Walkable cells of ``rooms`` within reach, 4-connected (inside a box of reach plus
+        3 cells around the point) to the walkable cell nearest the point."""
+        k = math.ceil(reach / res) + 3
+        pr, pc = (int(v) for v in smap.grid.world_to_cell(*point))
+        box = np.zeros(trav.shape, bool)
+        box[max(0, pr - k):pr + k + 1, max(0, pc - k):pc + k + 1] = True
+        walk = trav & np.isin(smap.room_labels, rooms) & box
+        rows, cols = np.nonzero(walk)
         x, y = smap.grid.cell_to_world(rows, cols)
         d = np.hypot(x - point[0], y - point[1])
-        return {(int(r), int(c)): float(v) for r, c, v in zip(rows, cols, d, strict=True) if v <= reach}
+        start = (int(rows[np.argmin(d)]), int(cols[np.argmin(d)]))
+        seen, todo = {start}, [start]
+        while todo:
+            r, c = todo.pop()
+            for rr, cc in ((r + 1, c), (r - 1, c), (r, c + 1), (r, c - 1)):
+                if 0 <= rr < walk.shape[0] and 0 <= cc < walk.shape[1] and walk[rr, cc] and (rr, cc) not in seen:
+                    seen.add((rr, cc))
+                    todo.append((rr, cc))
+        return {(int(r), int(c)): float(v) for r, c, v in zip(rows, cols, d, strict=True)
+                if v <= reach and (r, c) in seen and smap.room_labels[r, c] == rooms[0]}
 
-    def brute(room, p, rp, q, rq):
+    def brute(room, p, rp, q, rq, p_rooms=None):
         mask = trav & (smap.room_labels == room)
-        dist = brute_geodesic(mask, seeds(room, p, rp), res)
-        return min(dist[cell] + off for cell, off in seeds(room, q, rq).items())
+        dist = brute_geodesic(mask, seeds(p_rooms or [room], p, rp), res)
+        return min(dist[cell] + off for cell, off in seeds([room], q, rq).items())
 
     door, desk = smap.doors[1], smap.objects["desk#1"]
     anchor1, anchor2 = smap.rooms[1].anchor, smap.rooms[2].anchor
+    reach = door_reach(0.6, res)
     want = {
-        ("door:1", "room:1"): brute(1, door.center, door_reach(0.6, res), anchor1, 2 * res),
-        ("door:1", "room:2"): brute(2, door.center, door_reach(0.6, res), anchor2, 2 * res),
+        ("door:1", "room:1"): brute(1, door.center, reach, anchor1, 2 * res, [1, 2]),
+        ("door:1", "room:2"): brute(2, door.center, reach, anchor2, 2 * res, [2, 1]),
         ("object:desk#1", "room:1"): brute(1, anchor1, 2 * res, (desk.x, desk.y), object_reach(desk.size)),
-        ("door:1", "object:desk#1"): brute(1, door.center, door_reach(0.6, res), (desk.x, desk.y),
-                                           object_reach(desk.size)),
+        ("door:1", "object:desk#1"): brute(1, door.center, reach, (desk.x, desk.y), object_reach(desk.size),
+                                           [1, 2]),
     }
     got = {(e.u, e.v): e for e in smap.edges}
     assert set(got) == set(want)
     for key, value in want.items():
         assert got[key].weight == pytest.approx(value, abs=1e-3), key
-    # the inner wall forces a detour: the door-to-anchor walk is far longer than the straight line
+    # the inner wall forces a detour: the door-to-anchor walk is far longer than the straight line,
+    # and the desk counts as reached only from its own side of that wall
     assert got[("door:1", "room:1")].weight > math.dist(door.center, anchor1) + 1.0
+    assert got[("object:desk#1", "room:1")].weight > math.dist(anchor1, (desk.x, desk.y)) + 1.0
     assert got[("door:1", "room:1")].kind.value == "connects"
     assert got[("object:desk#1", "room:1")].kind.value == "contains"
     assert got[("door:1", "object:desk#1")].kind.value == "traverse"

@@ -214,7 +214,8 @@ def rasterise_floorplan(
         opening = portal.implicit and categories[a] in OPEN_AREA and categories[b] in OPEN_AREA
         cells, method = _open_shared_wall(cv, portal, a, b, boxes, opening, door_width, search_radius)
         connected = len(cells) > 0 and _connects(cv, a, b, cells, door_width)
-        if not connected and portal.point is not None:
+        narrow = method == "shared wall" and _span(cells) < 0.8 * door_width / resolution
+        if (not connected or narrow) and portal.point is not None:
             bridge = _bridge(cv, portal, a, b, door_width, search_radius)
             if len(bridge):
                 cells = np.concatenate([cells, bridge]) if len(cells) else bridge
@@ -334,6 +335,16 @@ def _bridge(cv: _Canvas, portal: PlanPortal, a: int, b: int, door_width: float,
     lw[rr, cc] = np.where(closer_a, a, b)
     ow[cut] = FREE
     return np.argwhere(cut) + [win[0].start, win[1].start]
+
+
+def _span(cells: np.ndarray) -> float:
+    """Largest extent, in cells, of a set of cells along its main direction."""
+    if len(cells) < 2:
+        return float(len(cells))
+    centred = cells - cells.mean(axis=0)
+    axis = np.linalg.eigh(np.cov(centred.T))[1][:, -1]
+    proj = centred @ axis
+    return float(proj.max() - proj.min()) + 1.0
 
 
 def _door_from_cells(cv: _Canvas, door_id: int, a: int, b: int, cells: np.ndarray,

@@ -75,7 +75,8 @@ def distance_fields(
     seeds: Sequence[tuple[np.ndarray, np.ndarray]],
     *,
     limit: float = np.inf,
-) -> np.ndarray:
+    return_predecessors: bool = False,
+) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """Geodesic distance from each seed set to every node of ``graph``.
 
     Parameters
@@ -87,15 +88,23 @@ def distance_fields(
     limit : float
         Stop searching beyond this distance (metres); farther nodes get ``inf``.
 
+    return_predecessors : bool
+        Also return, per field, each node's predecessor on its shortest path back to the
+        seeds (-1 on a seed or an unreached node); see :func:`trace`.
+
     Returns
     -------
-    (len(seeds), N) float64 array; ``inf`` where a node cannot be reached.
+    (len(seeds), N) float64 array; ``inf`` where a node cannot be reached (and the
+    ``(len(seeds), N)`` int32 predecessors when asked for).
     """
     n, k = graph.n, len(seeds)
     if k == 0:
-        return np.zeros((0, n))
+        empty = np.zeros((0, n))
+        return (empty, np.zeros((0, n), np.int32)) if return_predecessors else empty
     u, v, w = graph.edges
-    su, sv, sw = [u], [v], [w]
+    # grid moves both ways; each virtual source only *into* its seeds, so that no search
+    # can pass through another source's virtual node (a wormhole between its seeds)
+    su, sv, sw = [u, v], [v, u], [w, w]
     for i, (nodes, offsets) in enumerate(seeds):
         nodes = np.asarray(nodes, dtype=np.int64)
         su.append(np.full(len(nodes), n + i))
@@ -105,8 +114,23 @@ def distance_fields(
     matrix = csr_matrix(
         (np.concatenate(sw), (np.concatenate(su), np.concatenate(sv))), shape=(size, size)
     )
-    dist = dijkstra(matrix, directed=False, indices=np.arange(n, n + k), limit=limit)
-    return dist[:, :n]
+    if not return_predecessors:
+        return dijkstra(matrix, directed=True, indices=np.arange(n, n + k), limit=limit)[:, :n]
+    dist, pred = dijkstra(matrix, directed=True, indices=np.arange(n, n + k), limit=limit,
+                          return_predecessors=True)
+    pred = pred[:, :n].astype(np.int32)
+    pred[pred >= n] = -1  # seeds hang off the virtual source
+    return dist[:, :n], pred
+
+
+def trace(pred: np.ndarray, node: int) -> list[int]:
+    """Nodes from ``node`` back along one field's predecessors to its seed (both included)."""
+    path = [int(node)]
+    nxt = pred.item(node)
+    while nxt >= 0:
+        path.append(nxt)
+        nxt = pred.item(nxt)
+    return path
 
 
 def distance_field_image(graph: RegionGraph, field: np.ndarray) -> np.ndarray:

@@ -16,11 +16,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
+import cv2
 import numpy as np
 from scipy import ndimage
 
 from .geodesic import RegionGraph, distance_fields, region_graph
-from .grid import Costmap, inflate
+from .grid import COST_INSCRIBED, Costmap, inflate
 from .semantic_map import Edge, EdgeKind, SemanticMap
 
 #: How far (m) beyond its half-size a robot may stop from an object to count as at it.
@@ -35,25 +36,56 @@ class RoomSpace:
     window: tuple[slice, slice]
     graph: RegionGraph
 
-    def seeds(self, costmap: Costmap, x: float, y: float, reach: float) -> tuple[np.ndarray, np.ndarray]:
-        """Nodes within ``reach`` metres of map point ``(x, y)`` and their distances to it."""
-        row, col = costmap.world_to_cell(x, y)
+    def seeds(self, costmap: Costmap, labels: np.ndarray, x: float, y: float, reach: float,
+              rooms: tuple[int, ...] | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """This room's nodes among :func:`reachable_cells` of map point ``(x, y)`` (m) and
+        their distances to it; ``rooms`` are the rooms the point joins (default: this one)."""
+        rows, cols, dist = reachable_cells(costmap, labels, (x, y), reach, rooms or (self.room,))
         r0, c0 = self.window[0].start, self.window[1].start
-        k = math.ceil(reach / costmap.resolution) + 1
         h, w = self.graph.index.shape
-        lr, lc = int(row) - r0, int(col) - c0
-        rs, re = max(0, lr - k), min(h, lr + k + 1)
-        cs, ce = max(0, lc - k), min(w, lc + k + 1)
-        if rs >= re or cs >= ce:
-            return np.zeros(0, np.int64), np.zeros(0)
-        idx = self.graph.index[rs:re, cs:ce]
-        rr, cc = np.nonzero(idx >= 0)
-        if len(rr) == 0:
-            return np.zeros(0, np.int64), np.zeros(0)
-        cx, cy = costmap.cell_to_world(rr + rs + r0, cc + cs + c0)
-        d = np.hypot(cx - x, cy - y)
-        keep = d <= reach
-        return idx[rr[keep], cc[keep]].astype(np.int64), d[keep]
+        lr, lc = rows - r0, cols - c0
+        inside = (lr >= 0) & (lr < h) & (lc >= 0) & (lc < w)
+        idx = np.full(len(rows), -1, np.int64)
+        idx[inside] = self.graph.index[lr[inside], lc[inside]]
+        keep = idx >= 0
+        return idx[keep], dist[keep]
+
+
+def reachable_cells(costmap: Costmap, labels: np.ndarray, point: tuple[float, float], reach: float,
+                    rooms: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Walkable cells of ``rooms`` within ``reach`` metres of map point ``point`` that a robot
+    standing there can get to without leaving them: of the 4-connected pieces (the move
+    model's connectivity: no corner cutting) of such cells in a window around the point, the
+    one spanning the most of ``rooms``, then the one nearest the point. Returns global
+    ``rows, cols`` and each cell's straight distance (m) to the point; empty when none."""
+    res = costmap.resolution
+    row, col = (int(v) for v in costmap.world_to_cell(*point))
+    k = math.ceil(reach / res) + 3
+    r0, c0 = max(0, row - k), max(0, col - k)
+    r1, c1 = min(costmap.height, row + k + 1), min(costmap.width, col + k + 1)
+    empty = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
+    if r0 >= r1 or c0 >= c1:
+        return empty
+    lab = labels[r0:r1, c0:c1]
+    walk = (costmap.data[r0:r1, c0:c1] < COST_INSCRIBED) & np.isin(lab, rooms)
+    rr, cc = np.nonzero(walk)
+    if len(rr) == 0:
+        return empty
+    x, y = costmap.cell_to_world(rr + r0, cc + c0)
+    d = np.hypot(x - point[0], y - point[1])
+    near = d <= reach
+    if not near.any():
+        return empty
+    _, comp = cv2.connectedComponents(walk.astype(np.uint8), connectivity=4)
+    pieces = comp[rr, cc]
+    best, best_key = -1, None
+    for piece in np.unique(pieces[near]):
+        m = near & (pieces == piece)
+        key = (-len(np.unique(lab[rr[m], cc[m]])), float(d[m].min()))
+        if best_key is None or key < best_key:
+            best, best_key = int(piece), key
+    m = near & (pieces == best)
+    return rr[m] + r0, cc[m] + c0, d[m]
 
 
 def room_spaces(smap: SemanticMap, costmap: Costmap) -> dict[int, RoomSpace]:
@@ -71,22 +103,12 @@ def room_spaces(smap: SemanticMap, costmap: Costmap) -> dict[int, RoomSpace]:
     return out
 
 
-def door_passable(costmap: Costmap, center: tuple[float, float], width: float, yaw: float) -> bool:
-    """Whether the robot's centre fits through the opening: a traversable cell lies on the
-    door line (within one cell of it, and within ``width / 2`` metres of the centre along
-    the direction ``yaw``)."""
-    row, col = costmap.world_to_cell(*center)
-    k = math.ceil(width / 2.0 / costmap.resolution)
-    r0, r1 = max(0, int(row) - k), min(costmap.height, int(row) + k + 1)
-    c0, c1 = max(0, int(col) - k), min(costmap.width, int(col) + k + 1)
-    if r0 >= r1 or c0 >= c1:
-        return False
-    rr, cc = np.nonzero(costmap.traversable[r0:r1, c0:c1])
-    x, y = costmap.cell_to_world(rr + r0, cc + c0)
-    dx, dy = x - center[0], y - center[1]
-    along = dx * math.cos(yaw) + dy * math.sin(yaw)
-    across = -dx * math.sin(yaw) + dy * math.cos(yaw)
-    return bool(((np.abs(along) <= width / 2.0) & (np.abs(across) <= costmap.resolution * 1.01)).any())
+def door_passable(costmap: Costmap, labels: np.ndarray, center: tuple[float, float], width: float,
+                  rooms: tuple[int, int]) -> bool:
+    """Whether the robot can cross between the two rooms at ``center`` (m): the cells it can
+    get to within ``width / 2`` (plus a cell) of it hold cells of both rooms."""
+    rows, cols, _ = reachable_cells(costmap, labels, center, door_reach(width, costmap.resolution), rooms)
+    return len(np.unique(labels[rows, cols])) == 2
 
 
 def door_reach(width: float, resolution: float) -> float:
@@ -109,7 +131,7 @@ def build_graph(smap: SemanticMap, *, robot_radius: float | None = None) -> Sema
     warnings = [w for w in smap.warnings if not w.startswith("graph: ")]
     closed = set()
     for d in smap.doors.values():
-        if not door_passable(costmap, d.center, d.width, d.yaw):
+        if not door_passable(costmap, smap.room_labels, d.center, d.width, d.rooms):
             closed.add(d.id)
             names = " - ".join(smap.rooms[r].name for r in d.rooms)
             warnings.append(f"graph: door:{d.id} ({names}, {d.width:.2f} m wide) is too narrow for a robot "
@@ -121,9 +143,11 @@ def build_graph(smap: SemanticMap, *, robot_radius: float | None = None) -> Sema
         if space is None or space.graph.n == 0:
             warnings.append(f"graph: {room.name} (room:{rid}) has no cell a robot of radius {radius} m can stand on")
             continue
-        sources = [(room.node_id, space.seeds(costmap, *room.anchor, 2 * res))]
-        sources += [(d.node_id, space.seeds(costmap, *d.center, door_reach(d.width, res))) for d in doors]
-        targets = [(o.node_id, space.seeds(costmap, o.x, o.y, object_reach(o.size))) for o in objects]
+        labels = smap.room_labels
+        sources = [(room.node_id, space.seeds(costmap, labels, *room.anchor, 2 * res))]
+        sources += [(d.node_id, space.seeds(costmap, labels, *d.center, door_reach(d.width, res), d.rooms))
+                    for d in doors]
+        targets = [(o.node_id, space.seeds(costmap, labels, o.x, o.y, object_reach(o.size))) for o in objects]
         for node, (nodes, _) in sources + targets:
             if len(nodes) == 0:
                 warnings.append(f"graph: {node} cannot be reached from {room.name} (room:{rid}) by a "

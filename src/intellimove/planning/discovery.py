@@ -1,0 +1,89 @@
+"""Discovery: where might an object the map does not hold be?
+
+A :class:`RoomRanker` scores the map's rooms for an object label; the planner plans to the
+best room and proposes a visiting order that trades probability against travel cost.
+
+The default, :class:`FurnishingRanker`, knows what the synthetic-furnishing table puts in
+each room category (``intellimove.objects.furnish``): a room's score is the number of such
+objects a room of its category and area would typically hold, normalised over the map.
+It only checks the plumbing on synthetically furnished maps; rankers built from real
+object-room statistics plug in through the same interface.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from ..objects.furnish import FURNISHING
+from ..semantic_map import Room
+
+
+@runtime_checkable
+class RoomRanker(Protocol):
+    """Scores rooms for how likely they hold an object."""
+
+    name: str
+
+    def knows(self, label: str) -> bool:
+        """Whether the ranker can say anything about ``label`` (else: unknown word)."""
+        ...
+
+    def rank(self, label: str, rooms: Sequence[Room]) -> list[tuple[int, float]]:
+        """``(room id, score)`` for every room, best first; scores in [0, 1] summing to 1
+        over rooms with any chance (rooms with no chance score 0)."""
+        ...
+
+
+def _expected_count(label: str, room: Room) -> float:
+    for item in FURNISHING.get(room.category, ()):
+        if item.label == label:
+            return float(min(item.max_count, item.fixed + math.floor(room.area * item.per_m2)))
+    return 0.0
+
+
+class FurnishingRanker:
+    """Scores rooms by the synthetic-furnishing table (see module docstring)."""
+
+    name = "furnishing-table"
+
+    def __init__(self) -> None:
+        self._labels = {f.label for items in FURNISHING.values() for f in items}
+
+    def knows(self, label: str) -> bool:
+        return label in self._labels
+
+    def rank(self, label: str, rooms: Sequence[Room]) -> list[tuple[int, float]]:
+        counts = np.array([_expected_count(label, r) for r in rooms])
+        total = counts.sum()
+        scores = counts / total if total > 0 else np.zeros(len(rooms))
+        order = sorted(range(len(rooms)), key=lambda i: (-scores[i], rooms[i].id))
+        return [(rooms[i].id, float(scores[i])) for i in order]
+
+
+def visiting_order(scores: dict[int, float], start_cost: dict[int, float],
+                   between: dict[tuple[int, int], float], *, min_score: float = 1e-9) -> list[int]:
+    """Greedy search tour: repeatedly go to the unvisited room with the highest
+    probability per unit of travel cost from where the robot is.
+
+    ``start_cost[r]`` is the cost from the start to room r, ``between[(a, b)]`` from room a
+    to room b; rooms scoring below ``min_score`` or unreachable are left out.
+    """
+    todo = {r for r, s in scores.items() if s >= min_score and math.isfinite(start_cost.get(r, math.inf))}
+    order: list[int] = []
+    here: int | None = None
+    while todo:
+        def rate(r: int) -> tuple[float, int]:
+            cost = start_cost[r] if here is None else between.get((here, r), math.inf)
+            return (scores[r] / (cost + 1.0), -r)
+
+        best = max(todo, key=rate)
+        if rate(best)[0] <= 0.0:
+            break
+        order.append(best)
+        todo.discard(best)
+        here = best
+    return order

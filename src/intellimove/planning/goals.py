@@ -1,0 +1,270 @@
+"""Goal resolution: from what a person says to graph nodes of the semantic map.
+
+A goal (string or :class:`Goal`) resolves to candidate nodes, tried in this order:
+
+1. a node id: ``object:desk#2``, ``room:3``, ``door:7`` — or an object id alone, ``desk#2``;
+2. ``X in Y``: objects labelled X inside the rooms Y names (a room name or a category);
+3. a room name: ``office 3``;
+4. an object label: ``desk``, ``Desks``, ``couch`` (case, plurals and :data:`SYNONYMS`);
+   a label matches itself and labels whose last word it is (``chair`` -> ``office chair``);
+5. a room category: ``kitchen``, ``a conference room``, ``meeting rooms``
+   (:data:`CATEGORY_SYNONYMS`);
+6. an object label the map lacks but the discovery ranker knows -> discovery.
+
+Leading verbs and articles ("go to the", "find a") are ignored. Anything else raises
+:class:`GoalNotFound` listing the closest known words.
+"""
+
+from __future__ import annotations
+
+import difflib
+import re
+from dataclasses import dataclass, field
+
+from ..categories import VOCABULARY
+from ..errors import GoalNotFound
+from ..semantic_map import NodeKind, SemanticMap, door_node, object_node, room_node
+
+#: Object-label synonyms: canonical label -> other words for it.
+SYNONYMS: dict[str, tuple[str, ...]] = {
+    "sofa": ("couch", "settee"),
+    "trash can": ("bin", "trash bin", "garbage can", "garbage bin", "rubbish bin", "waste basket",
+                  "wastebasket", "litter bin", "dustbin"),
+    "refrigerator": ("fridge",),
+    "television": ("tv", "telly"),
+    "monitor": ("display", "computer screen"),
+    "computer": ("pc", "workstation"),
+    "projector": ("beamer",),
+    "plant": ("potted plant", "houseplant"),
+    "bookcase": ("bookshelf", "book shelf"),
+    "cabinet": ("cupboard",),
+    "coffee machine": ("coffee maker", "espresso machine"),
+    "microwave": ("microwave oven",),
+    "sink": ("basin", "washbasin", "washing basin", "wash basin"),
+    "toilet": ("wc",),
+    "fire extinguisher": ("extinguisher",),
+    "water fountain": ("drinking fountain", "water dispenser"),
+    "office chair": ("desk chair", "swivel chair"),
+    "armchair": ("easy chair",),
+    "conference table": ("meeting table",),
+}
+
+#: Room-category synonyms: category -> other words for it.
+CATEGORY_SYNONYMS: dict[str, tuple[str, ...]] = {
+    "conference room": ("meeting room", "conference", "boardroom"),
+    "bathroom": ("restroom", "washroom", "toilets", "lavatory", "wc room"),
+    "kitchen": ("kitchenette",),
+    "corridor": ("hallway", "hall way", "passage", "passageway"),
+    "lobby": ("entrance", "reception", "foyer", "hall", "entrance hall"),
+    "stairs": ("staircase", "stairwell", "stair"),
+    "elevator": ("lift",),
+    "storage": ("storeroom", "store room", "storage room", "closet"),
+    "utility room": ("service room", "server room"),
+    "dining room": ("canteen", "cafeteria"),
+    "classroom": ("class room",),
+    "lab": ("laboratory",),
+    "gym": ("gymnasium",),
+}
+
+_LEADING = re.compile(r"^(?:(?:please|go|navigate|drive|move|head|get|take me|bring me|find|search for|"
+                      r"look for|fetch|to|towards|the|a|an|any|some|nearest|closest)\s+)+")
+
+
+@dataclass(frozen=True)
+class Goal:
+    """A structured goal: an object ``label`` or ``instance`` id, and/or a ``room`` (name or
+    category) that either is the goal or, with an object, constrains where it may be."""
+
+    label: str | None = None
+    instance: str | None = None
+    room: str | None = None
+    door: int | None = None
+
+    def text(self) -> str:
+        if self.instance:
+            return self.instance
+        if self.door is not None:
+            return f"door:{self.door}"
+        if self.label and self.room:
+            return f"{self.label} in {self.room}"
+        return self.label or self.room or ""
+
+
+@dataclass(frozen=True)
+class ResolvedGoal:
+    """What a goal names. ``nodes`` are candidate graph nodes (empty in discovery);
+    ``rooms`` are the rooms a discovery may search (all rooms when unconstrained)."""
+
+    text: str
+    kind: str  # instance | object | room | category | door | object in room | unknown object
+    nodes: tuple[str, ...]
+    label: str | None = None
+    rooms: tuple[int, ...] = field(default_factory=tuple)
+
+    @property
+    def is_discovery(self) -> bool:
+        return not self.nodes and self.kind == "unknown object"
+
+
+def normalise(text: str) -> str:
+    """Lower-case, single spaces, no leading verbs/articles or trailing punctuation."""
+    t = re.sub(r"\s+", " ", text.strip().lower()).strip(" .!?")
+    return _LEADING.sub("", t).strip()
+
+
+def _singulars(word: str) -> list[str]:
+    out = [word]
+    head, _, last = word.rpartition(" ")
+    pre = f"{head} " if head else ""
+    rules = [("ves", "f"), ("ies", "y"), ("ches", "ch"), ("shes", "sh"), ("xes", "x"), ("sses", "ss"), ("s", "")]
+    for suffix, repl in rules:
+        if last.endswith(suffix) and len(last) > len(suffix) + 1 and not last.endswith("ss"):
+            out.append(pre + last[: -len(suffix)] + repl)
+    return out
+
+
+class GoalResolver:
+    """Resolves goals against one semantic map (see module docstring)."""
+
+    def __init__(self, smap: SemanticMap, known_label=None) -> None:
+        """``known_label(label) -> bool`` says whether discovery can handle a label
+        absent from the map (the discovery ranker's ``knows``)."""
+        self.smap = smap
+        self.known_label = known_label or (lambda _label: False)
+        self.refresh()
+
+    def refresh(self) -> None:
+        """Re-read the map's labels and rooms (after objects were added or removed)."""
+        smap = self.smap
+        self.labels: dict[str, list[str]] = {}
+        for o in smap.objects.values():
+            self.labels.setdefault(o.label.lower(), []).append(o.id)
+        self.room_names = {r.name.lower(): r.id for r in smap.rooms.values()}
+        self.by_category: dict[str, list[int]] = {}
+        for r in smap.rooms.values():
+            self.by_category.setdefault(r.category, []).append(r.id)
+        self.synonym_of = {alt: canon for canon, alts in SYNONYMS.items() for alt in alts}
+        self.category_of = {c: c for c in VOCABULARY}
+        self.category_of.update({alt: c for c, alts in CATEGORY_SYNONYMS.items() for alt in alts})
+
+    # --- pieces -------------------------------------------------------------------------
+    def canonical_label(self, phrase: str) -> tuple[str, list[str]] | None:
+        """``(canonical label, object ids)`` for an object phrase; ids may be empty when the
+        label is known only to discovery. ``None`` when nothing knows the phrase."""
+        for cand in _singulars(phrase):
+            canon = self.synonym_of.get(cand, cand)
+            if canon in self.labels:
+                return canon, list(self.labels[canon])
+            heads = [lab for lab in self.labels if lab.endswith(" " + canon)]
+            if heads:
+                return canon, [i for lab in sorted(heads) for i in self.labels[lab]]
+        for cand in _singulars(phrase):
+            canon = self.synonym_of.get(cand, cand)
+            if self.known_label(canon):
+                return canon, []
+        return None
+
+    def rooms_named(self, phrase: str) -> tuple[str, list[int]] | None:
+        """``("room" | "category", room ids)`` for a room name or category phrase."""
+        if phrase in self.room_names:
+            return "room", [self.room_names[phrase]]
+        for cand in _singulars(phrase):
+            cat = self.category_of.get(cand)
+            if cat is not None:
+                return "category", list(self.by_category.get(cat, []))
+        return None
+
+    def vocabulary(self) -> list[str]:
+        words = set(self.labels) | set(self.room_names) | set(self.category_of) | set(self.synonym_of)
+        return sorted(words)
+
+    def _not_found(self, text: str, phrase: str, what: str = "nothing in this map") -> GoalNotFound:
+        close = difflib.get_close_matches(phrase, self.vocabulary(), n=5, cutoff=0.6)
+        hint = f"; closest known: {', '.join(repr(c) for c in close)}" if close else ""
+        return GoalNotFound(f"goal {text!r}: {phrase!r} matches {what}{hint}")
+
+    # --- resolution ----------------------------------------------------------------------
+    def resolve(self, goal: str | Goal) -> ResolvedGoal:
+        if isinstance(goal, Goal):
+            return self._resolve_structured(goal)
+        text = goal
+        raw = text.strip()
+        if not raw:
+            raise GoalNotFound("goal is empty")
+        node = self._node(raw)
+        if node is not None:
+            return node
+        phrase = normalise(raw)
+        if not phrase:
+            raise GoalNotFound(f"goal {text!r} names nothing")
+        node = self._node(phrase)
+        if node is not None:
+            return node
+        if " in " in phrase:
+            what, _, where = phrase.rpartition(" in ")
+            return self._relational(text, normalise(what), normalise(where))
+        named = self.rooms_named(phrase)
+        if named is not None and named[0] == "room":
+            return ResolvedGoal(text, "room", tuple(room_node(r) for r in named[1]), rooms=tuple(named[1]))
+        label = self.canonical_label(phrase)
+        if label is not None:
+            canon, ids = label
+            if ids:
+                kind = "instance" if len(ids) == 1 and phrase == ids[0] else "object"
+                return ResolvedGoal(text, kind, tuple(object_node(i) for i in ids), label=canon)
+            if named is None:
+                return ResolvedGoal(text, "unknown object", (), label=canon, rooms=tuple(self.smap.rooms))
+        if named is not None:
+            if not named[1]:
+                raise GoalNotFound(f"goal {text!r}: this map has no {phrase}")
+            return ResolvedGoal(text, "category", tuple(room_node(r) for r in named[1]), rooms=tuple(named[1]))
+        raise self._not_found(text, phrase)
+
+    def _node(self, phrase: str) -> ResolvedGoal | None:
+        kind, sep, key = phrase.partition(":")
+        if sep and kind in (NodeKind.ROOM, NodeKind.DOOR, NodeKind.OBJECT):
+            if kind == NodeKind.OBJECT and key in self.smap.objects:
+                return ResolvedGoal(phrase, "instance", (object_node(key),), label=self.smap.objects[key].label)
+            if kind in (NodeKind.ROOM, NodeKind.DOOR) and key.isdigit():
+                ident = int(key)
+                table = self.smap.rooms if kind == NodeKind.ROOM else self.smap.doors
+                if ident in table:
+                    nid = room_node(ident) if kind == NodeKind.ROOM else door_node(ident)
+                    return ResolvedGoal(phrase, kind.value, (nid,),
+                                        rooms=(ident,) if kind == NodeKind.ROOM else ())
+            raise GoalNotFound(f"goal {phrase!r}: no such node in this map")
+        if "#" in phrase:
+            for oid in (phrase, phrase.replace(" ", "_")):
+                if oid in self.smap.objects:
+                    return ResolvedGoal(phrase, "instance", (object_node(oid),), label=self.smap.objects[oid].label)
+        return None
+
+    def _relational(self, text: str, what: str, where: str) -> ResolvedGoal:
+        named = self.rooms_named(where)
+        if named is None:
+            raise self._not_found(text, where, "no room name or category")
+        rooms = set(named[1])
+        if not rooms:
+            raise GoalNotFound(f"goal {text!r}: this map has no {where}")
+        label = self.canonical_label(what)
+        if label is None:
+            raise self._not_found(text, what, "no object label")
+        canon, ids = label
+        inside = [i for i in ids if self.smap.objects[i].room in rooms]
+        if inside:
+            return ResolvedGoal(text, "object in room", tuple(object_node(i) for i in inside), label=canon,
+                                rooms=tuple(sorted(rooms)))
+        if self.known_label(canon):
+            return ResolvedGoal(text, "unknown object", (), label=canon, rooms=tuple(sorted(rooms)))
+        raise GoalNotFound(f"goal {text!r}: no {canon} in {where} and discovery does not know {canon!r}")
+
+    def _resolve_structured(self, goal: Goal) -> ResolvedGoal:
+        if goal.instance:
+            return self.resolve(goal.instance if ":" in goal.instance else f"object:{goal.instance}")
+        if goal.door is not None:
+            return self.resolve(f"door:{goal.door}")
+        if goal.label and goal.room:
+            return self._relational(goal.text(), normalise(goal.label), normalise(goal.room))
+        if goal.label or goal.room:
+            return self.resolve(goal.label or goal.room)  # type: ignore[arg-type]
+        raise GoalNotFound("structured goal names nothing (give label, instance, room or door)")

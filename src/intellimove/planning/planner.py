@@ -1,0 +1,594 @@
+"""The semantic planner: targeted, multi-target and discovery plans with metric paths.
+
+:class:`SemanticPlanner` precomputes (:mod:`.precompute`) once per map and robot radius; a
+plan is then: resolve the goal (:mod:`.goals`), read the start's distance to every source of
+its room off the fields, combine with the cached all-pairs portal distances to pick the
+cheapest target and door sequence, and read the metric path off the same fields.
+
+Modes, chosen from the resolution as the reference system does:
+
+* *targeted* — the goal names one node: the best path to it;
+* *multi-target* — several nodes (a label, a category, ``X in Y``): the one with the lowest
+  path cost, all candidates scored in one pass from the start;
+* *discovery* — an object label the map does not hold: rooms ranked by a
+  :class:`~.discovery.RoomRanker`, the plan goes to the best room and lists the ranking and a
+  visiting order.
+
+Costs (:class:`~.costs.CostModel`) are 8-connected walking metres (or seconds) on the
+costmap inflated by the robot radius; ``Plan.cost`` is the length of the returned polyline.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from ..errors import GoalNotFound, MapValueError, NoPathError
+from ..semantic_map import (
+    NodeKind,
+    ObjectInstance,
+    SemanticMap,
+    door_node,
+    object_node,
+    parse_node,
+    room_node,
+)
+from .costs import CostModel
+from .discovery import FurnishingRanker, RoomRanker, visiting_order
+from .goals import Goal, GoalResolver, ResolvedGoal
+from .metric import cells_to_points, line_of_sight, octile, polyline_length, simplify, traced_cells
+from .precompute import PlannerData, Target, precompute
+
+Point = tuple[float, float]
+SNAP_RADIUS = 0.5  # metres a start may lie off walkable cells
+
+
+@dataclass(frozen=True)
+class RankedRoom:
+    room: int
+    name: str
+    category: str
+    score: float
+
+
+@dataclass
+class Plan:
+    """A plan: see the module docstring. Positions are map frame (m)."""
+
+    mode: str
+    goal: ResolvedGoal
+    target: str
+    start: Point
+    start_node: str | None
+    semantic_path: list[str]
+    rooms: list[int]
+    room_names: list[str]
+    waypoints: np.ndarray
+    cost: float
+    objective: dict[str, Any]
+    ranked_rooms: list[RankedRoom] = field(default_factory=list)
+    visiting_order: list[int] = field(default_factory=list)
+    timing_ms: dict[str, float] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+
+    def to_json(self) -> dict[str, Any]:
+        """A JSON-serialisable dict of the plan."""
+        return {
+            "mode": self.mode,
+            "goal": {"text": self.goal.text, "kind": self.goal.kind, "label": self.goal.label,
+                     "candidates": list(self.goal.nodes)},
+            "target": self.target,
+            "start": {"x": self.start[0], "y": self.start[1], "node": self.start_node},
+            "semantic_path": self.semantic_path,
+            "rooms": [{"id": r, "name": n} for r, n in zip(self.rooms, self.room_names, strict=True)],
+            "waypoints": [[round(float(x), 4), round(float(y), 4)] for x, y in self.waypoints],
+            "cost_m": round(self.cost, 4),
+            "objective": self.objective,
+            "ranked_rooms": [{"room": r.room, "name": r.name, "category": r.category, "score": round(r.score, 6)}
+                             for r in self.ranked_rooms],
+            "visiting_order": self.visiting_order,
+            "timing_ms": {k: round(v, 4) for k, v in self.timing_ms.items()},
+            "notes": self.notes,
+        }
+
+
+@dataclass
+class _Start:
+    point: Point
+    room: int
+    node: int
+    offset: float
+    dist: np.ndarray  # metres from each source row of the start room
+
+
+@dataclass
+class _Candidates:
+    targets: list[Target]
+    rooms: np.ndarray
+    via: np.ndarray
+    doors: list[int]
+
+
+_PLAIN = CostModel().key()
+
+
+@dataclass
+class _Route:
+    cost: float
+    spec: Any  # Target or door id
+    kind: str  # "via" | "direct" | "los" | "door"
+    ps: int = -1
+    pg: int = -1
+    row: int = -1
+
+
+class SemanticPlanner:
+    """Plans on one semantic map for one robot radius (metres, default the map's)."""
+
+    def __init__(self, smap: SemanticMap, *, robot_radius: float | None = None,
+                 ranker: RoomRanker | None = None, opening_spacing: float = 0.5) -> None:
+        t0 = time.perf_counter()
+        self.smap = smap
+        self.data: PlannerData = precompute(smap, robot_radius=robot_radius, opening_spacing=opening_spacing)
+        self.ranker: RoomRanker = ranker or FurnishingRanker()
+        self.resolver = GoalResolver(smap, self.ranker.knows)
+        self.closed = {d.id for d in smap.doors.values() if not d.is_open}
+        self._anchor_cache: dict[tuple, np.ndarray] = {}
+        self._all: tuple[dict[str, int], np.ndarray, np.ndarray] | None = None
+        self.build_seconds = time.perf_counter() - t0
+
+    @property
+    def robot_radius(self) -> float:
+        return self.data.robot_radius
+
+    @property
+    def closed_by_radius(self) -> list[int]:
+        """Doors too narrow for this robot (a property of the map, not a planner failure)."""
+        return list(self.data.closed_by_radius)
+
+    # --- requests ---------------------------------------------------------------------------
+    def rooms_matching(self, phrase: str) -> list[int]:
+        """Room ids a room name or category names (for avoid/forbid preferences)."""
+        from .goals import normalise
+
+        named = self.resolver.rooms_named(normalise(phrase))
+        if named is None:
+            raise GoalNotFound(f"{phrase!r} is neither a room name nor a room category of this map")
+        return named[1]
+
+    def cost_model(self, kind: str = "distance", *, avoid: Iterable[str | int] = (),
+                   forbid: Iterable[str | int] = (), closed_doors: Iterable[int] = (),
+                   speeds: dict[str, float] | None = None) -> CostModel:
+        """A :class:`CostModel` from names: rooms/categories (or ids) to avoid or forbid."""
+        def ids(items: Iterable[str | int]) -> frozenset[int]:
+            out: set[int] = set()
+            for it in items:
+                out.update([it] if isinstance(it, int) else self.rooms_matching(it))
+            return frozenset(out)
+
+        kwargs: dict[str, Any] = {}
+        if speeds:
+            kwargs["speeds"] = speeds
+        for d in closed_doors:
+            if d not in self.smap.doors:
+                raise MapValueError(f"no door {d} to close")
+        return CostModel(kind=kind, avoid=ids(avoid), forbid=ids(forbid), closed_doors=frozenset(closed_doors),
+                         **kwargs)
+
+    def resolve(self, goal: str | Goal) -> ResolvedGoal:
+        return self.resolver.resolve(goal)
+
+    def plan(self, start: Point | str | Goal, goal: str | Goal, *, costs: CostModel | None = None) -> Plan:
+        """Plan from ``start`` (a map-frame ``(x, y)`` in metres, or anything a goal can
+        name) to ``goal``. Raises :class:`GoalNotFound` or :class:`NoPathError`."""
+        t0 = time.perf_counter()
+        costs = costs or CostModel()
+        costs = replace(costs, closed_doors=frozenset(costs.closed_doors | self.closed))
+        resolved = self.resolve(goal)
+        starts = self._starts(start)
+        ranked: list[RankedRoom] = []
+        notes: list[str] = []
+        if resolved.is_discovery:
+            specs, ranked, mode = self._discovery_specs(resolved), self._rank(resolved), "discovery"
+            best_score = ranked[0].score if ranked else 0.0
+            specs = [s for s in specs if self._score_of(ranked, s) == best_score and best_score > 0]
+            if not specs:
+                raise NoPathError(f"goal {resolved.text!r}: no room may hold a {resolved.label}")
+        else:
+            specs = self._specs(resolved)
+            mode = "targeted" if len(resolved.nodes) == 1 else "multi-target"
+        routing = self.data.routing(costs)
+        best: tuple[_Route, _Start, str | None] | None = None
+        for st, st_node in starts:
+            route = self._best(st, specs, costs, routing)
+            if route is not None and (best is None or route.cost < best[0].cost):
+                best = (route, st, st_node)
+        if best is None:
+            raise NoPathError(self._why_unreachable(resolved, starts[0][0], costs))
+        route, st, st_node = best
+        if len(starts) > 1:
+            notes.append(f"start named {len(starts)} places; planned from the one with the cheapest plan")
+        t1 = time.perf_counter()
+        target = route.spec.node if isinstance(route.spec, Target) else door_node(route.spec)
+        chain = self._chain(route, routing)
+        rooms = self._room_sequence(st.room, chain, route, routing)
+        semantic = self._semantic_path(st_node, rooms, chain, route, target)
+        waypoints = self._metric_path(st, route, chain, routing)
+        order: list[int] = []
+        if mode == "discovery":
+            order = self._visiting_order(st, ranked, costs, routing)
+        t2 = time.perf_counter()
+        return Plan(
+            mode=mode, goal=resolved, target=target, start=st.point, start_node=st_node,
+            semantic_path=semantic, rooms=rooms, room_names=[self.smap.rooms[r].name for r in rooms],
+            waypoints=waypoints, cost=polyline_length(waypoints),
+            objective={**costs.describe(), "value": round(route.cost, 4)},
+            ranked_rooms=ranked, visiting_order=order,
+            timing_ms={"semantic": (t1 - t0) * 1e3, "total": (t2 - t0) * 1e3}, notes=notes,
+        )
+
+    # --- a changing world -----------------------------------------------------------------
+    def close_door(self, door_id: int) -> None:
+        """Close a door: plans stop using it until :meth:`open_door`."""
+        self._set_door(door_id, False)
+
+    def open_door(self, door_id: int) -> None:
+        self._set_door(door_id, True)
+
+    def _set_door(self, door_id: int, is_open: bool) -> None:
+        door = self.smap.door(door_id)
+        self.smap.doors[door_id] = replace(door, is_open=is_open)
+        (self.closed.discard if is_open else self.closed.add)(door_id)
+        self.smap.invalidate_graph()
+
+    def add_object(self, obj: ObjectInstance) -> ObjectInstance:
+        """Add (or replace) an object; its room is found from its position when not given."""
+        if obj.room is None:
+            obj = replace(obj, room=self._room_near(obj.x, obj.y))
+        self.smap.objects[obj.id] = obj
+        self.data.targets.pop(object_node(obj.id), None)
+        self._all = None
+        target = self.data.target_for_object(obj)
+        if target is not None:
+            self.data.targets[target.node] = target
+        self.resolver.refresh()
+        self.smap.invalidate_graph()
+        return obj
+
+    def move_object(self, object_id: str, x: float, y: float, yaw: float | None = None) -> ObjectInstance:
+        """Move an object to map point ``(x, y)`` (m); it changes room if it crossed one."""
+        obj = self.smap.object(object_id)
+        moved = replace(obj, x=float(x), y=float(y), yaw=obj.yaw if yaw is None else float(yaw), room=None)
+        return self.add_object(moved)
+
+    def remove_object(self, object_id: str) -> None:
+        self.smap.object(object_id)
+        self._all = None
+        del self.smap.objects[object_id]
+        self.data.targets.pop(object_node(object_id), None)
+        self.resolver.refresh()
+        self.smap.invalidate_graph()
+
+    def _room_near(self, x: float, y: float) -> int | None:
+        room = self.smap.room_at(x, y)
+        if room:
+            return room
+        row, col = self.smap.grid.world_to_cell(x, y)
+        k = int(1.0 / self.smap.grid.resolution)
+        h, w = self.smap.grid.shape
+        r0, c0 = max(0, int(row) - k), max(0, int(col) - k)
+        win = self.smap.room_labels[r0:min(h, int(row) + k + 1), c0:min(w, int(col) + k + 1)]
+        rr, cc = np.nonzero(win)
+        if len(rr) == 0:
+            return None
+        i = int(np.argmin((rr + r0 - row) ** 2 + (cc + c0 - col) ** 2))
+        return int(win[rr[i], cc[i]])
+
+    # --- starts and goals -------------------------------------------------------------------
+    def _starts(self, start: Point | str | Goal) -> list[tuple[_Start, str | None]]:
+        if isinstance(start, tuple | list) and len(start) == 2 and all(isinstance(v, int | float) for v in start):
+            if not all(math.isfinite(float(v)) for v in start):
+                raise NoPathError(f"start {tuple(start)} is not a finite map point")
+            return [(self._start_at((float(start[0]), float(start[1]))), None)]
+        resolved = self.resolve(start)  # type: ignore[arg-type]
+        if resolved.is_discovery or not resolved.nodes:
+            raise GoalNotFound(f"start {resolved.text!r} names nothing in this map")
+        out = []
+        for node in resolved.nodes:
+            kind, key = parse_node(node)
+            if kind is NodeKind.DOOR:
+                point = self.smap.door(int(key)).center
+            else:
+                t = self.data.targets.get(node)
+                if t is None:
+                    continue
+                point = self._cell_point(t.room, t.approach)
+            out.append((self._start_at(point), node))
+        if not out:
+            raise NoPathError(f"start {resolved.text!r}: none of its places can be reached by the robot")
+        return out
+
+    def _cell_point(self, room: int, node: int) -> Point:
+        rf = self.data.fields[room]
+        r, c = rf.space.graph.cells[node]
+        x, y = self.data.costmap.cell_to_world(r + rf.space.window[0].start, c + rf.space.window[1].start)
+        return (float(x), float(y))
+
+    def _start_at(self, point: Point) -> _Start:
+        cm = self.data.costmap
+        row, col = (int(v) for v in cm.world_to_cell(*point))
+        if not cm.in_bounds(row, col):
+            raise NoPathError(f"start ({point[0]:.2f}, {point[1]:.2f}) lies outside the map")
+        k = math.ceil(SNAP_RADIUS / cm.resolution)
+        r0, c0 = max(0, row - k), max(0, col - k)
+        labels = self.smap.room_labels[r0:row + k + 1, c0:col + k + 1]
+        walk = (cm.data[r0:row + k + 1, c0:col + k + 1] < 253) & (labels > 0)
+        rr, cc = np.nonzero(walk)
+        if len(rr):
+            x, y = cm.cell_to_world(rr + r0, cc + c0)
+            d = np.hypot(x - point[0], y - point[1])
+            for i in np.argsort(d, kind="stable"):
+                if d[i] > SNAP_RADIUS:
+                    break
+                room = int(labels[rr[i], cc[i]])
+                rf = self.data.fields.get(room)
+                if rf is None:
+                    continue
+                node = int(rf.space.graph.index[rr[i] + r0 - rf.space.window[0].start,
+                                                cc[i] + c0 - rf.space.window[1].start])
+                if node >= 0:
+                    return _Start(point, room, node, float(d[i]), rf.dist[:, node].astype(np.float64) + float(d[i]))
+        raise NoPathError(f"start ({point[0]:.2f}, {point[1]:.2f}) is not on free space: no cell a robot of "
+                          f"radius {self.robot_radius} m can stand on within {SNAP_RADIUS} m")
+
+    def _specs(self, resolved: ResolvedGoal) -> list[Any]:
+        targets = self.data.targets
+        specs: list[Any] = [int(n[5:]) if n.startswith("door:") else targets[n] for n in resolved.nodes
+                            if n.startswith("door:") or n in targets]
+        if not specs:
+            raise NoPathError(f"goal {resolved.text!r}: none of its {len(resolved.nodes)} place(s) can be reached "
+                              f"by a robot of radius {self.robot_radius} m")
+        return specs
+
+    def _rank(self, resolved: ResolvedGoal) -> list[RankedRoom]:
+        rooms = [self.smap.rooms[r] for r in resolved.rooms]
+        return [RankedRoom(r, self.smap.rooms[r].name, self.smap.rooms[r].category, s)
+                for r, s in self.ranker.rank(resolved.label or "", rooms)]
+
+    def _discovery_specs(self, resolved: ResolvedGoal) -> list[Target]:
+        return [self.data.targets[room_node(r)] for r in resolved.rooms if room_node(r) in self.data.targets]
+
+    @staticmethod
+    def _score_of(ranked: Sequence[RankedRoom], spec: Target) -> float:
+        return next((r.score for r in ranked if room_node(r.room) == spec.node), 0.0)
+
+    # --- search -------------------------------------------------------------------------
+    def _factor(self, costs: CostModel, room: int, *, leaving: bool = False) -> float:
+        cat = self.smap.rooms[room].category
+        if leaving and room in costs.forbid:
+            costs = replace(costs, forbid=costs.forbid - {room})
+        return costs.factor(room, cat)
+
+    def _candidates(self, specs: Sequence[Any]) -> _Candidates:
+        """Target specs as one matrix: ``via[p, c]`` metres from portal p to target c when p
+        is a portal of c's room, else inf (columns of one matrix over all targets)."""
+        if self._all is None:
+            targets = list(self.data.targets.values())
+            via = np.full((len(self.data.portals), len(targets)), np.inf)
+            for c, t in enumerate(targets):
+                rows = self.data.fields[t.room].portal_rows
+                if rows:
+                    via[list(rows), c] = t.via[list(rows.values())]
+            self._all = ({t.node: c for c, t in enumerate(targets)}, via,
+                         np.array([t.room for t in targets], dtype=np.int64))
+        column, via, rooms = self._all
+        targets = [s for s in specs if isinstance(s, Target)]
+        cols = np.array([column[t.node] for t in targets], dtype=np.int64)
+        return _Candidates(targets, rooms[cols], via[:, cols], [s for s in specs if isinstance(s, int)])
+
+    def _best(self, st: _Start, specs: Sequence[Any], costs: CostModel, routing) -> _Route | None:
+        data = self.data
+        rf_s = data.fields[st.room]
+        f_s = self._factor(costs, st.room, leaving=True)
+        closed = {p.index for p in data.portals if p.door in costs.closed_doors}
+        pidx = np.array([i for i in rf_s.portal_rows if i not in closed], dtype=np.int64)
+        n_portals = len(data.portals)
+        if len(pidx) and n_portals:
+            rows = np.array([rf_s.portal_rows[i] for i in pidx], dtype=np.int64)
+            m = f_s * st.dist[rows][:, None] + routing.dist[pidx, :]
+            arg = np.argmin(m, axis=0)
+            d_p = m[arg, np.arange(n_portals)]
+            from_p = pidx[arg]
+        else:
+            d_p = np.full(n_portals, np.inf)
+            from_p = np.full(n_portals, -1)
+        best: _Route | None = None
+
+        def offer(route: _Route) -> None:
+            nonlocal best
+            if math.isfinite(route.cost) and (best is None or route.cost < best.cost):
+                best = route
+
+        cand = self._candidates(specs)
+        for door in cand.doors:  # a door: walk to the nearest of its portals
+            for p in data.door_portals(door):
+                if p in rf_s.portal_rows:
+                    offer(_Route(f_s * float(st.dist[rf_s.portal_rows[p]]), door, "door", pg=p, ps=p))
+                elif math.isfinite(d_p[p]):
+                    offer(_Route(float(d_p[p]), door, "door", ps=int(from_p[p]), pg=p))
+        if not cand.targets:
+            return best
+        f = np.array([self._factor(costs, int(r)) for r in cand.rooms]) if costs.key() != _PLAIN else None
+        if n_portals:
+            via = cand.via if f is None else np.where(np.isfinite(f), cand.via * np.where(np.isfinite(f), f, 1.0),
+                                                        np.inf)
+            c = d_p[:, None] + via
+            p, col = np.unravel_index(int(np.argmin(c)), c.shape)
+            offer(_Route(float(c[p, col]), cand.targets[col], "via", ps=int(from_p[p]), pg=int(p)))
+        here = np.flatnonzero(cand.rooms == st.room)
+        if len(here):
+            local = [cand.targets[i] for i in here]
+            c = st.dist[:, None] + np.stack([t.via for t in local], axis=1)
+            k, col = np.unravel_index(int(np.argmin(c)), c.shape)
+            offer(_Route(f_s * float(c[k, col]), local[col], "direct", row=int(k)))
+            # a straight approach can beat the field route: try the candidates whose
+            # straight-line bound could still win, nearest first
+            bounds = sorted((f_s * (octile(st.point, self._cell_point(t.room, t.approach)) + float(t.offsets.min())), i)
+                            for i, t in enumerate(local))
+            for bound, i in bounds:
+                if best is not None and bound >= best.cost:
+                    break
+                t = local[i]
+                if line_of_sight(data.costmap, st.point, self._cell_point(t.room, t.approach)):
+                    offer(_Route(bound, t, "los"))
+        return best
+
+    def _chain(self, route: _Route, routing) -> list[int]:
+        if route.kind in ("direct", "los"):
+            return []
+        if route.ps == route.pg:
+            return [route.pg]
+        chain = [route.pg]
+        j = route.pg
+        while j != route.ps:
+            j = int(routing.pred[route.ps, j])
+            if j < 0:
+                raise NoPathError("internal: broken portal chain")
+            chain.append(j)
+        return chain[::-1]
+
+    def _room_sequence(self, start_room: int, chain: list[int], route: _Route, routing) -> list[int]:
+        rooms = [start_room]
+        end_room = route.spec.room if isinstance(route.spec, Target) else None
+        for k, p in enumerate(chain):
+            if k + 1 < len(chain):
+                nxt = routing.hop_room[(p, chain[k + 1])]
+            elif end_room is not None:
+                nxt = end_room
+            else:
+                break
+            if nxt != rooms[-1]:
+                rooms.append(nxt)
+        return rooms
+
+    def _semantic_path(self, start_node: str | None, rooms: list[int], chain: list[int], route: _Route,
+                       target: str) -> list[str]:
+        path: list[str] = []
+        if start_node and start_node != room_node(rooms[0]):
+            path.append(start_node)
+        path.append(room_node(rooms[0]))
+        portals = self.data.portals
+        current = rooms[0]
+        k = 1
+        for p in chain:
+            if k < len(rooms) and current in portals[p].rooms and rooms[k] in portals[p].rooms:
+                path += [door_node(portals[p].door), room_node(rooms[k])]
+                current = rooms[k]
+                k += 1
+        if route.kind == "door" and path[-1] != target:
+            path.append(target)
+        elif target != path[-1]:
+            path.append(target)
+        return path
+
+    # --- metric path --------------------------------------------------------------------------
+    def _metric_path(self, st: _Start, route: _Route, chain: list[int], routing) -> np.ndarray:
+        data, cm = self.data, self.data.costmap
+        pieces: list[np.ndarray] = [np.array([st.point])]
+        keep = [np.array([True])]
+
+        def add(points: np.ndarray, *, last_kept: bool = False) -> None:
+            pieces.append(points)
+            flags = np.zeros(len(points), bool)
+            if last_kept and len(points):
+                flags[-1] = True
+            keep.append(flags)
+
+        rf_s = data.fields[st.room]
+        spec = route.spec
+        if route.kind == "los":
+            add(np.array([self._cell_point(spec.room, spec.approach)]))
+        elif route.kind == "direct":
+            there = traced_cells(rf_s, route.row, st.node)
+            back = traced_cells(rf_s, route.row, int(spec.seed_of[route.row]))[::-1]
+            add(cells_to_points(cm, np.concatenate([there, back])))
+        else:
+            first = data.portals[chain[0]]
+            if line_of_sight(cm, st.point, first.point):
+                add(np.array([first.point]), last_kept=True)
+            else:
+                cells = traced_cells(rf_s, rf_s.portal_rows[chain[0]], st.node)
+                add(np.vstack([cells_to_points(cm, cells), [first.point]]), last_kept=True)
+            for i, j in zip(chain[:-1], chain[1:], strict=True):
+                add(self._hop_points(i, j, routing.hop_room[(i, j)]), last_kept=True)
+            if isinstance(spec, Target):
+                rf_g = data.fields[spec.room]
+                row = rf_g.portal_rows[chain[-1]]
+                cells = traced_cells(rf_g, row, int(spec.seed_of[row]))[::-1]
+                add(cells_to_points(cm, cells))
+        return simplify(cm, np.concatenate(pieces), keep=np.concatenate(keep))
+
+    def _hop_points(self, i: int, j: int, room: int) -> np.ndarray:
+        """Points from portal i to portal j inside ``room``."""
+        if (i, j, room) in self.data.hop_paths:
+            return self.data.hop_paths[(i, j, room)]
+        return self.data.hop_paths[(j, i, room)][::-1]
+
+    # --- discovery ---------------------------------------------------------------------------
+    def _anchor_costs(self, costs: CostModel, routing) -> tuple[list[int], np.ndarray]:
+        """Cost from every room anchor to every other under ``costs`` (cached per model)."""
+        key = costs.key()
+        rooms = [r for r in self.smap.rooms if room_node(r) in self.data.targets]
+        if key not in self._anchor_cache:
+            data = self.data
+            exits = []
+            for r in rooms:
+                via = data.targets[room_node(r)].via
+                rf = data.fields[r]
+                idx = np.array([i for i in rf.portal_rows if data.portals[i].door not in costs.closed_doors],
+                               dtype=np.int64)
+                dist = via[[rf.portal_rows[i] for i in idx]] if len(idx) else np.zeros(0)
+                exits.append((idx, dist, self._factor(costs, r, leaving=True), self._factor(costs, r)))
+            out = np.full((len(rooms), len(rooms)), np.inf)
+            for a, (ia, da, leave, _) in enumerate(exits):
+                out[a, a] = 0.0
+                if not len(ia):
+                    continue
+                reach = (leave * da[:, None] + routing.dist[ia, :]).min(axis=0)
+                for b, (ib, db, _, enter) in enumerate(exits):
+                    if a != b and len(ib) and math.isfinite(enter):
+                        out[a, b] = float((reach[ib] + enter * db).min())
+            if len(self._anchor_cache) > 8:
+                self._anchor_cache.clear()
+            self._anchor_cache[key] = out
+        return rooms, self._anchor_cache[key]
+
+    def _visiting_order(self, st: _Start, ranked: list[RankedRoom], costs: CostModel, routing) -> list[int]:
+        rooms, between = self._anchor_costs(costs, routing)
+        index = {r: i for i, r in enumerate(rooms)}
+        scored = {r.room: r.score for r in ranked if r.score > 0 and r.room in index}
+        start_cost = {}
+        for r in scored:
+            route = self._best(st, [self.data.targets[room_node(r)]], costs, routing)
+            start_cost[r] = route.cost if route else math.inf
+        pairs = {(a, b): float(between[index[a], index[b]]) for a in scored for b in scored if a != b}
+        return visiting_order(scored, start_cost, pairs)
+
+    # --- errors ------------------------------------------------------------------------------
+    def _why_unreachable(self, resolved: ResolvedGoal, st: _Start, costs: CostModel) -> str:
+        where = {self.smap.rooms[st.room].name}
+        reasons = []
+        if costs.closed_doors:
+            reasons.append(f"closed doors {sorted(costs.closed_doors)}")
+        if costs.forbid:
+            reasons.append("forbidden rooms " + ", ".join(self.smap.rooms[r].name for r in sorted(costs.forbid)))
+        if self.data.closed_by_radius:
+            reasons.append(f"doors too narrow for radius {self.robot_radius} m: {sorted(self.data.closed_by_radius)}")
+        why = "; ".join(reasons) if reasons else "no walkable connection"
+        return f"goal {resolved.text!r} cannot be reached from {', '.join(where)} ({why})"
+

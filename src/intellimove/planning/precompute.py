@@ -1,0 +1,340 @@
+"""Build-time precomputation that makes every plan a handful of look-ups.
+
+For a map and a robot radius:
+
+* **Portals** are the places where a path may cross from one room into another: one per
+  doorway (its centre) and, along an *opening* (an open cut between spaces of one open area),
+  one every ``opening_spacing`` metres, so that paths cross wide openings where they should
+  instead of detouring through the opening's middle.
+* **Fields**: per room, one exact 8-connected geodesic distance field (with predecessors)
+  over the room's walkable cells from each *source*: the room's portals, its anchor and its
+  reflex corners (inner corners of the walkable area, where shortest paths bend). Distances
+  from a start anywhere in a room to every source are then array look-ups, and so are
+  source-to-object distances.
+* **Targets**: objects and room anchors, each with the distance from every source of its room
+  and the cell that distance is measured to.
+* **Portal graph**: portal-portal distances inside each room. Per cost model (distance, time,
+  avoided/forbidden rooms, closed doors) its all-pairs shortest paths are computed once (a few
+  ms) and cached; a plan then reads the best door sequence off the matrix.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import shortest_path
+
+from ..geodesic import distance_fields, trace
+from ..graph import RoomSpace, door_passable, door_reach, object_reach, room_spaces
+from ..grid import Costmap, inflate
+from ..semantic_map import DoorKind, ObjectInstance, SemanticMap, object_node, room_node
+from .costs import CostModel
+
+_SQRT2 = math.sqrt(2.0)
+
+
+@dataclass(frozen=True)
+class Portal:
+    """A crossing point between two rooms: door ``door`` at map point ``point`` (m)."""
+
+    index: int
+    door: int
+    point: tuple[float, float]
+    rooms: tuple[int, int]
+    reach: float
+
+
+@dataclass(eq=False)
+class RoomField:
+    """Distance fields of one room: ``dist[k, node]`` metres from source k, ``pred`` the
+    predecessor of each node on its path back to source k (-1 at the source's seeds)."""
+
+    room: int
+    space: RoomSpace
+    kinds: list[str]  # "anchor" | "portal" | "corner", per row
+    points: np.ndarray  # (k, 2) source positions, map frame
+    dist: np.ndarray  # (k, N) float32
+    pred: np.ndarray  # (k, N) int32
+    portal_rows: dict[int, int]  # portal index -> row
+    anchor_row: int | None
+
+    @property
+    def portal_indices(self) -> np.ndarray:
+        return np.fromiter(self.portal_rows, dtype=np.int64, count=len(self.portal_rows))
+
+    @property
+    def portal_row_array(self) -> np.ndarray:
+        return np.fromiter(self.portal_rows.values(), dtype=np.int64, count=len(self.portal_rows))
+
+
+@dataclass(eq=False)
+class Target:
+    """A place to plan to: an object or a room anchor. ``via[k]`` is the distance (m) from
+    source row k of the target's room; ``seed_of[k]`` the node it is measured to."""
+
+    node: str
+    room: int
+    point: tuple[float, float]
+    seeds: np.ndarray
+    offsets: np.ndarray
+    via: np.ndarray
+    seed_of: np.ndarray
+
+    @property
+    def approach(self) -> int:
+        """The target's node closest to its point (where a straight approach ends)."""
+        return int(self.seeds[int(np.argmin(self.offsets))])
+
+
+@dataclass(eq=False)
+class Routing:
+    """All-pairs portal distances and predecessors for one cost model."""
+
+    dist: np.ndarray
+    pred: np.ndarray
+    hop_room: dict[tuple[int, int], int]
+
+
+@dataclass(eq=False)
+class PlannerData:
+    """Everything a query needs (see module docstring)."""
+
+    smap: SemanticMap
+    costmap: Costmap
+    robot_radius: float
+    portals: list[Portal]
+    fields: dict[int, RoomField]
+    targets: dict[str, Target]
+    hops: dict[tuple[int, int, int], tuple[float, int]]  # (i, j, room) -> (metres, seed node of i)
+    hop_paths: dict[tuple[int, int, int], np.ndarray]  # (i, j, room) -> points from portal i to j
+    closed_by_radius: list[int]
+    warnings: list[str] = field(default_factory=list)
+    _routing: dict[tuple, Routing] = field(default_factory=dict)
+
+    # --- look-ups -----------------------------------------------------------------------
+    def door_portals(self, door_id: int) -> list[int]:
+        return [p.index for p in self.portals if p.door == door_id]
+
+    def routing(self, costs: CostModel) -> Routing:
+        """All-pairs shortest portal paths under ``costs`` (cached per cost model)."""
+        key = costs.key()
+        if key not in self._routing:
+            if len(self._routing) > 32:
+                self._routing.clear()
+            self._routing[key] = self._solve(costs)
+        return self._routing[key]
+
+    def _solve(self, costs: CostModel) -> Routing:
+        n = len(self.portals)
+        best: dict[tuple[int, int], tuple[float, int]] = {}
+        closed = {p.index for p in self.portals if p.door in costs.closed_doors}
+        for (i, j, room), (d, _) in self.hops.items():
+            if i in closed or j in closed:
+                continue
+            w = d * costs.factor(room, self.smap.rooms[room].category)
+            if not math.isfinite(w):
+                continue
+            key = (i, j) if i < j else (j, i)
+            if key not in best or w < best[key][0]:
+                best[key] = (w, room)
+        if n == 0:
+            return Routing(np.zeros((0, 0)), np.zeros((0, 0), np.int32), {})
+        rows = [k[0] for k in best]
+        cols = [k[1] for k in best]
+        vals = [max(v[0], 1e-9) for v in best.values()]  # stored zeros would read as no edge
+        graph = csr_matrix((vals, (rows, cols)), shape=(n, n))
+        dist, pred = shortest_path(graph, method="D", directed=False, return_predecessors=True)
+        hop_room = {}
+        for (i, j), (_, room) in best.items():
+            hop_room[(i, j)] = hop_room[(j, i)] = room
+        return Routing(dist, pred.astype(np.int32), hop_room)
+
+    def invalidate_routing(self) -> None:
+        self._routing.clear()
+
+    # --- dynamic objects ------------------------------------------------------------------
+    def target_for_object(self, obj: ObjectInstance) -> Target | None:
+        """A target for ``obj`` read off the existing fields (None if it is in no field)."""
+        if obj.room is None or obj.room not in self.fields:
+            return None
+        return _target(self.fields[obj.room], self.costmap, self.smap.room_labels, obj.node_id, obj.room,
+                       (obj.x, obj.y), object_reach(obj.size))
+
+
+def _target(rf: RoomField, costmap: Costmap, labels: np.ndarray, node: str, room: int,
+            point: tuple[float, float], reach: float, rooms: tuple[int, ...] | None = None) -> Target | None:
+    seeds, offsets = rf.space.seeds(costmap, labels, point[0], point[1], reach, rooms)
+    if len(seeds) == 0:
+        return None
+    d = rf.dist[:, seeds] + offsets[None, :]
+    k = np.argmin(d, axis=1)
+    via = d[np.arange(len(d)), k].astype(np.float64)
+    return Target(node, room, point, seeds, offsets, via, seeds[k])
+
+
+def _portal_points(door, costmap: Costmap, labels: np.ndarray,
+                   spacing: float) -> list[tuple[tuple[float, float], float]]:
+    """Crossing points of a door as ``(point, reach)``."""
+    res = costmap.resolution
+    if door.kind is not DoorKind.OPENING or door.width <= 1.5 * spacing:
+        return [(door.center, door_reach(door.width, res))]
+    n = math.ceil(door.width / spacing)
+    step = door.width / n
+    ux, uy = math.cos(door.yaw), math.sin(door.yaw)
+    out = []
+    for i in range(n):
+        t = (i - (n - 1) / 2.0) * step
+        p = (door.center[0] + t * ux, door.center[1] + t * uy)
+        if door_passable(costmap, labels, p, step, door.rooms):
+            out.append((p, step / 2.0 + 2 * res))
+    return out
+
+
+def reflex_corners(mask: np.ndarray, resolution: float, *, window: float = 0.35,
+                   threshold: float = 0.64, merge: float = 0.5) -> np.ndarray:
+    """Inner corners of a walkable area: ``(row, col)`` cells (of ``mask``'s crop) where the
+    boundary turns into the free space — where shortest paths bend.
+
+    A boundary cell is a corner when more than ``threshold`` of the cells in a
+    ``window``-metre square around it are walkable (a straight wall gives about 0.57, an
+    inner corner about 0.75); corners closer than ``merge`` metres are merged and each is
+    moved to the most open cell next to it.
+    """
+    if not mask.any():
+        return np.zeros((0, 2), np.int64)
+    m = mask.astype(np.uint8)
+    k = max(3, int(round(window / resolution)) | 1)
+    frac = cv2.boxFilter(m.astype(np.float32), -1, (k, k), normalize=True, borderType=cv2.BORDER_CONSTANT)
+    boundary = (m > 0) & (cv2.erode(m, np.ones((3, 3), np.uint8), borderType=cv2.BORDER_CONSTANT) == 0)
+    cand = boundary & (frac > threshold)
+    if not cand.any():
+        return np.zeros((0, 2), np.int64)
+    clearance = cv2.distanceTransform(np.pad(m, 1), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)[1:-1, 1:-1]
+    rad = max(1, int(round(merge / resolution / 2)))
+    grown = cv2.dilate(cand.astype(np.uint8), cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * rad + 1,) * 2))
+    n, comp = cv2.connectedComponents(grown, connectivity=8)
+    out = []
+    h, w = m.shape
+    for c in range(1, n):
+        rr, cc = np.nonzero((comp == c) & cand)
+        r0, c0 = int(round(rr.mean())), int(round(cc.mean()))
+        i = int(np.argmin((rr - r0) ** 2 + (cc - c0) ** 2))
+        r0, c0 = int(rr[i]), int(cc[i])
+        win = clearance[max(0, r0 - 2):min(h, r0 + 3), max(0, c0 - 2):min(w, c0 + 3)]
+        dr, dc = np.unravel_index(int(np.argmax(win)), win.shape)
+        out.append((max(0, r0 - 2) + dr, max(0, c0 - 2) + dc))
+    return np.array(out, dtype=np.int64).reshape(-1, 2)
+
+
+def precompute(smap: SemanticMap, *, robot_radius: float | None = None, opening_spacing: float = 0.5,
+               corners: bool = True) -> PlannerData:
+    """Portals, fields, targets and the portal graph for ``smap`` (see module docstring).
+
+    ``robot_radius`` (m) defaults to the map's; ``opening_spacing`` (m) is the distance between
+    crossing points along openings; ``corners`` adds reflex corners as field sources.
+    """
+    radius = smap.robot_radius if robot_radius is None else float(robot_radius)
+    costmap = inflate(smap.grid, radius)
+    res = costmap.resolution
+    spaces = room_spaces(smap, costmap)
+    warnings: list[str] = []
+    portals: list[Portal] = []
+    closed: list[int] = []
+    for door in smap.doors.values():
+        if not door_passable(costmap, smap.room_labels, door.center, door.width, door.rooms):
+            closed.append(door.id)
+            continue
+        for point, reach in _portal_points(door, costmap, smap.room_labels, opening_spacing):
+            portals.append(Portal(len(portals), door.id, point, door.rooms, reach))
+
+    fields: dict[int, RoomField] = {}
+    for rid, room in smap.rooms.items():
+        space = spaces.get(rid)
+        if space is None or space.graph.n == 0:
+            warnings.append(f"{room.name} (room:{rid}) has no cell a robot of radius {radius} m can stand on")
+            continue
+        kinds: list[str] = []
+        points: list[tuple[float, float]] = []
+        seeds = []
+        portal_rows: dict[int, int] = {}
+        anchor_row = None
+
+        def add(kind: str, point: tuple[float, float], reach: float, rooms: tuple[int, ...] | None = None,
+                space: RoomSpace = space) -> bool:
+            s = space.seeds(costmap, smap.room_labels, point[0], point[1], reach, rooms)
+            if len(s[0]) == 0:
+                return False
+            kinds.append(kind)
+            points.append(point)
+            seeds.append(s)
+            return True
+
+        if add("anchor", room.anchor, 2 * res) or add("anchor", room.anchor, 1.5):
+            anchor_row = 0
+        for p in portals:
+            if rid in p.rooms and add("portal", p.point, p.reach, p.rooms):
+                portal_rows[p.index] = len(kinds) - 1
+        if corners:
+            r0, c0 = space.window[0].start, space.window[1].start
+            for r, c in reflex_corners(space.graph.mask, res):
+                x, y = costmap.cell_to_world(r + r0, c + c0)
+                if all(math.dist((x, y), p.point) > 1.0 for p in portals if rid in p.rooms):
+                    add("corner", (float(x), float(y)), 0.5 * res)
+        dist, pred = distance_fields(space.graph, seeds, return_predecessors=True)
+        fields[rid] = RoomField(rid, space, kinds, np.array(points).reshape(-1, 2), dist.astype(np.float32),
+                                pred, portal_rows, anchor_row)
+
+    targets: dict[str, Target] = {}
+    for rid, rf in fields.items():
+        room = smap.rooms[rid]
+        labels = smap.room_labels
+        t = _target(rf, costmap, labels, room_node(rid), rid, room.anchor, 2 * res) or \
+            _target(rf, costmap, labels, room_node(rid), rid, room.anchor, 1.5)
+        if t is not None:
+            targets[t.node] = t
+    for obj in smap.objects.values():
+        t = obj.room in fields and _target(fields[obj.room], costmap, smap.room_labels, object_node(obj.id),
+                                           obj.room, (obj.x, obj.y), object_reach(obj.size))
+        if t:
+            targets[t.node] = t
+        else:
+            warnings.append(f"object:{obj.id} cannot be reached by a robot of radius {radius} m")
+
+    hops: dict[tuple[int, int, int], tuple[float, int]] = {}
+    for rid, rf in fields.items():
+        idx = list(rf.portal_rows.items())
+        for a, (i, _) in enumerate(idx):
+            t = _target(rf, costmap, smap.room_labels, "", rid, portals[i].point, portals[i].reach,
+                        portals[i].rooms)
+            if t is None:
+                continue
+            for j, row_j in idx[a + 1:]:
+                d = float(t.via[row_j])
+                if math.isfinite(d):
+                    hops[(i, j, rid)] = (d, int(t.seed_of[row_j]))
+    hop_paths = {}
+    for (i, j, rid), (_, seed) in hops.items():
+        rf = fields[rid]
+        nodes = trace(rf.pred[rf.portal_rows[j]], seed)
+        cells = rf.space.graph.cells[nodes] + [rf.space.window[0].start, rf.space.window[1].start]
+        x, y = costmap.cell_to_world(cells[:, 0], cells[:, 1])
+        pts = np.vstack([[portals[i].point], np.stack([x, y], axis=1), [portals[j].point]])
+        hop_paths[(i, j, rid)] = simplify_polyline(pts, costmap)
+    return PlannerData(smap, costmap, radius, portals, fields, targets, hops, hop_paths, closed, warnings)
+
+
+def simplify_polyline(points: np.ndarray, costmap: Costmap) -> np.ndarray:
+    """Douglas-Peucker within half a cell (or half the robot radius, if smaller), ends kept."""
+    if len(points) <= 2:
+        return points
+    eps = min(0.45 * costmap.resolution, 0.5 * costmap.robot_radius)
+    if eps <= 0:
+        return points
+    out = cv2.approxPolyDP(points.astype(np.float32).reshape(-1, 1, 2), eps, closed=False).reshape(-1, 2)
+    out = out.astype(np.float64)
+    out[0], out[-1] = points[0], points[-1]  # exact ends (door centres), not float32 copies
+    return out
