@@ -76,7 +76,7 @@ def visiting_order(scores: dict[int, float], start_cost: dict[int, float],
     order: list[int] = []
     here: int | None = None
     while todo:
-        def rate(r: int) -> tuple[float, int]:
+        def rate(r: int, here: int | None = here) -> tuple[float, int]:
             cost = start_cost[r] if here is None else between.get((here, r), math.inf)
             return (scores[r] / (cost + 1.0), -r)
 

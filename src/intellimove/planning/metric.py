@@ -7,6 +7,7 @@ as long as the robot radius exceeds that half cell.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -59,7 +60,7 @@ def simplify(costmap: Costmap, points: np.ndarray, *, keep: np.ndarray | None = 
     keep[0] = keep[-1] = True
     cut = np.flatnonzero(keep)
     out = [points[:1]]
-    for a, b in zip(cut[:-1], cut[1:], strict=True):
+    for a, b in itertools.pairwise(cut):
         out.append(simplify_polyline(points[a:b + 1], costmap)[1:])
     result = np.concatenate(out)
     step = np.r_[True, np.any(np.abs(np.diff(result, axis=0)) > 1e-9, axis=1)]

@@ -20,6 +20,7 @@ costmap inflated by the robot radius; ``Plan.cost`` is the length of the returne
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections.abc import Iterable, Sequence
@@ -41,7 +42,7 @@ from ..semantic_map import (
 from .costs import CostModel
 from .discovery import FurnishingRanker, RoomRanker, visiting_order
 from .goals import Goal, GoalResolver, ResolvedGoal
-from .metric import cells_to_points, line_of_sight, octile, polyline_length, simplify, traced_cells
+from .metric import cells_to_points, line_of_sight, polyline_length, simplify, traced_cells
 from .precompute import PlannerData, Target, precompute
 
 Point = tuple[float, float]
@@ -117,6 +118,11 @@ class _Candidates:
 _PLAIN = CostModel().key()
 
 
+def _octile_many(p: Point, q: np.ndarray) -> np.ndarray:
+    dx, dy = np.abs(q[:, 0] - p[0]), np.abs(q[:, 1] - p[1])
+    return np.maximum(dx, dy) + (math.sqrt(2.0) - 1.0) * np.minimum(dx, dy)
+
+
 @dataclass
 class _Route:
     cost: float
@@ -140,6 +146,7 @@ class SemanticPlanner:
         self.closed = {d.id for d in smap.doors.values() if not d.is_open}
         self._anchor_cache: dict[tuple, np.ndarray] = {}
         self._all: tuple[dict[str, int], np.ndarray, np.ndarray] | None = None
+        self.data.routing(CostModel(closed_doors=frozenset(self.closed)))  # the default, ready before any plan
         self.build_seconds = time.perf_counter() - t0
 
     @property
@@ -391,6 +398,14 @@ class SemanticPlanner:
         cols = np.array([column[t.node] for t in targets], dtype=np.int64)
         return _Candidates(targets, rooms[cols], via[:, cols], [s for s in specs if isinstance(s, int)])
 
+    def _target_cells(self, t: Target) -> np.ndarray:
+        """Map points (m) of a target's reach cells."""
+        rf = self.data.fields[t.room]
+        cells = rf.space.graph.cells[t.seeds]
+        x, y = self.data.costmap.cell_to_world(cells[:, 0] + rf.space.window[0].start,
+                                               cells[:, 1] + rf.space.window[1].start)
+        return np.stack([x, y], axis=1)
+
     def _best(self, st: _Start, specs: Sequence[Any], costs: CostModel, routing) -> _Route | None:
         data = self.data
         rf_s = data.fields[st.room]
@@ -436,16 +451,18 @@ class SemanticPlanner:
             c = st.dist[:, None] + np.stack([t.via for t in local], axis=1)
             k, col = np.unravel_index(int(np.argmin(c)), c.shape)
             offer(_Route(f_s * float(c[k, col]), local[col], "direct", row=int(k)))
-            # a straight approach can beat the field route: try the candidates whose
-            # straight-line bound could still win, nearest first
-            bounds = sorted((f_s * (octile(st.point, self._cell_point(t.room, t.approach)) + float(t.offsets.min())), i)
-                            for i, t in enumerate(local))
-            for bound, i in bounds:
-                if best is not None and bound >= best.cost:
-                    break
-                t = local[i]
-                if line_of_sight(data.costmap, st.point, self._cell_point(t.room, t.approach)):
-                    offer(_Route(bound, t, "los"))
+            # a straight approach can beat the field route: try the reach cells whose
+            # straight-line bound could still win, cheapest first
+            for t in local:
+                cells = self._target_cells(t)
+                bound = f_s * (_octile_many(st.point, cells) + t.offsets)
+                for i in np.argsort(bound)[:8]:
+                    if best is not None and bound[i] >= best.cost:
+                        break
+                    point = (float(cells[i, 0]), float(cells[i, 1]))
+                    if line_of_sight(data.costmap, st.point, point):
+                        offer(_Route(float(bound[i]), t, "los", row=int(i)))
+                        break
         return best
 
     def _chain(self, route: _Route, routing) -> list[int]:
@@ -490,9 +507,7 @@ class SemanticPlanner:
                 path += [door_node(portals[p].door), room_node(rooms[k])]
                 current = rooms[k]
                 k += 1
-        if route.kind == "door" and path[-1] != target:
-            path.append(target)
-        elif target != path[-1]:
+        if target != path[-1]:
             path.append(target)
         return path
 
@@ -512,7 +527,7 @@ class SemanticPlanner:
         rf_s = data.fields[st.room]
         spec = route.spec
         if route.kind == "los":
-            add(np.array([self._cell_point(spec.room, spec.approach)]))
+            add(self._target_cells(spec)[route.row][None, :])
         elif route.kind == "direct":
             there = traced_cells(rf_s, route.row, st.node)
             back = traced_cells(rf_s, route.row, int(spec.seed_of[route.row]))[::-1]
@@ -524,7 +539,7 @@ class SemanticPlanner:
             else:
                 cells = traced_cells(rf_s, rf_s.portal_rows[chain[0]], st.node)
                 add(np.vstack([cells_to_points(cm, cells), [first.point]]), last_kept=True)
-            for i, j in zip(chain[:-1], chain[1:], strict=True):
+            for i, j in itertools.pairwise(chain):
                 add(self._hop_points(i, j, routing.hop_room[(i, j)]), last_kept=True)
             if isinstance(spec, Target):
                 rf_g = data.fields[spec.room]

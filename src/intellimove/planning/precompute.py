@@ -30,7 +30,7 @@ from scipy.sparse.csgraph import shortest_path
 
 from ..geodesic import distance_fields, trace
 from ..graph import RoomSpace, door_passable, door_reach, object_reach, room_spaces
-from ..grid import Costmap, inflate
+from ..grid import COST_INSCRIBED, Costmap, inflate
 from ..semantic_map import DoorKind, ObjectInstance, SemanticMap, object_node, room_node
 from .costs import CostModel
 
@@ -178,19 +178,36 @@ def _target(rf: RoomField, costmap: Costmap, labels: np.ndarray, node: str, room
 
 def _portal_points(door, costmap: Costmap, labels: np.ndarray,
                    spacing: float) -> list[tuple[tuple[float, float], float]]:
-    """Crossing points of a door as ``(point, reach)``."""
+    """Crossing points of a door as ``(point, reach)``: a doorway's centre; along an opening,
+    the walkable cells where one room meets the other — both ends of each stretch of them
+    (where paths round a wall end) and points every ``spacing`` metres between."""
     res = costmap.resolution
     if door.kind is not DoorKind.OPENING or door.width <= 1.5 * spacing:
         return [(door.center, door_reach(door.width, res))]
-    n = math.ceil(door.width / spacing)
-    step = door.width / n
-    ux, uy = math.cos(door.yaw), math.sin(door.yaw)
-    out = []
-    for i in range(n):
-        t = (i - (n - 1) / 2.0) * step
-        p = (door.center[0] + t * ux, door.center[1] + t * uy)
-        if door_passable(costmap, labels, p, step, door.rooms):
-            out.append((p, step / 2.0 + 2 * res))
+    row, col = (int(v) for v in costmap.world_to_cell(*door.center))
+    k = math.ceil((door.width / 2.0 + 0.6) / res)
+    r0, c0 = max(0, row - k), max(0, col - k)
+    r1, c1 = min(costmap.height, row + k + 1), min(costmap.width, col + k + 1)
+    lab = labels[r0:r1, c0:c1]
+    walk = costmap.data[r0:r1, c0:c1] < COST_INSCRIBED
+    a, b = door.rooms
+    cross4 = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]], np.uint8)
+    meets = walk & (lab == a) & (cv2.dilate((walk & (lab == b)).astype(np.uint8), cross4) > 0)
+    n, comp = cv2.connectedComponents(meets.astype(np.uint8), connectivity=8)
+    reach = spacing / 2.0 + 2 * res
+    out: list[tuple[tuple[float, float], float]] = []
+    for piece in range(1, n):
+        rr, cc = np.nonzero(comp == piece)
+        x, y = costmap.cell_to_world(rr + r0, cc + c0)
+        pts = np.stack([x, y], axis=1)
+        centred = pts - pts.mean(axis=0)
+        axis = np.linalg.eigh(np.cov(centred.T))[1][:, -1] if len(pts) > 2 else np.array([1.0, 0.0])
+        t = centred @ axis
+        order = np.argsort(t)
+        n_pts = max(1, math.ceil((t[order[-1]] - t[order[0]]) / spacing))
+        wanted = np.linspace(t[order[0]], t[order[-1]], n_pts + 1)
+        picks = sorted({int(order[np.searchsorted(t[order], w).clip(0, len(t) - 1)]) for w in wanted})
+        out += [((float(pts[i, 0]), float(pts[i, 1])), reach) for i in picks]
     return out
 
 
@@ -257,33 +274,32 @@ def precompute(smap: SemanticMap, *, robot_radius: float | None = None, opening_
         if space is None or space.graph.n == 0:
             warnings.append(f"{room.name} (room:{rid}) has no cell a robot of radius {radius} m can stand on")
             continue
-        kinds: list[str] = []
-        points: list[tuple[float, float]] = []
-        seeds = []
-        portal_rows: dict[int, int] = {}
-        anchor_row = None
-
-        def add(kind: str, point: tuple[float, float], reach: float, rooms: tuple[int, ...] | None = None,
-                space: RoomSpace = space) -> bool:
-            s = space.seeds(costmap, smap.room_labels, point[0], point[1], reach, rooms)
-            if len(s[0]) == 0:
-                return False
-            kinds.append(kind)
-            points.append(point)
-            seeds.append(s)
-            return True
-
-        if add("anchor", room.anchor, 2 * res) or add("anchor", room.anchor, 1.5):
-            anchor_row = 0
-        for p in portals:
-            if rid in p.rooms and add("portal", p.point, p.reach, p.rooms):
-                portal_rows[p.index] = len(kinds) - 1
+        # sources: (kind, point, reach, rooms the point joins, portal index)
+        wanted: list[tuple[str, tuple[float, float], float, tuple[int, ...] | None, int]] = [
+            ("anchor", room.anchor, 2 * res, None, -1), ("anchor", room.anchor, 1.5, None, -1)]
+        wanted += [("portal", p.point, p.reach, p.rooms, p.index) for p in portals if rid in p.rooms]
         if corners:
             r0, c0 = space.window[0].start, space.window[1].start
             for r, c in reflex_corners(space.graph.mask, res):
                 x, y = costmap.cell_to_world(r + r0, c + c0)
                 if all(math.dist((x, y), p.point) > 1.0 for p in portals if rid in p.rooms):
-                    add("corner", (float(x), float(y)), 0.5 * res)
+                    wanted.append(("corner", (float(x), float(y)), 0.5 * res, None, -1))
+        kinds: list[str] = []
+        points: list[tuple[float, float]] = []
+        seeds = []
+        portal_rows: dict[int, int] = {}
+        for kind, point, reach, joins, index in wanted:
+            if kind == "anchor" and "anchor" in kinds:
+                continue  # the wider anchor reach is only a fall-back
+            s = space.seeds(costmap, smap.room_labels, point[0], point[1], reach, joins)
+            if len(s[0]) == 0:
+                continue
+            if kind == "portal":
+                portal_rows[index] = len(kinds)
+            kinds.append(kind)
+            points.append(point)
+            seeds.append(s)
+        anchor_row = 0 if kinds and kinds[0] == "anchor" else None
         dist, pred = distance_fields(space.graph, seeds, return_predecessors=True)
         fields[rid] = RoomField(rid, space, kinds, np.array(points).reshape(-1, 2), dist.astype(np.float32),
                                 pred, portal_rows, anchor_row)

@@ -1,0 +1,222 @@
+"""Semantic planning benchmark: the reference system's protocol and more.
+
+    python benchmarks/planning.py [--floors N] [--queries 50] [--seed 0] [--data ../shared/data]
+
+On the bundled example office and every shared office/school floor (synthetic furniture,
+seed 0, robot radius 0.2 m, 0.05 m cells):
+
+* ``--queries`` known-target queries: a random walkable start and a random goal, equally
+  often an object label, an object instance, a room name, a room category and ``X in Y``.
+  Success = a valid plan whenever the plain grid search can reach the goal (and a clean
+  ``NoPathError`` when it cannot). Valid = starts at the start, ends within the goal's reach,
+  never crosses a lethal cell of the inflated costmap (checked every centimetre).
+* ``--queries`` discovery queries: all instances of a random label are removed from the map
+  before planning; success = the top-ranked room held one of them. With synthetic furniture
+  and the furnishing-table ranker this only checks the plumbing.
+* In the same run, the plain optimal grid search (``_baseline.GridBaseline``: one Dijkstra
+  over every walkable cell, same move model) for every known-target query: its time, and the
+  ratio of our plan's cost to its optimum (same 8-connected metric).
+
+Prints one row per map and a summary; times are wall-clock milliseconds on this machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import random
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _baseline import GridBaseline
+from intellimove.errors import NoPathError
+from intellimove.graph import object_reach
+from intellimove.pipeline import example_office_path, import_floorplan
+from intellimove.planning import SemanticPlanner
+from intellimove.semantic_map import parse_node
+
+
+def pct(values, q):
+    return float(np.percentile(values, q)) if len(values) else math.nan
+
+
+def valid(planner: SemanticPlanner, plan, start) -> bool:
+    wp = plan.waypoints
+    if not np.allclose(wp[0], start):
+        return False
+    cm = planner.data.costmap
+    seg = np.diff(wp, axis=0)
+    pts = [wp[:1]]
+    for a, s in zip(wp[:-1], seg, strict=True):
+        n = int(np.hypot(*s) / 0.01) + 2
+        pts.append(a + np.linspace(0.0, 1.0, n)[:, None] * s)
+    pts = np.concatenate(pts)
+    rows, cols = cm.world_to_cell(pts[:, 0], pts[:, 1])
+    if (cm.data[rows, cols] == 254).any():
+        return False
+    kind, key = parse_node(plan.target)
+    end = wp[-1]
+    if kind.value == "object":
+        obj = planner.smap.objects[key]
+        return math.dist(end, (obj.x, obj.y)) <= object_reach(obj.size) + 1e-6
+    if kind.value == "room":
+        return math.dist(end, planner.smap.rooms[int(key)].anchor) <= 1.5 + 1e-6
+    return math.dist(end, planner.smap.doors[int(key)].center) <= 1e-6
+
+
+def goal_cells(planner: SemanticPlanner, node: str):
+    t = planner.data.targets[node]
+    rf = planner.data.fields[t.room]
+    cells = rf.space.graph.cells[t.seeds] + [rf.space.window[0].start, rf.space.window[1].start]
+    return cells[:, 0], cells[:, 1], t.offsets
+
+
+def random_goal(rng: random.Random, smap) -> str:
+    objects = list(smap.objects.values())
+    kind = rng.randrange(5)
+    if kind == 0:
+        return rng.choice(sorted({o.label for o in objects}))
+    if kind == 1:
+        return rng.choice(objects).id
+    if kind == 2:
+        return rng.choice(list(smap.rooms.values())).name
+    if kind == 3:
+        return rng.choice(sorted({r.category for r in smap.rooms.values()}))
+    o = rng.choice([o for o in objects if o.room is not None])
+    where = smap.rooms[o.room]
+    return f"{o.label} in {where.name if rng.random() < 0.5 else 'a ' + where.category}"
+
+
+def run_map(name: str, path: Path, queries: int, seed: int) -> dict:
+    smap, _ = import_floorplan(path, furnished=True, seed=0)
+    planner = SemanticPlanner(smap)
+    baseline = GridBaseline(planner.data.costmap, smap.room_labels)
+    rng = random.Random(seed)
+    free = np.argwhere(planner.data.costmap.traversable & (smap.room_labels > 0))
+
+    def start_point():
+        r, c = free[rng.randrange(len(free))]
+        x, y = smap.grid.cell_to_world(r, c)
+        return (float(x), float(y))
+
+    sem, full, base_ms, ratios = [], [], [], []
+    ok = reachable = invalid = wrong_unreachable = 0
+    for _ in range(queries):
+        start, goal = start_point(), random_goal(rng, smap)
+        resolved = planner.resolve(goal)
+        nodes = [n for n in resolved.nodes if n in planner.data.targets]
+        t0 = time.perf_counter()
+        best, _ = baseline.solve(start, [goal_cells(planner, n) for n in nodes])
+        base_ms.append((time.perf_counter() - t0) * 1e3)
+        try:
+            plan = planner.plan(start, goal)
+        except NoPathError:
+            plan = None
+        if math.isfinite(best):
+            reachable += 1
+            if plan is not None and valid(planner, plan, start):
+                ok += 1
+                ratios.append(plan.objective["value"] / best if best > 0 else 1.0)
+            elif plan is not None:
+                invalid += 1
+        elif plan is not None:
+            wrong_unreachable += 1
+        if plan is not None:
+            sem.append(plan.timing_ms["semantic"])
+            full.append(plan.timing_ms["total"])
+
+    hits = n_disc = 0
+    disc_ms = []
+    labels = sorted({o.label for o in smap.objects.values()})
+    for _ in range(queries):
+        label = rng.choice(labels)
+        # hide everything the label names (then also compounds: "chair" names office chairs next)
+        hidden = []
+        resolved = planner.resolve(label)
+        while resolved.nodes:
+            for n in resolved.nodes:
+                hidden.append(smap.objects[parse_node(n)[1]])
+                planner.remove_object(hidden[-1].id)
+            resolved = planner.resolve(label)
+        try:
+            plan = planner.plan(start_point(), label)
+            n_disc += 1
+            hits += int(int(parse_node(plan.target)[1]) in {o.room for o in hidden})
+            disc_ms.append(plan.timing_ms["total"])
+        except NoPathError:
+            n_disc += 1
+        for o in hidden:
+            planner.add_object(o)
+
+    return {
+        "name": name, "rooms": len(smap.rooms), "portals": len(planner.data.portals),
+        "build_s": planner.build_seconds, "reachable": reachable, "ok": ok, "invalid": invalid,
+        "wrong_unreachable": wrong_unreachable, "sem": sem, "full": full, "base": base_ms, "ratios": ratios,
+        "disc_hits": hits, "disc_n": n_disc, "disc_ms": disc_ms,
+        "closed": len(planner.closed_by_radius),
+    }
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--data", type=Path, default=Path(__file__).resolve().parents[1] / ".." / "shared" / "data")
+    ap.add_argument("--floors", type=int, default=None, help="only the first N shared floors")
+    ap.add_argument("--queries", type=int, default=50)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    maps = [("example office", example_office_path())]
+    floors = sorted((args.data / "floorplans" / "offices").glob("*.xml"))
+    if not floors:
+        print(f"note: no shared floors under {args.data}; example office only", file=sys.stderr)
+    maps += [(p.stem, p) for p in floors[: args.floors]]
+    head = (f"{'map':34s} {'rooms':>5s} {'build s':>7s} {'known ok':>9s} {'sem ms med/p99':>15s} "
+            f"{'plan ms med/p99/max':>20s} {'grid ms med':>11s} {'x faster':>8s} {'len ratio med/p99':>17s} "
+            f"{'disc top1':>9s}")
+    print(head)
+    rows = []
+    for name, path in maps:
+        r = run_map(name, path, args.queries, args.seed)
+        rows.append(r)
+        speed = statistics.median(r["base"]) / statistics.median(r["full"]) if r["full"] else math.nan
+        print(f"{name[:34]:34s} {r['rooms']:5d} {r['build_s']:7.2f} {r['ok']:4d}/{r['reachable']:<4d} "
+              f"{statistics.median(r['sem']):6.3f}/{pct(r['sem'], 99):6.3f}  "
+              f"{statistics.median(r['full']):6.3f}/{pct(r['full'], 99):6.3f}/{max(r['full']):6.3f} "
+              f"{statistics.median(r['base']):11.1f} {speed:8.0f} "
+              f"{statistics.median(r['ratios']):8.4f}/{pct(r['ratios'], 99):7.4f} "
+              f"{r['disc_hits']:4d}/{r['disc_n']:<4d}", flush=True)
+    allf = [v for r in rows for v in r["full"]]
+    alls = [v for r in rows for v in r["sem"]]
+    allb = [v for r in rows for v in r["base"]]
+    allr = [v for r in rows for v in r["ratios"]]
+    ok = sum(r["ok"] for r in rows)
+    reach = sum(r["reachable"] for r in rows)
+    print()
+    print(f"maps: {len(rows)}; known targets: {ok}/{reach} reachable goals planned with a valid path "
+          f"({100.0 * ok / max(reach, 1):.1f} %), invalid paths: {sum(r['invalid'] for r in rows)}, "
+          f"plans to goals the grid search cannot reach: {sum(r['wrong_unreachable'] for r in rows)}")
+    print(f"semantic search: median {statistics.median(alls):.3f} ms, p99 {pct(alls, 99):.3f} ms, "
+          f"max {max(alls):.3f} ms")
+    print(f"full plan with metric path: median {statistics.median(allf):.3f} ms, p99 {pct(allf, 99):.3f} ms, "
+          f"max {max(allf):.3f} ms; worst per-map p99 {max(pct(r['full'], 99) for r in rows):.3f} ms")
+    speed = statistics.median(allb) / statistics.median(allf)
+    print(f"plain grid search: median {statistics.median(allb):.1f} ms -> {speed:.0f}x "
+          f"slower than a full plan at the median; min per-map ratio of medians "
+          f"{min(statistics.median(r['base']) / statistics.median(r['full']) for r in rows):.0f}x")
+    print(f"plan cost / grid optimum: median {statistics.median(allr):.4f}, p99 {pct(allr, 99):.4f}, "
+          f"max {max(allr):.4f}")
+    builds = [r["build_s"] for r in rows]
+    print(f"build: median {statistics.median(builds):.2f} s, max {max(builds):.2f} s")
+    dh = sum(r["disc_hits"] for r in rows)
+    dn = sum(r["disc_n"] for r in rows)
+    print(f"discovery (synthetic furniture, furnishing-table ranker: plumbing check): top-ranked room held the "
+          f"object in {dh}/{dn} ({100.0 * dh / max(dn, 1):.1f} %)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
