@@ -99,8 +99,10 @@ def test_graph_weights_equal_brute_force_geodesics():
         walk = trav & np.isin(smap.room_labels, rooms) & box
         rows, cols = np.nonzero(walk)
         x, y = smap.grid.cell_to_world(rows, cols)
-        d = np.hypot(x - point[0], y - point[1])
-        start = (int(rows[np.argmin(d)]), int(cols[np.argmin(d)]))
+        dx, dy = np.abs(x - point[0]), np.abs(y - point[1])
+        euclid = np.hypot(dx, dy)
+        d = np.maximum(dx, dy) + (math.sqrt(2) - 1) * np.minimum(dx, dy)  # octile, as the planner counts
+        start = (int(rows[np.argmin(euclid)]), int(cols[np.argmin(euclid)]))
         seen, todo = {start}, [start]
         while todo:
             r, c = todo.pop()
@@ -108,8 +110,8 @@ def test_graph_weights_equal_brute_force_geodesics():
                 if 0 <= rr < walk.shape[0] and 0 <= cc < walk.shape[1] and walk[rr, cc] and (rr, cc) not in seen:
                     seen.add((rr, cc))
                     todo.append((rr, cc))
-        return {(int(r), int(c)): float(v) for r, c, v in zip(rows, cols, d, strict=True)
-                if v <= reach and (r, c) in seen and smap.room_labels[r, c] == rooms[0]}
+        return {(int(r), int(c)): float(v) for r, c, v, e in zip(rows, cols, d, euclid, strict=True)
+                if e <= reach and (r, c) in seen and smap.room_labels[r, c] == rooms[0]}
 
     def brute(room, p, rp, q, rq, p_rooms=None):
         mask = trav & (smap.room_labels == room)

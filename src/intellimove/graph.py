@@ -6,9 +6,10 @@ cells of the costmap). Distances to objects are read off those fields, so a room
 doors costs D + 1 searches however many objects it holds.
 
 A point of interest (door centre, anchor, object) enters the walkable cells through the
-cells of its room within a *reach* of it; the straight step from the point to such a cell is
-part of the distance. Doors reach ``width / 2`` (plus one cell), anchors two cells, objects
-``max(size) / 2 + object_reach`` metres.
+cells of its room within a *reach* of it that a robot there can get to (see
+:func:`reachable_cells`); the straight step from the point to such a cell is part of the
+distance, counted in octile metres (the grid's own metric). Doors reach ``width / 2`` plus a
+cell, anchors two cells, objects ``max(size) / 2 + OBJECT_REACH`` metres.
 """
 
 from __future__ import annotations
@@ -57,7 +58,8 @@ def reachable_cells(costmap: Costmap, labels: np.ndarray, point: tuple[float, fl
     standing there can get to without leaving them: of the 4-connected pieces (the move
     model's connectivity: no corner cutting) of such cells in a window around the point, the
     one spanning the most of ``rooms``, then the one nearest the point. Returns global
-    ``rows, cols`` and each cell's straight distance (m) to the point; empty when none."""
+    ``rows, cols`` and each cell's distance (m) to the point in the move model's own metric
+    (octile: what an 8-connected move there would cost); empty when none."""
     res = costmap.resolution
     row, col = (int(v) for v in costmap.world_to_cell(*point))
     k = math.ceil(reach / res) + 3
@@ -72,8 +74,9 @@ def reachable_cells(costmap: Costmap, labels: np.ndarray, point: tuple[float, fl
     if len(rr) == 0:
         return empty
     x, y = costmap.cell_to_world(rr + r0, cc + c0)
-    d = np.hypot(x - point[0], y - point[1])
-    near = d <= reach
+    dx, dy = np.abs(x - point[0]), np.abs(y - point[1])
+    near = np.hypot(dx, dy) <= reach
+    d = np.maximum(dx, dy) + (math.sqrt(2.0) - 1.0) * np.minimum(dx, dy)
     if not near.any():
         return empty
     _, comp = cv2.connectedComponents(walk.astype(np.uint8), connectivity=4)

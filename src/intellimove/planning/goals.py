@@ -230,7 +230,7 @@ class GoalResolver:
                 table = self.smap.rooms if kind == NodeKind.ROOM else self.smap.doors
                 if ident in table:
                     nid = room_node(ident) if kind == NodeKind.ROOM else door_node(ident)
-                    return ResolvedGoal(phrase, kind.value, (nid,),
+                    return ResolvedGoal(phrase, kind, (nid,),
                                         rooms=(ident,) if kind == NodeKind.ROOM else ())
             raise GoalNotFound(f"goal {phrase!r}: no such node in this map")
         if "#" in phrase:

@@ -1,0 +1,91 @@
+import pytest
+
+from conftest import TINY_PORTALS, TINY_SPACES, floorplan_xml
+from intellimove.errors import GoalNotFound
+from intellimove.pipeline import import_floorplan
+from intellimove.planning import FurnishingRanker, Goal, GoalResolver
+from intellimove.planning.goals import normalise
+from intellimove.semantic_map import ObjectInstance
+
+
+@pytest.fixture
+def resolver(tmp_path):
+    path = tmp_path / "f.xml"
+    path.write_text(floorplan_xml(TINY_SPACES, TINY_PORTALS))
+    smap, _ = import_floorplan(path)
+    smap = smap.with_objects([
+        ObjectInstance("desk#1", "desk", 2.0, 1.3, room=1),
+        ObjectInstance("desk#2", "desk", 11.0, 1.3, room=3),
+        ObjectInstance("office_chair#1", "office chair", 2.5, 1.3, room=1),
+        ObjectInstance("sofa#1", "sofa", 12.0, 1.0, room=3),
+        ObjectInstance("trash_can#1", "trash can", 6.0, 0.5, room=2),
+    ])
+    return GoalResolver(smap, FurnishingRanker().knows)
+
+
+@pytest.mark.parametrize(
+    ("text", "kind", "nodes"),
+    [
+        ("object:desk#2", "instance", ["object:desk#2"]),
+        ("desk#1", "instance", ["object:desk#1"]),
+        ("room:2", "room", ["room:2"]),
+        ("door:1", "door", ["door:1"]),
+        ("office 1", "room", ["room:1"]),
+        ("Office 1", "room", ["room:1"]),
+        ("desk", "object", ["object:desk#1", "object:desk#2"]),
+        ("go to the Desks", "object", ["object:desk#1", "object:desk#2"]),
+        ("couch", "object", ["object:sofa#1"]),
+        ("a bin", "object", ["object:trash_can#1"]),
+        ("chairs", "object", ["object:office_chair#1"]),  # head noun of "office chair"
+        ("corridor", "category", ["room:2", "room:3"]),
+        ("a hallway", "category", ["room:2", "room:3"]),
+        ("kitchen", "category", ["room:4"]),
+        ("desk in office 1", "object in room", ["object:desk#1"]),
+        ("the desk in a corridor", "object in room", ["object:desk#2"]),
+        ("sofa in corridors", "object in room", ["object:sofa#1"]),
+    ],
+)
+def test_goal_forms(resolver, text, kind, nodes):
+    r = resolver.resolve(text)
+    assert (r.kind, sorted(r.nodes)) == (kind, nodes)
+
+
+def test_unknown_object_known_to_the_ranker_is_discovery(resolver):
+    r = resolver.resolve("find a microwave")
+    assert r.is_discovery and r.label == "microwave" and r.nodes == () and set(r.rooms) == {1, 2, 3, 4}
+    r = resolver.resolve("refrigerators in the kitchen")
+    assert r.is_discovery and r.label == "refrigerator" and r.rooms == (4,)
+    r = resolver.resolve("desk in kitchen 1")  # desks exist, none in the kitchen
+    assert r.is_discovery and r.rooms == (4,)
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ("stapler", r"'stapler' matches nothing in this map"),
+        ("deks", r"closest known: 'desk'"),
+        ("desk in the attic", r"'attic' matches no room name or category"),
+        ("desk in lab", r"this map has no lab"),
+        ("room:99", "no such node"),
+        ("object:desk#9", "no such node"),
+        ("", "goal is empty"),
+        ("stapler in office 1", r"'stapler' matches no object label"),
+    ],
+)
+def test_unknown_goals_raise_goal_not_found_with_suggestions(resolver, text, match):
+    with pytest.raises(GoalNotFound, match=match):
+        resolver.resolve(text)
+
+
+def test_structured_goals(resolver):
+    assert resolver.resolve(Goal(label="desk", room="office 1")).nodes == ("object:desk#1",)
+    assert resolver.resolve(Goal(instance="sofa#1")).nodes == ("object:sofa#1",)
+    assert resolver.resolve(Goal(room="kitchen")).nodes == ("room:4",)
+    assert resolver.resolve(Goal(door=2)).nodes == ("door:2",)
+    with pytest.raises(GoalNotFound):
+        resolver.resolve(Goal())
+
+
+def test_normalise():
+    assert normalise("  Please go to the  Desk! ") == "desk"
+    assert normalise("find some chairs") == "chairs"
