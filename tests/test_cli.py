@@ -22,12 +22,21 @@ def assert_one_line_error(proc, *fragments):
         assert f in lines[0]
 
 
-def test_demo_writes_bundle_and_picture(tmp_path):
-    proc = run("demo", "-o", tmp_path / "demo")
+@pytest.fixture(scope="module")
+def demo(tmp_path_factory):
+    out = tmp_path_factory.mktemp("demo")
+    return out, run("demo", "-o", out)
+
+
+def test_demo_writes_bundle_picture_and_one_plan_per_mode(demo):
+    out, proc = demo
     assert proc.returncode == 0, proc.stderr
     assert "example office" in proc.stdout and "synthetic" in proc.stdout
-    assert (tmp_path / "demo" / "example_office" / "semantic.json").is_file()
-    with Image.open(tmp_path / "demo" / "example_office.png") as img:
+    for mode in ("multi-target", "discovery"):
+        assert f"mode         : {mode}" in proc.stdout
+    assert "ranked rooms : kitchen 1" in proc.stdout
+    assert (out / "example_office" / "semantic.json").is_file()
+    with Image.open(out / "example_office.png") as img:
         assert img.width > 1500 and img.height > 800
 
 
@@ -68,3 +77,29 @@ def test_import_and_render_a_shared_floor(tmp_path, index):
     floor = shared_floors()[index]
     assert run("import-floorplan", floor, "-o", tmp_path / "b", "--furnish").returncode == 0
     assert run("render", tmp_path / "b", "-o", tmp_path / "b.png").returncode == 0
+
+
+def test_plan_command(demo, tmp_path):
+    bundle = demo[0] / "example_office"
+    proc = run("plan", bundle, "--from", "bookcase in office 1", "--to", "desk in office 3", "--json")
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    assert doc["mode"] == "multi-target" and doc["semantic_path"][-1].startswith("object:desk#")
+    assert doc["rooms"][0]["name"] == "office 1" and doc["rooms"][-1]["name"] == "office 3"
+    proc = run("plan", bundle, "--from-xy", "30", "20", "--to", "kitchen", "--avoid", "lobby 1", "--cost", "time",
+               "--render", tmp_path / "p.png")
+    assert proc.returncode == 0, proc.stderr
+    assert "semantic path" in proc.stdout and "time =" in proc.stdout and (tmp_path / "p.png").is_file()
+
+
+def test_plan_errors(tiny_floor, tmp_path):
+    bundle = tmp_path / "b"
+    assert run("import-floorplan", tiny_floor, "-o", bundle, "--furnish").returncode == 0
+    assert_one_line_error(run("plan", bundle, "--from-xy", "1", "4", "--to", "stapler"), "stapler",
+                          "closest known")
+    assert_one_line_error(run("plan", bundle, "--from-xy", "-5", "-5", "--to", "kitchen"), "outside the map")
+    assert_one_line_error(run("plan", bundle, "--from-xy", "1", "4", "--to", "kitchen 1"), "cannot be reached")
+    assert_one_line_error(run("plan", bundle, "--from-xy", "1", "4", "--to", "corridor", "--avoid", "attic"),
+                          "attic")
+    proc = run("plan", bundle, "--to", "kitchen")
+    assert proc.returncode == 2 and "exactly one of --from and --from-xy" in proc.stderr

@@ -140,13 +140,83 @@ def render(bundle: Path, output: Path, objects: bool, graph: bool) -> None:
     out.print(f"wrote {output}")
 
 
+def _node_name(smap, node: str) -> str:
+    kind, key = node.split(":", 1)
+    if kind == "room":
+        return smap.rooms[int(key)].name
+    if kind == "door":
+        door = smap.doors[int(key)]
+        a, b = (smap.rooms[r].name for r in door.rooms)
+        return f"{'opening' if door.kind.value == 'opening' else 'door'} {key} ({a} | {b})"
+    return key
+
+
+def _print_plan(smap, plan, *, indent: str = "  ") -> None:
+    unit = plan.objective["unit"]
+    out.print(f"{indent}mode         : {plan.mode} ({plan.goal.kind}, {len(plan.goal.nodes)} candidate(s))")
+    out.print(f"{indent}semantic path: {' -> '.join(_node_name(smap, n) for n in plan.semantic_path)}")
+    out.print(f"{indent}metric path  : {len(plan.waypoints)} waypoints, {plan.cost:.2f} m; optimised "
+              f"{plan.objective['kind']} = {plan.objective['value']:.2f} {unit}")
+    if plan.ranked_rooms:
+        top = ", ".join(f"{r.name} {r.score:.2f}" for r in plan.ranked_rooms[:5])
+        out.print(f"{indent}ranked rooms : {top}")
+        order = ", ".join(smap.rooms[r].name for r in plan.visiting_order[:8])
+        out.print(f"{indent}visit order  : {order}")
+    for note in plan.notes:
+        out.print(f"{indent}note         : {note}")
+    out.print(f"{indent}time         : {plan.timing_ms['total']:.2f} ms "
+              f"(semantic search {plan.timing_ms['semantic']:.2f} ms)")
+
+
+@app.command()
+@click.argument("bundle", type=PATH)
+@click.option("--from", "start", help='Start: anything a goal can name ("bookcase in office 1").')
+@click.option("--from-xy", "start_xy", type=float, nargs=2, help="Start as map-frame X Y in metres.")
+@click.option("--to", "goal", required=True, help='Goal: "desk in office 3", "kitchen", "microwave", ...')
+@click.option("--avoid", multiple=True, help="Room name or category to avoid (repeatable).")
+@click.option("--forbid", multiple=True, help="Room name or category never to cross (repeatable).")
+@click.option("--closed-door", "closed", type=int, multiple=True, help="Door id to treat as closed (repeatable).")
+@click.option("--cost", type=click.Choice(["distance", "time"]), default="distance", show_default=True)
+@click.option("--robot-radius", type=float, help="Robot radius in metres (default: the bundle's).")
+@click.option("--json", "as_json", is_flag=True, help="Print the plan as JSON.")
+@click.option("--render", "picture", type=PATH, help="Also draw the plan over the map to this PNG.")
+def plan(bundle: Path, start: str | None, start_xy: tuple[float, float] | None, goal: str, avoid: tuple[str, ...],
+         forbid: tuple[str, ...], closed: tuple[int, ...], cost: str, robot_radius: float | None, as_json: bool,
+         picture: Path | None) -> None:
+    """Plan in BUNDLE from a start to a goal: semantic path and collision-free metric path."""
+    from .io.bundle import load_bundle
+    from .planning import SemanticPlanner
+
+    if (start is None) == (not start_xy):
+        raise click.UsageError("give exactly one of --from and --from-xy")
+    smap = load_bundle(bundle)
+    planner = SemanticPlanner(smap, robot_radius=robot_radius)
+    costs = planner.cost_model(cost, avoid=avoid, forbid=forbid, closed_doors=closed)
+    result = planner.plan(tuple(start_xy) if start_xy else start, goal, costs=costs)
+    if picture:
+        from .render import render_map
+
+        render_map(smap, picture, title=f"{bundle.name}: {goal}", paths=[(result.waypoints, goal)])
+    if as_json:
+        out.print_json(json.dumps({**result.to_json(), "build_s": round(planner.build_seconds, 3)}))
+        return
+    out.print(f"[bold]{start or tuple(start_xy)} -> {goal}[/bold] (planner built in {planner.build_seconds:.2f} s)")
+    _print_plan(smap, result)
+    if planner.closed_by_radius:
+        out.print(f"  note         : doors too narrow for radius {planner.robot_radius} m: "
+                  f"{', '.join(_node_name(smap, f'door:{d}') for d in planner.closed_by_radius)}")
+    if picture:
+        out.print(f"  picture      : {picture}")
+
+
 @app.command()
 @click.option("-o", "--output", type=PATH, default=Path("intellimove-demo"), show_default=True,
               help="Folder for the demo's files.")
 def demo(output: Path) -> None:
-    """Import and furnish the bundled example office, summarise it and draw it."""
+    """Import and furnish the bundled example office, plan one plan of each mode, draw it all."""
     from .io.bundle import save_bundle
     from .pipeline import example_office_path, import_floorplan
+    from .planning import SemanticPlanner
     from .render import render_map
 
     t0 = time.perf_counter()
@@ -158,7 +228,20 @@ def demo(output: Path) -> None:
     n_ok = sum(p.connected for p in raster.portals)
     out.print(f"  portals      : {n_ok}/{len(raster.portals)} connect their rooms in the grid")
     out.print(f"  import + furnish + graph + save: {t1 - t0:.2f} s")
-    picture = render_map(smap, output / "example_office.png", title="example office (synthetic furniture)")
+    planner = SemanticPlanner(smap)
+    out.print(f"  planner      : built in {planner.build_seconds:.2f} s")
+    # discovery needs an object the map lacks: the robot has not seen the microwave yet
+    for obj in [o for o in smap.objects.values() if o.label == "microwave"]:
+        planner.remove_object(obj.id)
+    start = planner.resolve("bookcase in office 1").nodes[0]  # one bookcase, the same start for every plan
+    paths = []
+    for goal in ("desk in office 3", "toilet", "microwave"):
+        result = planner.plan(start, goal)
+        out.print(f"[bold]plan: {start.removeprefix('object:')} in office 1 -> {goal}[/bold]")
+        _print_plan(smap, result, indent="    ")
+        paths.append((result.waypoints, f"{goal} ({result.mode})"))
+    picture = render_map(smap, output / "example_office.png", title="example office (synthetic furniture)",
+                         paths=paths)
     out.print(f"  picture      : {picture}")
 
 

@@ -17,6 +17,7 @@ from .io.atomic import atomic_file
 from .semantic_map import DoorKind, SemanticMap
 
 _MARKERS = "osD^vP*Xph<>8d"
+_PATH_COLOURS = ("#d6336c", "#1971c2", "#2f9e44", "#f08c00", "#7048e8")
 
 
 _PALETTE = {
@@ -42,13 +43,13 @@ def render_map(
     title: str | None = None,
     show_objects: bool = True,
     show_graph: bool = True,
-    paths: Sequence[np.ndarray] = (),
+    paths: Sequence[tuple[np.ndarray, str]] = (),
     dpi: int = 150,
 ) -> Path:
     """Draw ``smap`` to a PNG at ``path``.
 
-    ``paths`` are optional polylines (``(N, 2)`` map-frame metres) drawn on top, e.g. the
-    metric path of a plan. Returns the path written.
+    ``paths`` are optional ``(polyline, label)`` pairs — ``(N, 2)`` map-frame metres, e.g. the
+    metric path of a plan — drawn on top with a legend. Returns the file written.
     """
     import matplotlib
 
@@ -61,9 +62,10 @@ def render_map(
     xmin, xmax, ymin, ymax = grid.extent
     width_m, height_m = xmax - xmin, ymax - ymin
     scale = min(24.0 / width_m, 24.0 / height_m, 0.5)
-    fig_w, fig_h = max(6.0, width_m * scale) + 3.2, max(4.0, height_m * scale) + 0.6
+    bottom = 0.5 if paths else 0.0
+    fig_w, fig_h = max(6.0, width_m * scale) + 3.2, max(4.0, height_m * scale) + 0.6 + bottom
     fig, ax = plt.subplots(figsize=(fig_w, fig_h), dpi=dpi)
-    fig.subplots_adjust(left=0.03, right=1 - 3.0 / fig_w, top=1 - 0.45 / fig_h, bottom=0.03)
+    fig.subplots_adjust(left=0.03, right=1 - 3.0 / fig_w, top=1 - 0.45 / fig_h, bottom=0.03 + bottom / fig_h)
 
     base = np.full((*grid.shape, 3), 0.82)
     base[grid.free] = 1.0
@@ -110,11 +112,14 @@ def render_map(
         ax.text(r.anchor[0], r.anchor[1], r.name, fontsize=fs * (0.75 if small else 1.0), ha="center",
                 va="center", zorder=7, bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none",
                                              "alpha": 0.75})
-    for poly in paths:
+    path_handles = []
+    for k, (poly, label) in enumerate(paths):
         poly = np.asarray(poly)
-        ax.plot(poly[:, 0], poly[:, 1], "-", color="#d6336c", lw=2.0, zorder=8)
-        ax.plot(poly[0, 0], poly[0, 1], "o", color="#2b8a3e", ms=6, zorder=9)
-        ax.plot(poly[-1, 0], poly[-1, 1], "*", color="#d6336c", ms=10, mec="black", mew=0.5, zorder=9)
+        colour = _PATH_COLOURS[k % len(_PATH_COLOURS)]
+        ax.plot(poly[:, 0], poly[:, 1], "-", color=colour, lw=2.2, zorder=8)
+        ax.plot(poly[0, 0], poly[0, 1], "o", color=colour, ms=7, mec="black", mew=0.6, zorder=9)
+        ax.plot(poly[-1, 0], poly[-1, 1], "*", color=colour, ms=12, mec="black", mew=0.6, zorder=9)
+        path_handles.append(Line2D([], [], color=colour, lw=2.2, marker="*", ms=8, label=label))
 
     used = [c for c in VOCABULARY if any(r.category == c for r in smap.rooms.values())]
     cat_handles = [Patch(color=colours[c], alpha=0.6, label=c) for c in used]
@@ -122,6 +127,9 @@ def render_map(
                     Line2D([], [], color="#e8590c", lw=1.2, ls="--", label="opening")]
     if show_graph:
         door_handles.append(Line2D([], [], color="#1f3b73", lw=0.8, marker="o", ms=2.5, label="room graph"))
+    if path_handles:
+        fig.legend(handles=path_handles, loc="lower center", ncol=min(3, len(path_handles)), fontsize=8,
+                   frameon=False, bbox_to_anchor=(0.45, 0.0))
     leg1 = ax.legend(handles=cat_handles + door_handles, title="rooms", loc="upper left",
                      bbox_to_anchor=(1.01, 1.0), fontsize=7, title_fontsize=8, frameon=False)
     ax.add_artist(leg1)

@@ -146,7 +146,10 @@ class SemanticPlanner:
         self.closed = {d.id for d in smap.doors.values() if not d.is_open}
         self._anchor_cache: dict[tuple, np.ndarray] = {}
         self._all: tuple[dict[str, int], np.ndarray, np.ndarray] | None = None
-        self.data.routing(CostModel(closed_doors=frozenset(self.closed)))  # the default, ready before any plan
+        # the default cost model's tables, ready before the first plan
+        default = CostModel(closed_doors=frozenset(self.closed))
+        self._candidates([])
+        self._anchor_costs(default, self.data.routing(default))
         self.build_seconds = time.perf_counter() - t0
 
     @property
