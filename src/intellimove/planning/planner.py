@@ -203,21 +203,25 @@ class SemanticPlanner:
         starts = self._starts(start)
         ranked: list[RankedRoom] = []
         notes: list[str] = []
+        routing = self.data.routing(costs)
         if resolved.is_discovery:
-            specs, ranked, mode = self._discovery_specs(resolved), self._rank(resolved), "discovery"
-            best_score = ranked[0].score if ranked else 0.0
-            specs = [s for s in specs if self._score_of(ranked, s) == best_score and best_score > 0]
-            if not specs:
+            mode, ranked = "discovery", self._rank(resolved)
+            rooms = self._discovery_specs(resolved)
+            levels = sorted({r.score for r in ranked if r.score > 0}, reverse=True)
+            if not levels:
                 raise NoPathError(f"goal {resolved.text!r}: no room may hold a {resolved.label}")
+            # the best-scoring rooms (the nearest of them); lower scores only if those are unreachable
+            for rank, level in enumerate(levels):
+                specs = [t for t in rooms if self._score_of(ranked, t) == level]
+                best = self._best_start(starts, specs, costs, routing)
+                if best is not None:
+                    if rank:
+                        notes.append("the best-ranked room(s) cannot be reached; planned to the next best")
+                    break
         else:
             specs = self._specs(resolved)
             mode = "targeted" if len(resolved.nodes) == 1 else "multi-target"
-        routing = self.data.routing(costs)
-        best: tuple[_Route, _Start, str | None] | None = None
-        for st, st_node in starts:
-            route = self._best(st, specs, costs, routing)
-            if route is not None and (best is None or route.cost < best[0].cost):
-                best = (route, st, st_node)
+            best = self._best_start(starts, specs, costs, routing)
         if best is None:
             raise NoPathError(self._why_unreachable(resolved, starts[0][0], costs))
         route, st, st_node = best
@@ -241,6 +245,14 @@ class SemanticPlanner:
             ranked_rooms=ranked, visiting_order=order,
             timing_ms={"semantic": (t1 - t0) * 1e3, "total": (t2 - t0) * 1e3}, notes=notes,
         )
+
+    def _best_start(self, starts, specs, costs, routing) -> tuple[_Route, _Start, str | None] | None:
+        best = None
+        for st, st_node in starts:
+            route = self._best(st, specs, costs, routing)
+            if route is not None and (best is None or route.cost < best[0].cost):
+                best = (route, st, st_node)
+        return best
 
     # --- a changing world -----------------------------------------------------------------
     def close_door(self, door_id: int) -> None:
