@@ -15,7 +15,8 @@ seed 0, robot radius 0.2 m, 0.05 m cells):
   and the furnishing-table ranker this only checks the plumbing.
 * In the same run, the plain optimal grid search (``_baseline.GridBaseline``: one Dijkstra
   over every walkable cell, same move model) for every known-target query: its time, and the
-  ratio of our plan's cost to its optimum (same 8-connected metric).
+  ratio of our plan's cost to its optimum (same 8-connected metric). All plans of a map run
+  first, then all grid searches, so neither evicts the other's data from the CPU caches.
 
 Prints one row per map and a summary; times are wall-clock milliseconds on this machine.
 """
@@ -104,19 +105,23 @@ def run_map(name: str, path: Path, queries: int, seed: int) -> dict:
         x, y = smap.grid.cell_to_world(r, c)
         return (float(x), float(y))
 
-    sem, full, base_ms, ratios = [], [], [], []
+    queries_ = [(start_point(), random_goal(rng, smap)) for _ in range(queries)]
+    # all plans first, then the grid searches: neither evicts the other's data from the caches
+    plans = []
+    for start, goal in queries_:
+        try:
+            plans.append(planner.plan(start, goal))
+        except NoPathError:
+            plans.append(None)
+    sem = [p.timing_ms["semantic"] for p in plans if p is not None]
+    full = [p.timing_ms["total"] for p in plans if p is not None]
+    base_ms, ratios = [], []
     ok = reachable = invalid = wrong_unreachable = 0
-    for _ in range(queries):
-        start, goal = start_point(), random_goal(rng, smap)
-        resolved = planner.resolve(goal)
-        nodes = [n for n in resolved.nodes if n in planner.data.targets]
+    for (start, goal), plan in zip(queries_, plans, strict=True):
+        nodes = [n for n in planner.resolve(goal).nodes if n in planner.data.targets]
         t0 = time.perf_counter()
         best, _ = baseline.solve(start, [goal_cells(planner, n) for n in nodes])
         base_ms.append((time.perf_counter() - t0) * 1e3)
-        try:
-            plan = planner.plan(start, goal)
-        except NoPathError:
-            plan = None
         if math.isfinite(best):
             reachable += 1
             if plan is not None and valid(planner, plan, start):
@@ -126,9 +131,6 @@ def run_map(name: str, path: Path, queries: int, seed: int) -> dict:
                 invalid += 1
         elif plan is not None:
             wrong_unreachable += 1
-        if plan is not None:
-            sem.append(plan.timing_ms["semantic"])
-            full.append(plan.timing_ms["total"])
 
     hits = n_disc = 0
     disc_ms = []

@@ -31,6 +31,24 @@ def line_of_sight(costmap: Costmap, p: tuple[float, float], q: tuple[float, floa
     return bool((costmap.data[rows, cols] < 253).all())
 
 
+def lines_of_sight(costmap: Costmap, p: tuple[float, float], qs: np.ndarray) -> np.ndarray:
+    """:func:`line_of_sight` from ``p`` to each point of ``qs`` (``(n, 2)``, m) in one pass."""
+    res = costmap.resolution
+    qs = np.asarray(qs, dtype=float).reshape(-1, 2)
+    lengths = np.hypot(qs[:, 0] - p[0], qs[:, 1] - p[1])
+    counts = (lengths / (0.5 * res)).astype(np.int64) + 2
+    seg = np.repeat(np.arange(len(qs)), counts)
+    starts = np.cumsum(counts) - counts
+    t = (np.arange(counts.sum()) - starts[seg]) / (counts[seg] - 1)
+    x = p[0] + t * (qs[seg, 0] - p[0])
+    y = p[1] + t * (qs[seg, 1] - p[1])
+    rows, cols = costmap.world_to_cell(x, y)
+    inside = (rows >= 0) & (cols >= 0) & (rows < costmap.height) & (cols < costmap.width)
+    ok = np.zeros(len(seg), bool)
+    ok[inside] = costmap.data[rows[inside], cols[inside]] < 253
+    return np.minimum.reduceat(ok, starts).astype(bool)
+
+
 def octile(p: tuple[float, float], q: tuple[float, float]) -> float:
     """Length (m) of the shortest 8-connected move between two points in open space."""
     dx, dy = abs(p[0] - q[0]), abs(p[1] - q[1])

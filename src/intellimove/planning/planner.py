@@ -42,7 +42,7 @@ from ..semantic_map import (
 from .costs import CostModel
 from .discovery import FurnishingRanker, RoomRanker, visiting_order
 from .goals import Goal, GoalResolver, ResolvedGoal
-from .metric import cells_to_points, line_of_sight, polyline_length, simplify, traced_cells
+from .metric import cells_to_points, line_of_sight, lines_of_sight, polyline_length, simplify, traced_cells
 from .precompute import PlannerData, Target, precompute
 
 Point = tuple[float, float]
@@ -413,14 +413,6 @@ class SemanticPlanner:
         cols = np.array([column[t.node] for t in targets], dtype=np.int64)
         return _Candidates(targets, rooms[cols], via[:, cols], [s for s in specs if isinstance(s, int)])
 
-    def _target_cells(self, t: Target) -> np.ndarray:
-        """Map points (m) of a target's reach cells."""
-        rf = self.data.fields[t.room]
-        cells = rf.space.graph.cells[t.seeds]
-        x, y = self.data.costmap.cell_to_world(cells[:, 0] + rf.space.window[0].start,
-                                               cells[:, 1] + rf.space.window[1].start)
-        return np.stack([x, y], axis=1)
-
     def _best(self, st: _Start, specs: Sequence[Any], costs: CostModel, routing) -> _Route | None:
         data = self.data
         rf_s = data.fields[st.room]
@@ -466,18 +458,22 @@ class SemanticPlanner:
             c = st.dist[:, None] + np.stack([t.via for t in local], axis=1)
             k, col = np.unravel_index(int(np.argmin(c)), c.shape)
             offer(_Route(f_s * float(c[k, col]), local[col], "direct", row=int(k)))
-            # a straight approach can beat the field route: try the reach cells whose
-            # straight-line bound could still win, cheapest first
-            for t in local:
-                cells = self._target_cells(t)
-                bound = f_s * (_octile_many(st.point, cells) + t.offsets)
-                for i in np.argsort(bound)[:8]:
-                    if best is not None and bound[i] >= best.cost:
-                        break
-                    point = (float(cells[i, 0]), float(cells[i, 1]))
-                    if line_of_sight(data.costmap, st.point, point):
-                        offer(_Route(float(bound[i]), t, "los", row=int(i)))
-                        break
+            # a straight approach can beat the field route: try the reach cells of all targets
+            # here whose straight-line bound could still win, cheapest first
+            points = np.concatenate([t.points[t.sample] for t in local])
+            owner = np.repeat(np.arange(len(local)), [len(t.sample) for t in local])
+            which = np.concatenate([t.sample for t in local])
+            bound = f_s * (_octile_many(st.point, points) + np.concatenate([t.offsets[t.sample] for t in local]))
+            order = np.flatnonzero(bound < best.cost) if best is not None else np.arange(len(bound))
+            if len(order) > 16:
+                order = order[np.argpartition(bound[order], 16)[:16]]
+            order = order[np.argsort(bound[order])]
+            if len(order):
+                seen = lines_of_sight(data.costmap, st.point, points[order])
+                if seen.any():
+                    i = int(order[int(np.argmax(seen))])
+                    k = int(owner[i])
+                    offer(_Route(float(bound[i]), local[k], "los", row=int(which[i])))
         return best
 
     def _chain(self, route: _Route, routing) -> list[int]:
@@ -542,7 +538,7 @@ class SemanticPlanner:
         rf_s = data.fields[st.room]
         spec = route.spec
         if route.kind == "los":
-            add(self._target_cells(spec)[route.row][None, :])
+            add(spec.points[route.row][None, :])
         elif route.kind == "direct":
             there = traced_cells(rf_s, route.row, st.node)
             back = traced_cells(rf_s, route.row, int(spec.seed_of[route.row]))[::-1]

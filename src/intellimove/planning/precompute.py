@@ -83,6 +83,8 @@ class Target:
     offsets: np.ndarray
     via: np.ndarray
     seed_of: np.ndarray
+    points: np.ndarray  # (len(seeds), 2) map-frame positions of the seeds
+    sample: np.ndarray  # <= 64 spread-out seed indices (and the closest one) for straight approaches
 
     @property
     def approach(self) -> int:
@@ -173,7 +175,10 @@ def _target(rf: RoomField, costmap: Costmap, labels: np.ndarray, node: str, room
     d = rf.dist[:, seeds] + offsets[None, :]
     k = np.argmin(d, axis=1)
     via = d[np.arange(len(d)), k].astype(np.float64)
-    return Target(node, room, point, seeds, offsets, via, seeds[k])
+    cells = rf.space.graph.cells[seeds]
+    x, y = costmap.cell_to_world(cells[:, 0] + rf.space.window[0].start, cells[:, 1] + rf.space.window[1].start)
+    sample = np.union1d(np.arange(0, len(seeds), max(1, len(seeds) // 64)), [int(np.argmin(offsets))])
+    return Target(node, room, point, seeds, offsets, via, seeds[k], np.stack([x, y], axis=1), sample)
 
 
 def _portal_points(door, costmap: Costmap, labels: np.ndarray,
