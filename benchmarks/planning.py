@@ -16,9 +16,13 @@ seed 0, robot radius 0.2 m, 0.05 m cells):
 * In the same run, the plain optimal grid search (``_baseline.GridBaseline``: one Dijkstra
   over every walkable cell, same move model) for every known-target query: its time, and the
   ratio of our plan's cost to its optimum (same 8-connected metric). All plans of a map run
-  first, then all grid searches, so neither evicts the other's data from the CPU caches.
+  first (after one untimed warm-up plan), then all grid searches, so neither evicts the other's
+  data from the CPU caches.
 
-Prints one row per map and a summary; times are wall-clock milliseconds on this machine.
+Prints one row per map and a summary. Plan and grid-search times are CPU milliseconds of the
+planning thread (``time.thread_time``), which other processes on a shared machine do not
+inflate; the summary also gives wall-clock times. ``semantic`` is the planner's own wall-clock
+figure for goal resolution plus the choice of target and doors.
 """
 
 from __future__ import annotations
@@ -107,21 +111,26 @@ def run_map(name: str, path: Path, queries: int, seed: int) -> dict:
 
     queries_ = [(start_point(), random_goal(rng, smap)) for _ in range(queries)]
     # all plans first, then the grid searches: neither evicts the other's data from the caches
-    plans = []
+    planner.plan(*queries_[0])  # one untimed warm-up: Python's first-call costs are not a plan's
+    plans, full, wall = [], [], []
     for start, goal in queries_:
+        c0, w0 = time.thread_time(), time.perf_counter()
         try:
             plans.append(planner.plan(start, goal))
         except NoPathError:
             plans.append(None)
+        if plans[-1] is not None:
+            full.append((time.thread_time() - c0) * 1e3)
+            wall.append((time.perf_counter() - w0) * 1e3)
     sem = [p.timing_ms["semantic"] for p in plans if p is not None]
-    full = [p.timing_ms["total"] for p in plans if p is not None]
     base_ms, ratios = [], []
     ok = reachable = invalid = wrong_unreachable = 0
     for (start, goal), plan in zip(queries_, plans, strict=True):
         nodes = [n for n in planner.resolve(goal).nodes if n in planner.data.targets]
-        t0 = time.perf_counter()
-        best, _ = baseline.solve(start, [goal_cells(planner, n) for n in nodes])
-        base_ms.append((time.perf_counter() - t0) * 1e3)
+        cells = [goal_cells(planner, n) for n in nodes]
+        t0 = time.thread_time()
+        best, _ = baseline.solve(start, cells)
+        base_ms.append((time.thread_time() - t0) * 1e3)
         if math.isfinite(best):
             reachable += 1
             if plan is not None and valid(planner, plan, start):
@@ -158,7 +167,8 @@ def run_map(name: str, path: Path, queries: int, seed: int) -> dict:
     return {
         "name": name, "rooms": len(smap.rooms), "portals": len(planner.data.portals),
         "build_s": planner.build_seconds, "reachable": reachable, "ok": ok, "invalid": invalid,
-        "wrong_unreachable": wrong_unreachable, "sem": sem, "full": full, "base": base_ms, "ratios": ratios,
+        "wrong_unreachable": wrong_unreachable, "sem": sem, "full": full, "wall": wall, "base": base_ms,
+        "ratios": ratios,
         "disc_hits": hits, "disc_n": n_disc, "disc_ms": disc_ms,
         "closed": len(planner.closed_by_radius),
     }
@@ -203,10 +213,13 @@ def main() -> int:
           f"plans to goals the grid search cannot reach: {sum(r['wrong_unreachable'] for r in rows)}")
     print(f"semantic search: median {statistics.median(alls):.3f} ms, p99 {pct(alls, 99):.3f} ms, "
           f"max {max(alls):.3f} ms")
-    print(f"full plan with metric path: median {statistics.median(allf):.3f} ms, p99 {pct(allf, 99):.3f} ms, "
+    print(f"full plan with metric path (CPU): median {statistics.median(allf):.3f} ms, p99 {pct(allf, 99):.3f} ms, "
           f"max {max(allf):.3f} ms; worst per-map p99 {max(pct(r['full'], 99) for r in rows):.3f} ms")
+    allw = [v for r in rows for v in r["wall"]]
+    print(f"full plan with metric path (wall clock): median {statistics.median(allw):.3f} ms, "
+          f"p99 {pct(allw, 99):.3f} ms, max {max(allw):.3f} ms")
     speed = statistics.median(allb) / statistics.median(allf)
-    print(f"plain grid search: median {statistics.median(allb):.1f} ms -> {speed:.0f}x "
+    print(f"plain grid search (CPU): median {statistics.median(allb):.1f} ms -> {speed:.0f}x "
           f"slower than a full plan at the median; min per-map ratio of medians "
           f"{min(statistics.median(r['base']) / statistics.median(r['full']) for r in rows):.0f}x")
     print(f"plan cost / grid optimum: median {statistics.median(allr):.4f}, p99 {pct(allr, 99):.4f}, "

@@ -108,11 +108,40 @@ class _Start:
 
 
 @dataclass
+class _Local:
+    """Candidates inside one room: their distances from the room's sources and a sample of
+    their reach cells for straight approaches."""
+
+    targets: list[Target]
+    via: np.ndarray  # (sources, candidates)
+    points: np.ndarray
+    offsets: np.ndarray
+    owner: np.ndarray
+    which: np.ndarray
+
+
+@dataclass
 class _Candidates:
     targets: list[Target]
     rooms: np.ndarray
     via: np.ndarray
     doors: list[int]
+    local: dict[int, _Local] = field(default_factory=dict)
+
+    def here(self, room: int) -> _Local | None:
+        if room not in self.local:
+            idx = np.flatnonzero(self.rooms == room)
+            if not len(idx):
+                self.local[room] = None  # type: ignore[assignment]
+            else:
+                ts = [self.targets[i] for i in idx]
+                self.local[room] = _Local(
+                    ts, np.stack([t.via for t in ts], axis=1),
+                    np.concatenate([t.points[t.sample] for t in ts]),
+                    np.concatenate([t.offsets[t.sample] for t in ts]),
+                    np.repeat(np.arange(len(ts)), [len(t.sample) for t in ts]),
+                    np.concatenate([t.sample for t in ts]))
+        return self.local[room]
 
 
 _PLAIN = CostModel().key()
@@ -146,6 +175,8 @@ class SemanticPlanner:
         self.closed = {d.id for d in smap.doors.values() if not d.is_open}
         self._anchor_cache: dict[tuple, np.ndarray] = {}
         self._all: tuple[dict[str, int], np.ndarray, np.ndarray] | None = None
+        self._cand_cache: dict[tuple, _Candidates] = {}
+        self._resolve_cache: dict[str, ResolvedGoal] = {}
         # the default cost model's tables, ready before the first plan
         default = CostModel(closed_doors=frozenset(self.closed))
         self._candidates([])
@@ -191,7 +222,15 @@ class SemanticPlanner:
                          **kwargs)
 
     def resolve(self, goal: str | Goal) -> ResolvedGoal:
-        return self.resolver.resolve(goal)
+        """What ``goal`` names in this map (cached per text until objects change)."""
+        if not isinstance(goal, str):
+            return self.resolver.resolve(goal)
+        resolved = self._resolve_cache.get(goal)
+        if resolved is None:
+            if len(self._resolve_cache) >= 1024:
+                self._resolve_cache.clear()
+            resolved = self._resolve_cache[goal] = self.resolver.resolve(goal)
+        return resolved
 
     def plan(self, start: Point | str | Goal, goal: str | Goal, *, costs: CostModel | None = None) -> Plan:
         """Plan from ``start`` (a map-frame ``(x, y)`` in metres, or anything a goal can
@@ -274,7 +313,7 @@ class SemanticPlanner:
             obj = replace(obj, room=self._room_near(obj.x, obj.y))
         self.smap.objects[obj.id] = obj
         self.data.targets.pop(object_node(obj.id), None)
-        self._all = None
+        self._forget_objects()
         target = self.data.target_for_object(obj)
         if target is not None:
             self.data.targets[target.node] = target
@@ -290,11 +329,16 @@ class SemanticPlanner:
 
     def remove_object(self, object_id: str) -> None:
         self.smap.object(object_id)
-        self._all = None
+        self._forget_objects()
         del self.smap.objects[object_id]
         self.data.targets.pop(object_node(object_id), None)
         self.resolver.refresh()
         self.smap.invalidate_graph()
+
+    def _forget_objects(self) -> None:
+        self._all = None
+        self._cand_cache.clear()
+        self._resolve_cache.clear()
 
     def _room_near(self, x: float, y: float) -> int | None:
         room = self.smap.room_at(x, y)
@@ -398,7 +442,12 @@ class SemanticPlanner:
 
     def _candidates(self, specs: Sequence[Any]) -> _Candidates:
         """Target specs as one matrix: ``via[p, c]`` metres from portal p to target c when p
-        is a portal of c's room, else inf (columns of one matrix over all targets)."""
+        is a portal of c's room, else inf (columns of one matrix over all targets); cached
+        per target set until objects change."""
+        key = tuple(s.node if isinstance(s, Target) else s for s in specs)
+        cached = self._cand_cache.get(key)
+        if cached is not None:
+            return cached
         if self._all is None:
             targets = list(self.data.targets.values())
             via = np.full((len(self.data.portals), len(targets)), np.inf)
@@ -411,7 +460,11 @@ class SemanticPlanner:
         column, via, rooms = self._all
         targets = [s for s in specs if isinstance(s, Target)]
         cols = np.array([column[t.node] for t in targets], dtype=np.int64)
-        return _Candidates(targets, rooms[cols], via[:, cols], [s for s in specs if isinstance(s, int)])
+        cand = _Candidates(targets, rooms[cols], via[:, cols], [s for s in specs if isinstance(s, int)])
+        if len(self._cand_cache) >= 512:
+            self._cand_cache.clear()
+        self._cand_cache[key] = cand
+        return cand
 
     def _best(self, st: _Start, specs: Sequence[Any], costs: CostModel, routing) -> _Route | None:
         data = self.data
@@ -452,28 +505,24 @@ class SemanticPlanner:
             c = d_p[:, None] + via
             p, col = np.unravel_index(int(np.argmin(c)), c.shape)
             offer(_Route(float(c[p, col]), cand.targets[col], "via", ps=int(from_p[p]), pg=int(p)))
-        here = np.flatnonzero(cand.rooms == st.room)
-        if len(here):
-            local = [cand.targets[i] for i in here]
-            c = st.dist[:, None] + np.stack([t.via for t in local], axis=1)
+        local = cand.here(st.room)
+        if local is not None:
+            c = st.dist[:, None] + local.via
             k, col = np.unravel_index(int(np.argmin(c)), c.shape)
-            offer(_Route(f_s * float(c[k, col]), local[col], "direct", row=int(k)))
-            # a straight approach can beat the field route: try the reach cells of all targets
-            # here whose straight-line bound could still win, cheapest first
-            points = np.concatenate([t.points[t.sample] for t in local])
-            owner = np.repeat(np.arange(len(local)), [len(t.sample) for t in local])
-            which = np.concatenate([t.sample for t in local])
-            bound = f_s * (_octile_many(st.point, points) + np.concatenate([t.offsets[t.sample] for t in local]))
+            offer(_Route(f_s * float(c[k, col]), local.targets[col], "direct", row=int(k)))
+            # a straight approach can beat the field route: try the sampled reach cells of the
+            # targets here whose straight-line bound could still win, cheapest first
+            bound = f_s * (_octile_many(st.point, local.points) + local.offsets)
             order = np.flatnonzero(bound < best.cost) if best is not None else np.arange(len(bound))
             if len(order) > 16:
                 order = order[np.argpartition(bound[order], 16)[:16]]
             order = order[np.argsort(bound[order])]
             if len(order):
-                seen = lines_of_sight(data.costmap, st.point, points[order])
+                seen = lines_of_sight(data.costmap, st.point, local.points[order])
                 if seen.any():
                     i = int(order[int(np.argmax(seen))])
-                    k = int(owner[i])
-                    offer(_Route(float(bound[i]), local[k], "los", row=int(which[i])))
+                    offer(_Route(float(bound[i]), local.targets[int(local.owner[i])], "los",
+                                 row=int(local.which[i])))
         return best
 
     def _chain(self, route: _Route, routing) -> list[int]:
