@@ -1,0 +1,160 @@
+"""Room segmentation on the shared benchmark maps and on our importer's floors: one table.
+
+    python benchmarks/room_segmentation.py            # every method, every map (a few minutes)
+    python benchmarks/room_segmentation.py --methods constriction --no-floors
+
+Benchmark maps (``../shared/data/room_segmentation``, Bormann et al. 2016): each map and its
+``_furnitures`` variant is read with the benchmark's convention (grey >= 250 free, 0.05 m),
+segmented, and scored against ``<map>_gt_segmentation.png`` exactly as the data README says
+(recall / precision per room / segment, parts of <= 100 px dropped, mean over rooms then over
+maps). Time is the segmentation alone (grid in memory -> labels and doors), median of
+``--repeat`` runs.
+
+Importer floors (``../shared/data/floorplans/offices/*.xml``): each floor is rasterised by
+``intellimove.floorplan.rasterise_floorplan`` at 0.05 m; the occupancy grid is segmented and
+scored against the importer's room labels, with two choices made for fairness: (1) the cells of
+opened walls (door cells: free cells next to another room's cell) are left out of both the
+ground truth and the prediction, because they belong to both rooms; (2) spaces the plan joins by
+an *opening* (an implicit portal between corridor/lobby spaces, drawn with no wall at all) are one
+ground-truth room, since nothing in the grid separates them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from intellimove.floorplan import rasterise_floorplan
+from intellimove.grid import OccupancyGrid
+from intellimove.io.floorplan_xml import read_floorplan_xml
+from intellimove.io.image_map import load_image_map, read_grey_image
+from intellimove.rooms import METHODS, segment_rooms
+from intellimove.rooms.evaluation import rooms_from_ground_truth, score
+from intellimove.semantic_map import DoorKind
+
+REPO = Path(__file__).resolve().parents[1]
+DATA = (REPO / ".." / "shared" / "data").resolve()
+BENCH = DATA / "room_segmentation"
+FLOORS = DATA / "floorplans" / "offices"
+RESOLUTION = 0.05
+
+
+def benchmark_maps() -> list[str]:
+    return sorted(p.name[: -len("_gt_segmentation.png")] for p in BENCH.glob("*_gt_segmentation.png"))
+
+
+def timed(grid: OccupancyGrid, method: str, repeat: int):
+    runs, seg = [], None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        seg = segment_rooms(grid, method)
+        runs.append(time.perf_counter() - t0)
+    return seg, statistics.median(runs)
+
+
+def floor_case(path: Path) -> tuple[OccupancyGrid, np.ndarray]:
+    smap = rasterise_floorplan(read_floorplan_xml(path), resolution=RESOLUTION).map
+    truth = smap.room_labels.astype(np.int32)
+    # spaces joined by an opening are one open area
+    parent = {r: r for r in smap.rooms}
+
+    def find(r: int) -> int:
+        while parent[r] != r:
+            r = parent[r]
+        return r
+
+    for d in smap.doors.values():
+        if d.kind is DoorKind.OPENING:
+            a, b = find(d.rooms[0]), find(d.rooms[1])
+            parent[max(a, b)] = min(a, b)
+    lut = np.zeros(int(truth.max()) + 1, np.int32)
+    for r in smap.rooms:
+        lut[r] = find(r)
+    truth = lut[truth]
+    free = smap.grid.free
+    k = np.ones((3, 3), np.uint8)
+    t32 = truth.astype(np.float32)
+    mixed = (cv2.dilate(t32, k) != t32) | (cv2.erode(t32, k) != t32)
+    truth = np.where(free & ~mixed, truth, 0)
+    return smap.grid, truth
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--methods", nargs="*", default=list(METHODS), choices=list(METHODS))
+    ap.add_argument("--maps", nargs="*", default=None, help="benchmark map names (default: all)")
+    ap.add_argument("--variants", nargs="*", default=["plain", "furnished"], choices=["plain", "furnished"])
+    ap.add_argument("--no-floors", action="store_true", help="skip the importer floors")
+    ap.add_argument("--floors", type=int, default=None, help="only the first N importer floors")
+    ap.add_argument("--repeat", type=int, default=1, help="runs per map for the time (median)")
+    ap.add_argument("--per-map", action="store_true", help="print one row per map too")
+    args = ap.parse_args(argv)
+    if not BENCH.is_dir():
+        print(f"benchmark maps not found at {BENCH}; nothing to do", file=sys.stderr)
+        return 1
+    maps = args.maps or benchmark_maps()
+    rows: list[tuple] = []  # (set, method, map, recall, precision, n_seg, n_rooms, seconds)
+    for name in maps:
+        truth = rooms_from_ground_truth(read_grey_image(BENCH / f"{name}_gt_segmentation.png"))
+        for variant in args.variants:
+            file = BENCH / (f"{name}.png" if variant == "plain" else f"{name}_furnitures.png")
+            grid = load_image_map(file, RESOLUTION)
+            for method in args.methods:
+                seg, dt = timed(grid, method, args.repeat)
+                s = score(seg.labels, truth)
+                rows.append((variant, method, name, s.recall, s.precision, s.n_segments, s.n_rooms, dt))
+                if args.per_map:
+                    print(f"{variant:9s} {method:13s} {name:18s} R {100 * s.recall:5.1f} P {100 * s.precision:5.1f} "
+                          f"seg {s.n_segments:3d}/{s.n_rooms:3d} {dt:6.2f} s", flush=True)
+    floors = [] if args.no_floors or not FLOORS.is_dir() else sorted(FLOORS.glob("*.xml"))[: args.floors]
+    for path in floors:
+        grid, truth = floor_case(path)
+        for method in args.methods:
+            seg, dt = timed(grid, method, args.repeat)
+            pred = np.where(truth > 0, seg.labels, 0) if False else seg.labels.astype(np.int32)
+            pred = np.where((truth > 0) | ~_door_cells(grid, truth), pred, 0)
+            s = score(pred, truth)
+            rows.append(("floors", method, path.stem, s.recall, s.precision, s.n_segments, s.n_rooms, dt))
+            if args.per_map:
+                print(f"floors    {method:13s} {path.stem[:18]:18s} R {100 * s.recall:5.1f} P {100 * s.precision:5.1f} "
+                      f"seg {s.n_segments:3d}/{s.n_rooms:3d} {dt:6.2f} s", flush=True)
+    print_table(rows)
+    return 0
+
+
+def _door_cells(grid: OccupancyGrid, truth: np.ndarray) -> np.ndarray:
+    """Free cells left out of the ground truth (opened walls): also left out of the prediction."""
+    return grid.free & (truth == 0)
+
+
+def print_table(rows: list[tuple]) -> None:
+    sets = [s for s in ("plain", "furnished", "floors") if any(r[0] == s for r in rows)]
+    methods = list(dict.fromkeys(r[1] for r in rows))
+    head = "| method | " + " | ".join(f"{s} R / P %" for s in sets) + " | segments / rooms | s per map: median (max) |"
+    print()
+    print(head)
+    print("|" + "---|" * (head.count("|") - 1))
+    for m in methods:
+        cells = []
+        segs, rooms, times = 0, 0, []
+        for s in sets:
+            sel = [r for r in rows if r[0] == s and r[1] == m]
+            cells.append(f"{100 * np.mean([r[3] for r in sel]):.1f} / {100 * np.mean([r[4] for r in sel]):.1f}")
+            segs += sum(r[5] for r in sel)
+            rooms += sum(r[6] for r in sel)
+            times += [r[7] for r in sel if s != "floors"] or [r[7] for r in sel]
+        print(f"| {m} | " + " | ".join(cells) + f" | {segs} / {rooms} | {statistics.median(times):.2f} "
+              f"({max(times):.2f}) |")
+    n = {s: len({r[2] for r in rows if r[0] == s}) for s in sets}
+    print()
+    print("maps: " + ", ".join(f"{s} {n[s]}" for s in sets))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,70 @@
+"""Plain map images (no YAML) read with the room-segmentation benchmark's convention.
+
+Pixels with grey >= ``free_threshold`` (250) are free, every other pixel is an obstacle;
+there is no unknown class. Grey is ITU-R 601 luma. Images must be grey-valued: an RGB
+image in which some pixel's channels differ is rejected, as is an image with transparent
+pixels or one too large to decode safely.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+from PIL import Image, UnidentifiedImageError
+
+from ..errors import MapFormatError, MapValueError
+from ..grid import FREE, OCCUPIED, OccupancyGrid
+
+#: Images larger than this (pixels) are refused before decoding (~1.6 GB as 8-bit grey).
+MAX_PIXELS = 1_600_000_000
+
+
+def read_grey_image(path: str | os.PathLike) -> np.ndarray:
+    """The grey values (uint8, ``(row, col)``, row 0 = top) of a grey-valued image file."""
+    path = Path(path)
+    if not path.is_file():
+        raise MapFormatError(f"{path}: image file does not exist")
+    old = Image.MAX_IMAGE_PIXELS
+    Image.MAX_IMAGE_PIXELS = None  # we check the size ourselves, before decoding
+    try:
+        with Image.open(path) as img:
+            if img.width * img.height > MAX_PIXELS:
+                raise MapFormatError(f"{path}: image of {img.width} x {img.height} pixels is too large "
+                                     f"(more than {MAX_PIXELS:,} pixels)")
+            img.load()
+            mode = img.mode
+            if mode == "P":
+                img = img.convert("RGBA")
+                mode = "RGBA"
+            if mode in ("I;16", "I;16B", "I;16L", "I"):
+                raise MapFormatError(f"{path}: {mode} image; expected an 8-bit grey map image")
+            if mode not in ("1", "L", "LA", "RGB", "RGBA"):
+                raise MapFormatError(f"{path}: unsupported image mode {mode!r} (expected grey)")
+            arr = np.asarray(img.convert("RGBA") if mode != "L" else img)
+    except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as err:
+        raise MapFormatError(f"{path}: not a readable image ({err})") from err
+    finally:
+        Image.MAX_IMAGE_PIXELS = old
+    if arr.ndim == 2:
+        return arr.astype(np.uint8)
+    rgb, alpha = arr[..., :3], arr[..., 3]
+    if (alpha < 255).any():
+        raise MapFormatError(f"{path}: has transparent pixels; expected an opaque grey map image")
+    if not ((rgb[..., 0] == rgb[..., 1]).all() and (rgb[..., 1] == rgb[..., 2]).all()):
+        raise MapFormatError(f"{path}: is a colour image; expected a grey map image (R = G = B in every pixel)")
+    return rgb[..., 0].copy()
+
+
+def load_image_map(path: str | os.PathLike, resolution: float, *, free_threshold: int = 250,
+                   origin: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> OccupancyGrid:
+    """An occupancy grid from a map image: grey >= ``free_threshold`` free (0), the rest
+    occupied (100). ``resolution`` is metres per pixel (there is no YAML to say it)."""
+    if isinstance(resolution, bool) or not isinstance(resolution, int | float) or not (
+            math.isfinite(resolution) and resolution > 0):
+        raise MapValueError(f"resolution must be a finite number > 0 (metres/pixel), got {resolution!r}")
+    grey = read_grey_image(path)
+    data = np.where(grey >= free_threshold, FREE, OCCUPIED).astype(np.int8)
+    return OccupancyGrid(data, float(resolution), origin)

@@ -1,0 +1,133 @@
+"""Room segmentation of occupancy grids, and the doors between the rooms found.
+
+:func:`segment_rooms` is the one entry point; ``method`` picks the algorithm, each in its own
+module with the same signature ``segment(free, resolution, **params) -> labels``:
+
+* ``morphological`` — erode until parts fall apart (:mod:`.morphological`);
+* ``distance`` — the best single threshold of the clearance map (:mod:`.distance`);
+* ``voronoi`` — critical points on the free-space skeleton (:mod:`.voronoi`);
+* ``constriction`` — ours: clearance basins merged unless a door-like constriction
+  separates them, furniture-aware (:mod:`.constriction`).
+
+All parameters are metres or square metres, so they carry across resolutions. See
+``docs/rooms.md``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..errors import MapValueError
+from ..grid import OccupancyGrid
+from ..semantic_map import Door
+from . import constriction, distance, morphological, voronoi
+from .doors import find_doors
+
+#: Method name -> segmentation function ``(free, resolution, **params) -> int32 labels``.
+METHODS: dict[str, Callable[..., np.ndarray]] = {
+    "morphological": morphological.segment,
+    "distance": distance.segment,
+    "voronoi": voronoi.segment,
+    "constriction": constriction.segment,
+}
+DEFAULT_METHOD = "constriction"
+#: Largest grid segmented (cells); the methods keep ~20 bytes of working arrays per cell.
+MAX_CELLS = 200_000_000
+#: Coarsest resolution (m/cell) at which doors (>= ~0.7 m) still span a few cells.
+MAX_RESOLUTION = 0.2
+
+
+@dataclass(frozen=True, eq=False)
+class RoomSegmentation:
+    """The result of :func:`segment_rooms`.
+
+    ``labels`` is a ``uint16`` ``(row, col)`` image of the grid's shape: the room id of each
+    cell, 1..``n_rooms``, 0 = not a room (obstacles, unknown cells, isolated free specks).
+    ``doors`` join adjacent rooms (map frame, metres). ``seconds`` is the time taken.
+    """
+
+    labels: np.ndarray
+    doors: tuple[Door, ...]
+    method: str
+    params: dict[str, Any] = field(default_factory=dict)
+    seconds: float = 0.0
+
+    @property
+    def n_rooms(self) -> int:
+        return int(self.labels.max(initial=0))
+
+    def areas(self, resolution: float) -> np.ndarray:
+        """Area (m²) of rooms 1..N as an array indexed by ``id - 1``."""
+        return np.bincount(self.labels.ravel(), minlength=self.n_rooms + 1)[1:] * resolution**2
+
+
+def _check(grid: OccupancyGrid, method: str, params: dict[str, Any]) -> Callable[..., np.ndarray]:
+    if method not in METHODS:
+        raise MapValueError(f"unknown segmentation method {method!r}; expected one of {', '.join(METHODS)}")
+    if grid.data.size > MAX_CELLS:
+        gb = grid.data.size * 20 / 1e9
+        raise MapValueError(
+            f"grid of {grid.height} x {grid.width} cells is too large to segment (> {MAX_CELLS:,} cells, "
+            f"~{gb:.0f} GB of working memory); use a coarser resolution than {grid.resolution} m")
+    if grid.resolution > MAX_RESOLUTION:
+        raise MapValueError(f"resolution {grid.resolution} m/cell is too coarse for room segmentation "
+                            f"(doors would span less than 4 cells); need <= {MAX_RESOLUTION} m/cell")
+    fn = METHODS[method]
+    import inspect
+
+    allowed = set(inspect.signature(fn).parameters) - {"free", "resolution"}
+    for key, value in params.items():
+        if key not in allowed:
+            raise MapValueError(f"method {method!r} has no parameter {key!r}; expected one of "
+                                f"{', '.join(sorted(allowed))}")
+        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
+            raise MapValueError(f"parameter {key!r} must be a finite number >= 0, got {value!r}")
+    return fn
+
+
+def segment_rooms(grid: OccupancyGrid, method: str = DEFAULT_METHOD, **params: float) -> RoomSegmentation:
+    """Segment the free space of ``grid`` into rooms and find the doors between them.
+
+    Parameters
+    ----------
+    grid : OccupancyGrid
+        Free cells are those known and below the obstacle threshold; unknown cells are not
+        free. Only free cells are labelled.
+    method : str
+        One of :data:`METHODS` (default ``constriction``).
+    **params
+        The method's parameters, in metres / square metres (see ``docs/rooms.md``).
+
+    Returns
+    -------
+    RoomSegmentation
+        Every free cell is in a room, except isolated free specks of at most
+        ``speck_area`` (0.25 m²). A map with no free cell gives no room; a map that is one
+        room gives one label and no door.
+
+    Examples
+    --------
+    >>> data = np.full((12, 25), 100, np.int8)
+    >>> data[1:11, 1:12] = 0; data[1:11, 13:24] = 0; data[5:8, 12] = 0   # two rooms, one door
+    >>> seg = segment_rooms(OccupancyGrid(data, 0.1), "constriction")
+    >>> seg.n_rooms, len(seg.doors), seg.doors[0].rooms
+    (2, 1, (1, 2))
+    """
+    fn = _check(grid, method, params)
+    t0 = time.perf_counter()
+    free = grid.free
+    labels = fn(free, grid.resolution, **params) if free.any() else np.zeros(grid.shape, np.int32)
+    if int(labels.max(initial=0)) > 65535:
+        raise MapValueError(f"{int(labels.max())} segments found; room ids must fit in 16 bits")
+    labels16 = labels.astype(np.uint16)
+    doors = tuple(find_doors(labels16, grid))
+    return RoomSegmentation(labels16, doors, method, dict(params), time.perf_counter() - t0)
+
+
+__all__ = ["DEFAULT_METHOD", "METHODS", "RoomSegmentation", "find_doors", "segment_rooms"]

@@ -1,0 +1,208 @@
+"""Constriction segmentation (IntelliMove's own method).
+
+A room is a basin of the clearance map (distance to the nearest obstacle) and a door is a
+*constriction*: a passage clearly narrower than the spaces on both of its sides. The method
+builds the merge tree of the clearance's upper level sets and cuts it at constrictions:
+
+1. **Clutter.** Obstacle parts that stand free (not joined to the walls), are compact
+   (thicker than ``clutter_thickness``) and cover at most ``clutter_area`` m² are furniture
+   or clutter, not structure: they count as free while the rooms are found (their cells stay
+   unlabelled at the end). Thin free-standing parts (wall pieces between two doors) stay.
+2. **Level sets.** The clearance is thresholded at levels from ``door_width / 2`` down to
+   ``min_door_width / 2`` in steps of ``step`` metres. Every part above the top level is a
+   space that no door-sized passage splits; a part that first appears at a lower level is a
+   new space (a small room) with its peak clearance.
+3. **Merging.** When, going down one level, a part of the level set joins several spaces,
+   they are joined by a pass of clearance ``s`` (the level above). A space stays apart from
+   the widest space of the part (its *elder*) only if the pass is a door: the space's own
+   peak clearance exceeds ``s`` by ``margin`` metres and the elder's peak is at least
+   ``constriction`` times ``s``. Otherwise the space merges into the elder (union-find).
+4. **Labels.** Each cell above a level takes the space of its part while that part holds a
+   single space; the rest of the free space is filled by a wavefront from these seeds, so
+   the boundaries fall in the middle of the constrictions. Parts smaller than
+   ``room_area_min`` then join the neighbour they touch most.
+
+The level sets are computed at ``work_resolution`` (cells pooled so a coarse cell is free
+only if all its fine cells are), the final labels at the grid's own resolution.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+from scipy import ndimage
+
+from ._common import _K3, cells, cells2, clearance, components, grow, label_unreached, merge_small, relabel
+
+DEFAULTS = {"door_width": 1.4, "min_door_width": 0.3, "constriction": 1.5, "margin": 0.1, "step": 0.05,
+            "room_area_min": 1.0, "clutter_area": 2.0, "clutter_thickness": 0.3, "work_resolution": 0.1}
+
+
+def declutter(free: np.ndarray, max_cells: float, min_thickness_cells: float) -> np.ndarray:
+    """``free`` plus the obstacle parts of at most ``max_cells`` cells that do not touch the
+    image border and are at least ``min_thickness_cells`` thick somewhere."""
+    if max_cells <= 0:
+        return free
+    obstacle = np.pad(~free, 1, constant_values=True)
+    n, comp, area = components(obstacle)
+    small = area <= max_cells
+    small[0] = False
+    small[comp[0, 0]] = False  # the part that holds the border: the outside and the walls
+    if not small[1:].any():
+        return free
+    inside = cv2.distanceTransform(obstacle.astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    thick = np.zeros(n, bool)
+    thick[1:] = ndimage.maximum(inside, comp, np.arange(1, n)) * 2.0 >= min_thickness_cells
+    clutter = small & thick
+    return free | clutter[comp[1:-1, 1:-1]]
+
+
+def _pool(free: np.ndarray, f: int) -> np.ndarray:
+    """Coarse free mask: a coarse cell is free only if all its ``f x f`` fine cells are."""
+    if f == 1:
+        return free
+    h, w = free.shape
+    hc, wc = -(-h // f), -(-w // f)
+    padded = np.zeros((hc * f, wc * f), bool)
+    padded[:h, :w] = free
+    return padded.reshape(hc, f, wc, f).all(axis=(1, 3))
+
+
+def merge_tree_seeds(free: np.ndarray, dist: np.ndarray, levels: list[float], *, ratio: float,
+                     margin: float, half_door: float) -> np.ndarray:
+    """Seed labels of the spaces that constrictions keep apart (module docstring, 2-4).
+
+    ``dist`` and every length are in cells; ``levels`` descend.
+    """
+    seeds = np.zeros(free.shape, np.int32)
+    peak: list[float] = [0.0]
+    rep_r: list[int] = [0]
+    rep_c: list[int] = [0]
+    parent: list[int] = [0]
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    prev = math.inf
+    for t in levels:
+        n, comp, _ = components(dist > t)
+        if n <= 1:
+            prev = t
+            continue
+        # spaces already known, and the part of this level that holds each
+        ids = np.arange(1, len(parent))
+        part = comp[np.asarray(rep_r[1:], int), np.asarray(rep_c[1:], int)] if len(ids) else np.zeros(0, int)
+        owned = np.zeros(n, bool)
+        owned[part] = True
+        owned[0] = True
+        new = np.flatnonzero(~owned)
+        if len(new):
+            pk = ndimage.maximum(dist, comp, new)
+            pos = ndimage.maximum_position(dist, comp, new)
+            for p, (r, c) in zip( np.atleast_1d(pk).tolist(), pos, strict=True):
+                parent.append(len(parent))
+                peak.append(float(p))
+                rep_r.append(int(r))
+                rep_c.append(int(c))
+            part = np.concatenate([part, new]).astype(int)
+        # merge decisions inside each part that holds several spaces
+        s = prev if math.isfinite(prev) else t
+        by_part: dict[int, list[int]] = {}
+        for sid, k in zip(range(1, len(parent)), part.tolist(), strict=True):
+            root = find(sid)
+            lst = by_part.setdefault(k, [])
+            if root not in lst:
+                lst.append(root)
+        lut = np.zeros(n, np.int32)
+        for k, roots in by_part.items():
+            if len(roots) > 1:
+                roots.sort(key=lambda r: -peak[r])
+                elder = roots[0]
+                alive = [elder]
+                for r in roots[1:]:
+                    door = s <= half_door and peak[r] >= s + margin and peak[elder] >= ratio * s
+                    if door:
+                        alive.append(r)
+                    else:
+                        parent[r] = elder
+                if len(alive) > 1:
+                    continue
+            lut[k] = roots[0]
+        lut[0] = 0
+        grown = lut[comp]
+        seeds = np.where(grown > 0, grown, seeds)
+        prev = t
+    roots = np.array([find(i) for i in range(len(parent))], np.int32)
+    return roots[seeds]
+
+
+def _fill(labels: np.ndarray, free: np.ndarray, steps: int) -> np.ndarray:
+    """Spread labels into unlabelled free cells for up to ``steps`` 3x3 dilations."""
+    out = labels.copy()
+    for _ in range(steps):
+        todo = free & (out == 0)
+        if not todo.any():
+            break
+        grown = cv2.dilate(out.astype(np.float32), _K3).astype(np.int32)
+        out[todo] = grown[todo]
+    return out
+
+
+def segment(free: np.ndarray, resolution: float, *, door_width: float = 1.4, min_door_width: float = 0.3,
+            constriction: float = 1.5, margin: float = 0.1, step: float = 0.05, room_area_min: float = 1.0,
+            clutter_area: float = 2.0, clutter_thickness: float = 0.3, work_resolution: float = 0.1,
+            speck_area: float = 0.25) -> np.ndarray:
+    """Room labels (int32, 0 = no room) of the boolean ``(row, col)`` mask ``free``.
+
+    Parameters
+    ----------
+    free : (H, W) bool array
+        Free cells.
+    resolution : float
+        Cell size in metres.
+    door_width, min_door_width : float
+        Widest and narrowest passage (m) that can be a door between two rooms.
+    constriction : float
+        The wider of the two spaces beside a door is at least this many times wider than it.
+    margin : float
+        The narrower space beside a door is at least this much (m) wider, in clearance, than it.
+    step : float
+        Spacing (m) of the clearance levels.
+    room_area_min : float
+        Parts smaller than this (m²) join the neighbour they touch most.
+    clutter_area, clutter_thickness : float
+        Free-standing obstacle parts up to this area (m²) and at least this thick (m) are
+        furniture, ignored while segmenting (0 area: keep every obstacle).
+    work_resolution : float
+        Cell size (m) for the level sets; the grid's own if that is coarser.
+    speck_area : float
+        Free components of at most this area (m²) with no room are noise and stay 0.
+    """
+    space = declutter(free, cells2(clutter_area, resolution), cells(clutter_thickness, resolution))
+    f = max(1, int(work_resolution / resolution + 1e-9))
+    coarse = _pool(space, f)
+    res_c = resolution * f
+    dist = clearance(coarse)
+    top, bottom = door_width / 2.0, min_door_width / 2.0
+    n_levels = max(1, math.floor((top - bottom) / step + 1e-9) + 1)
+    levels = [cells(top - i * step, res_c) for i in range(n_levels)]
+    seeds = merge_tree_seeds(coarse, dist, levels, ratio=constriction, margin=cells(margin, res_c),
+                             half_door=cells(top, res_c) + 1e-6)
+    seeds = grow(seeds, coarse)  # the coarse free space, then up to the fine grid
+    if f > 1:
+        h, w = free.shape
+        seeds = np.repeat(np.repeat(seeds, f, axis=0), f, axis=1)[:h, :w]
+    labels = np.where(space, seeds, 0)
+    labels = _fill(labels, space, 2 * f)
+    if (space & (labels == 0)).any():
+        labels = grow(labels, space)
+    labels = merge_small(relabel(labels), cells2(room_area_min, resolution))
+    labels = np.where(free, labels, 0)
+    labels = _fill(labels, free, 2)
+    labels = label_unreached(labels, free, cells2(speck_area, resolution))
+    return relabel(labels)
