@@ -34,19 +34,23 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
-from ._common import _K3, cells, cells2, clearance, components, grow, label_unreached, merge_small, relabel
+from ._common import _K3, adjacency, cells, cells2, clearance, components, grow, label_unreached, merge_small, relabel
 
 DEFAULTS = {"door_width": 1.4, "min_door_width": 0.3, "constriction": 1.5, "margin": 0.1, "step": 0.05,
-            "room_area_min": 1.0, "clutter_area": 2.0, "clutter_thickness": 0.3, "work_resolution": 0.1}
+            "room_area_min": 1.0, "clutter_area": 2.0, "clutter_thickness": 0.3, "clutter_extent": 0.6,
+            "room_width": 0.8, "work_resolution": 0.1}
 
 
-def declutter(free: np.ndarray, max_cells: float, min_thickness_cells: float) -> np.ndarray:
+def declutter(free: np.ndarray, max_cells: float, min_thickness_cells: float, max_extent_cells: float) -> np.ndarray:
     """``free`` plus the obstacle parts of at most ``max_cells`` cells that do not touch the
-    image border and are at least ``min_thickness_cells`` thick somewhere."""
+    image border and are compact: at least ``min_thickness_cells`` thick somewhere, or no
+    longer than ``max_extent_cells`` in any direction (thin and long parts are walls)."""
     if max_cells <= 0:
         return free
     obstacle = np.pad(~free, 1, constant_values=True)
-    n, comp, area = components(obstacle)
+    n, comp, stats, _ = cv2.connectedComponentsWithStats(obstacle.astype(np.uint8), connectivity=8,
+                                                         ltype=cv2.CV_32S)
+    area = stats[:, cv2.CC_STAT_AREA]
     small = area <= max_cells
     small[0] = False
     small[comp[0, 0]] = False  # the part that holds the border: the outside and the walls
@@ -55,7 +59,8 @@ def declutter(free: np.ndarray, max_cells: float, min_thickness_cells: float) ->
     inside = cv2.distanceTransform(obstacle.astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
     thick = np.zeros(n, bool)
     thick[1:] = ndimage.maximum(inside, comp, np.arange(1, n)) * 2.0 >= min_thickness_cells
-    clutter = small & thick
+    short = np.maximum(stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT]) <= max_extent_cells
+    clutter = small & (thick | short)
     return free | clutter[comp[1:-1, 1:-1]]
 
 
@@ -71,11 +76,15 @@ def _pool(free: np.ndarray, f: int) -> np.ndarray:
 
 
 def merge_tree_seeds(free: np.ndarray, dist: np.ndarray, levels: list[float], *, ratio: float,
-                     margin: float, half_door: float) -> np.ndarray:
+                     margin: float, half_door: float, room_clearance: float) -> tuple[np.ndarray, list[int]]:
     """Seed labels of the spaces that constrictions keep apart (module docstring, 2-4).
 
-    ``dist`` and every length are in cells; ``levels`` descend.
+    ``dist`` and every length are in cells; ``levels`` descend. Returns the seeds and the
+    seed ids that are no room of their own but met several rooms at once: they are to merge
+    into the neighbour they touch most once the labels are complete.
     """
+    deferred: list[int] = []
+    dead: set[int] = set()
     seeds = np.zeros(free.shape, np.int32)
     peak: list[float] = [0.0]
     rep_r: list[int] = [0]
@@ -115,6 +124,8 @@ def merge_tree_seeds(free: np.ndarray, dist: np.ndarray, levels: list[float], *,
         by_part: dict[int, list[int]] = {}
         for sid, k in zip(range(1, len(parent)), part.tolist(), strict=True):
             root = find(sid)
+            if root in dead:
+                continue
             lst = by_part.setdefault(k, [])
             if root not in lst:
                 lst.append(root)
@@ -124,21 +135,52 @@ def merge_tree_seeds(free: np.ndarray, dist: np.ndarray, levels: list[float], *,
                 roots.sort(key=lambda r: -peak[r])
                 elder = roots[0]
                 alive = [elder]
+                absorbed = []
                 for r in roots[1:]:
-                    door = s <= half_door and peak[r] >= s + margin and peak[elder] >= ratio * s
-                    if door:
-                        alive.append(r)
-                    else:
-                        parent[r] = elder
-                if len(alive) > 1:
+                    door = (s <= half_door and peak[r] >= s + margin and peak[elder] >= ratio * s
+                            and peak[r] >= room_clearance)
+                    (alive if door else absorbed).append(r)
+                if len(alive) > 1:  # which room an absorbed space joins is decided at the end
+                    deferred.extend(absorbed)
+                    dead.update(absorbed)
                     continue
-            lut[k] = roots[0]
+                for r in absorbed:
+                    parent[r] = elder
+            if roots:
+                lut[k] = roots[0]
         lut[0] = 0
         grown = lut[comp]
         seeds = np.where(grown > 0, grown, seeds)
         prev = t
     roots = np.array([find(i) for i in range(len(parent))], np.int32)
-    return roots[seeds]
+    return roots[seeds], sorted({int(roots[d]) for d in deferred})
+
+
+def merge_into_neighbours(labels: np.ndarray, ids: list[int]) -> np.ndarray:
+    """Merge each segment in ``ids`` into the neighbour it shares the most contact with
+    (largest first, so chains resolve); segments with no neighbour stay."""
+    if not ids:
+        return labels
+    contact = adjacency(labels)
+    nbrs: dict[int, dict[int, int]] = {}
+    for (a, b), c in contact.items():
+        nbrs.setdefault(a, {})[b] = c
+        nbrs.setdefault(b, {})[a] = c
+    parent = np.arange(int(labels.max(initial=0)) + 1, dtype=np.int32)
+    todo = set(ids)
+    for s in ids:
+        options = {t: c for t, c in nbrs.get(s, {}).items() if t not in todo} or nbrs.get(s, {})
+        if not options:
+            continue
+        t = max(options.items(), key=lambda kv: kv[1])[0]
+        parent[parent == s] = parent[t]
+        todo.discard(s)
+        for u, c in nbrs.pop(s).items():
+            nbrs[u].pop(s, None)
+            if u != t:
+                nbrs[u][t] = nbrs[u].get(t, 0) + c
+                nbrs.setdefault(t, {})[u] = nbrs[t].get(u, 0) + c
+    return parent[labels]
 
 
 def _fill(labels: np.ndarray, free: np.ndarray, steps: int) -> np.ndarray:
@@ -155,8 +197,8 @@ def _fill(labels: np.ndarray, free: np.ndarray, steps: int) -> np.ndarray:
 
 def segment(free: np.ndarray, resolution: float, *, door_width: float = 1.4, min_door_width: float = 0.3,
             constriction: float = 1.5, margin: float = 0.1, step: float = 0.05, room_area_min: float = 1.0,
-            clutter_area: float = 2.0, clutter_thickness: float = 0.3, work_resolution: float = 0.1,
-            speck_area: float = 0.25) -> np.ndarray:
+            clutter_area: float = 2.0, clutter_thickness: float = 0.3, clutter_extent: float = 0.6,
+            room_width: float = 0.8, work_resolution: float = 0.1, speck_area: float = 0.25) -> np.ndarray:
     """Room labels (int32, 0 = no room) of the boolean ``(row, col)`` mask ``free``.
 
     Parameters
@@ -175,15 +217,18 @@ def segment(free: np.ndarray, resolution: float, *, door_width: float = 1.4, min
         Spacing (m) of the clearance levels.
     room_area_min : float
         Parts smaller than this (m²) join the neighbour they touch most.
-    clutter_area, clutter_thickness : float
-        Free-standing obstacle parts up to this area (m²) and at least this thick (m) are
-        furniture, ignored while segmenting (0 area: keep every obstacle).
+    clutter_area, clutter_thickness, clutter_extent : float
+        Free-standing obstacle parts up to this area (m²) that are at least this thick (m) or
+        at most this long (m) are furniture, ignored while segmenting (0 area: keep every obstacle).
+    room_width : float
+        A space narrower than this everywhere (m) is no room of its own.
     work_resolution : float
         Cell size (m) for the level sets; the grid's own if that is coarser.
     speck_area : float
         Free components of at most this area (m²) with no room are noise and stay 0.
     """
-    space = declutter(free, cells2(clutter_area, resolution), cells(clutter_thickness, resolution))
+    space = declutter(free, cells2(clutter_area, resolution), cells(clutter_thickness, resolution),
+                      cells(clutter_extent, resolution))
     f = max(1, int(work_resolution / resolution + 1e-9))
     coarse = _pool(space, f)
     res_c = resolution * f
@@ -191,8 +236,9 @@ def segment(free: np.ndarray, resolution: float, *, door_width: float = 1.4, min
     top, bottom = door_width / 2.0, min_door_width / 2.0
     n_levels = max(1, math.floor((top - bottom) / step + 1e-9) + 1)
     levels = [cells(top - i * step, res_c) for i in range(n_levels)]
-    seeds = merge_tree_seeds(coarse, dist, levels, ratio=constriction, margin=cells(margin, res_c),
-                             half_door=cells(top, res_c) + 1e-6)
+    seeds, deferred = merge_tree_seeds(coarse, dist, levels, ratio=constriction, margin=cells(margin, res_c),
+                                       half_door=cells(top, res_c) + 1e-6,
+                                       room_clearance=cells(room_width / 2.0, res_c))
     seeds = grow(seeds, coarse)  # the coarse free space, then up to the fine grid
     if f > 1:
         h, w = free.shape
@@ -201,6 +247,7 @@ def segment(free: np.ndarray, resolution: float, *, door_width: float = 1.4, min
     labels = _fill(labels, space, 2 * f)
     if (space & (labels == 0)).any():
         labels = grow(labels, space)
+    labels = merge_into_neighbours(labels, deferred)
     labels = merge_small(relabel(labels), cells2(room_area_min, resolution))
     labels = np.where(free, labels, 0)
     labels = _fill(labels, free, 2)
