@@ -49,11 +49,11 @@ def benchmark_maps() -> list[str]:
     return sorted(p.name[: -len("_gt_segmentation.png")] for p in BENCH.glob("*_gt_segmentation.png"))
 
 
-def timed(grid: OccupancyGrid, method: str, repeat: int):
+def timed(grid: OccupancyGrid, method: str, repeat: int, params: dict[str, float]):
     runs, seg = [], None
     for _ in range(repeat):
         t0 = time.perf_counter()
-        seg = segment_rooms(grid, method)
+        seg = segment_rooms(grid, method, **params)
         runs.append(time.perf_counter() - t0)
     return seg, statistics.median(runs)
 
@@ -94,7 +94,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--floors", type=int, default=None, help="only the first N importer floors")
     ap.add_argument("--repeat", type=int, default=1, help="runs per map for the time (median)")
     ap.add_argument("--per-map", action="store_true", help="print one row per map too")
+    ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                    help="a parameter for the (single) method given with --methods")
     args = ap.parse_args(argv)
+    params = {k: float(v) for k, v in (p.split("=", 1) for p in args.param)}
+    if params and len(args.methods) != 1:
+        ap.error("--param needs exactly one method in --methods")
     if not BENCH.is_dir():
         print(f"benchmark maps not found at {BENCH}; nothing to do", file=sys.stderr)
         return 1
@@ -106,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
             file = BENCH / (f"{name}.png" if variant == "plain" else f"{name}_furnitures.png")
             grid = load_image_map(file, RESOLUTION)
             for method in args.methods:
-                seg, dt = timed(grid, method, args.repeat)
+                seg, dt = timed(grid, method, args.repeat, params)
                 s = score(seg.labels, truth)
                 rows.append((variant, method, name, s.recall, s.precision, s.n_segments, s.n_rooms, dt))
                 if args.per_map:
@@ -116,9 +121,8 @@ def main(argv: list[str] | None = None) -> int:
     for path in floors:
         grid, truth = floor_case(path)
         for method in args.methods:
-            seg, dt = timed(grid, method, args.repeat)
-            pred = np.where(truth > 0, seg.labels, 0) if False else seg.labels.astype(np.int32)
-            pred = np.where((truth > 0) | ~_door_cells(grid, truth), pred, 0)
+            seg, dt = timed(grid, method, args.repeat, params)
+            pred = np.where(_door_cells(grid, truth), 0, seg.labels.astype(np.int32))
             s = score(pred, truth)
             rows.append(("floors", method, path.stem, s.recall, s.precision, s.n_segments, s.n_rooms, dt))
             if args.per_map:

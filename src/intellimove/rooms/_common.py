@@ -13,6 +13,7 @@ import cv2
 import numpy as np
 
 _K3 = np.ones((3, 3), np.uint8)
+_CROSS = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
 
 
 def cells(metres: float, resolution: float) -> float:
@@ -56,58 +57,48 @@ def relabel(labels: np.ndarray) -> np.ndarray:
     return lut[labels]
 
 
-def grow(labels: np.ndarray, free: np.ndarray, dist: np.ndarray | None = None) -> np.ndarray:
-    """Grow the seed ``labels`` over the ``free`` cells they can reach (a priority flood).
-
-    Seeds spread through free space only; where two fronts meet decides the boundary. With
-    ``dist`` (clearance in cells) the flood runs from high clearance to low (a watershed of
-    ``-dist``), so fronts meet at constrictions such as doors; without it, the fronts advance
-    evenly (a wavefront). Free cells no seed can reach stay 0.
+def grow(labels: np.ndarray, free: np.ndarray, max_steps: int | None = None) -> np.ndarray:
+    """Grow the seed ``labels`` over the ``free`` cells they can reach: a wavefront that
+    advances one cell (4-neighbours, so it never slips between diagonal wall cells) per
+    step, up to ``max_steps`` steps (default: until it stops). Where two fronts meet decides
+    the boundary; free cells no seed reaches stay 0.
     """
-    h, w = free.shape
-    markers = np.zeros((h + 2, w + 2), np.int32)
-    seeds = labels.astype(np.int32, copy=False)
-    wall = int(seeds.max(initial=0)) + 1
-    markers[1:-1, 1:-1] = np.where(free, seeds, wall)
-    markers[0, :] = markers[-1, :] = markers[:, 0] = markers[:, -1] = wall
-    if dist is None:
-        relief = np.zeros((h + 2, w + 2), np.uint8)
-    else:
-        step = max(float(dist.max(initial=0.0)) / 250.0, 0.5)
-        relief = np.full((h + 2, w + 2), 255, np.uint8)
-        relief[1:-1, 1:-1] = 250 - np.minimum(dist / step, 250).astype(np.uint8)
-    cv2.watershed(cv2.cvtColor(relief, cv2.COLOR_GRAY2BGR), markers)
-    out = markers[1:-1, 1:-1]
-    out[(out == wall) | ~free] = 0
-    # watershed leaves the meeting lines (-1): give each such cell a neighbouring room
-    for _ in range(4):
-        lines = out < 0
-        if not lines.any():
+    small = int(labels.max(initial=0)) < 65536  # OpenCV dilates uint16 ten times faster than float32
+    out = np.where(free, labels, 0).astype(np.uint16 if small else np.float32)
+    todo = free & (out == 0)
+    steps = 0
+    while todo.any() and (max_steps is None or steps < max_steps):
+        grown = cv2.dilate(out, _CROSS)
+        upd = todo & (grown > 0)
+        if not upd.any():
             break
-        grown = cv2.dilate(np.where(lines, 0, out).astype(np.float32), _K3).astype(np.int32)
-        out[lines] = np.where(grown[lines] > 0, grown[lines], -1)
-    out[out < 0] = 0
-    return out
+        out[upd] = grown[upd]
+        todo &= ~upd
+        steps += 1
+    return out.astype(np.int32)
 
 
 def label_unreached(labels: np.ndarray, free: np.ndarray, speck_cells: float) -> np.ndarray:
-    """Give every free component that holds no label a new label of its own, unless it is a
-    speck of at most ``speck_cells`` cells (sensor noise: left 0)."""
-    todo = free & (labels == 0)
+    """Complete ``labels`` over ``free``: free cells that touch a room only diagonally join
+    it, and every free component that holds no label gets a new label of its own, unless it
+    is a speck of at most ``speck_cells`` cells (sensor noise: left 0)."""
+    out = labels.astype(np.int32, copy=True)
+    todo = free & (out == 0)
+    while todo.any():
+        grown = cv2.dilate(out.astype(np.float32), _K3).astype(np.int32)
+        upd = todo & (grown > 0)
+        if not upd.any():
+            break
+        out[upd] = grown[upd]
+        todo &= ~upd
     if not todo.any():
-        return labels
+        return out
     n, comp, area = components(todo)
-    touched = np.zeros(n, bool)
-    # a component next to a labelled cell is a leftover line cell, not a separate space
-    near = cv2.dilate((labels > 0).astype(np.uint8), _K3).astype(bool)
-    touched[np.unique(comp[near & todo])] = True
-    out = labels.copy()
-    nxt = int(labels.max(initial=0)) + 1
     lut = np.zeros(n, np.int32)
-    for k in range(1, n):
-        if not touched[k] and area[k] > speck_cells:
-            lut[k] = nxt
-            nxt += 1
+    big = np.flatnonzero(area > speck_cells)
+    big = big[big > 0]
+    top = int(out.max(initial=0))
+    lut[big] = np.arange(top + 1, top + 1 + len(big), dtype=np.int32)
     out[todo] = lut[comp[todo]]
     return out
 
@@ -158,11 +149,10 @@ def merge_small(labels: np.ndarray, min_cells: float) -> np.ndarray:
     return parent[labels]
 
 
-def finish(labels: np.ndarray, free: np.ndarray, resolution: float, *, speck_area: float,
-           dist: np.ndarray | None = None) -> np.ndarray:
-    """Grow seeds over the free space, label seedless free components (except specks of at
-    most ``speck_area`` m²) and renumber 1..N."""
-    out = grow(labels, free, dist)
+def finish(labels: np.ndarray, free: np.ndarray, resolution: float, *, speck_area: float) -> np.ndarray:
+    """Grow seeds over the free space (wavefront), label seedless free components (except
+    specks of at most ``speck_area`` m²) and renumber 1..N."""
+    out = grow(labels, free)
     out = label_unreached(out, free, cells2(speck_area, resolution))
     return relabel(out)
 

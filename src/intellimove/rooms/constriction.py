@@ -32,9 +32,8 @@ import math
 
 import cv2
 import numpy as np
-from scipy import ndimage
 
-from ._common import _K3, adjacency, cells, cells2, clearance, components, grow, label_unreached, merge_small, relabel
+from ._common import adjacency, cells, cells2, clearance, components, grow, label_unreached, merge_small, relabel
 
 DEFAULTS = {"door_width": 1.4, "min_door_width": 0.3, "constriction": 1.5, "margin": 0.1, "step": 0.05,
             "room_area_min": 1.0, "clutter_area": 2.0, "clutter_thickness": 0.3, "clutter_extent": 0.6,
@@ -57,11 +56,29 @@ def declutter(free: np.ndarray, max_cells: float, min_thickness_cells: float, ma
     if not small[1:].any():
         return free
     inside = cv2.distanceTransform(obstacle.astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-    thick = np.zeros(n, bool)
-    thick[1:] = ndimage.maximum(inside, comp, np.arange(1, n)) * 2.0 >= min_thickness_cells
+    thick = label_max(inside, comp, n, small[comp])[0] * 2.0 >= min_thickness_cells
     short = np.maximum(stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT]) <= max_extent_cells
     clutter = small & (thick | short)
     return free | clutter[comp[1:-1, 1:-1]]
+
+
+def label_max(values: np.ndarray, labels: np.ndarray, n: int, mask: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per label 0..n-1: the largest value over the cells in ``mask``, and its (row, col)."""
+    rows, cols = np.nonzero(mask)
+    lab = labels[rows, cols]
+    val = values[rows, cols]
+    best = np.full(n, -np.inf)
+    r_out = np.zeros(n, np.int64)
+    c_out = np.zeros(n, np.int64)
+    if len(lab):
+        order = np.lexsort((val, lab))
+        lab, val, rows, cols = lab[order], val[order], rows[order], cols[order]
+        last = np.r_[np.flatnonzero(np.diff(lab)), len(lab) - 1]
+        best[lab[last]] = val[last]
+        r_out[lab[last]] = rows[last]
+        c_out[lab[last]] = cols[last]
+    return best, r_out, c_out
 
 
 def _pool(free: np.ndarray, f: int) -> np.ndarray:
@@ -111,9 +128,10 @@ def merge_tree_seeds(free: np.ndarray, dist: np.ndarray, levels: list[float], *,
         owned[0] = True
         new = np.flatnonzero(~owned)
         if len(new):
-            pk = ndimage.maximum(dist, comp, new)
-            pos = ndimage.maximum_position(dist, comp, new)
-            for p, (r, c) in zip( np.atleast_1d(pk).tolist(), pos, strict=True):
+            is_new = np.zeros(n, bool)
+            is_new[new] = True
+            top_val, top_r, top_c = label_max(dist, comp, n, is_new[comp])
+            for p, r, c in zip(top_val[new].tolist(), top_r[new].tolist(), top_c[new].tolist(), strict=True):
                 parent.append(len(parent))
                 peak.append(float(p))
                 rep_r.append(int(r))
@@ -183,18 +201,6 @@ def merge_into_neighbours(labels: np.ndarray, ids: list[int]) -> np.ndarray:
     return parent[labels]
 
 
-def _fill(labels: np.ndarray, free: np.ndarray, steps: int) -> np.ndarray:
-    """Spread labels into unlabelled free cells for up to ``steps`` 3x3 dilations."""
-    out = labels.copy()
-    for _ in range(steps):
-        todo = free & (out == 0)
-        if not todo.any():
-            break
-        grown = cv2.dilate(out.astype(np.float32), _K3).astype(np.int32)
-        out[todo] = grown[todo]
-    return out
-
-
 def segment(free: np.ndarray, resolution: float, *, door_width: float = 1.4, min_door_width: float = 0.3,
             constriction: float = 1.5, margin: float = 0.1, step: float = 0.05, room_area_min: float = 1.0,
             clutter_area: float = 2.0, clutter_thickness: float = 0.3, clutter_extent: float = 0.6,
@@ -243,13 +249,9 @@ def segment(free: np.ndarray, resolution: float, *, door_width: float = 1.4, min
     if f > 1:
         h, w = free.shape
         seeds = np.repeat(np.repeat(seeds, f, axis=0), f, axis=1)[:h, :w]
-    labels = np.where(space, seeds, 0)
-    labels = _fill(labels, space, 2 * f)
-    if (space & (labels == 0)).any():
-        labels = grow(labels, space)
+    labels = grow(np.where(space, seeds, 0), space)
     labels = merge_into_neighbours(labels, deferred)
     labels = merge_small(relabel(labels), cells2(room_area_min, resolution))
-    labels = np.where(free, labels, 0)
-    labels = _fill(labels, free, 2)
+    labels = grow(np.where(free, labels, 0), free)  # cells that only furniture linked to a room
     labels = label_unreached(labels, free, cells2(speck_area, resolution))
     return relabel(labels)
