@@ -61,21 +61,29 @@ def grow(labels: np.ndarray, free: np.ndarray, max_steps: int | None = None) -> 
     """Grow the seed ``labels`` over the ``free`` cells they can reach: a wavefront that
     advances one cell (4-neighbours, so it never slips between diagonal wall cells) per
     step, up to ``max_steps`` steps (default: until it stops). Where two fronts meet decides
-    the boundary; free cells no seed reaches stay 0.
+    the boundary (the larger label wins a tie); free cells no seed reaches stay 0.
+
+    Works on the list of unlabelled cells only, so topping up a nearly complete labelling
+    costs little however large the grid is.
     """
-    small = int(labels.max(initial=0)) < 65536  # OpenCV dilates uint16 ten times faster than float32
-    out = np.where(free, labels, 0).astype(np.uint16 if small else np.float32)
-    todo = free & (out == 0)
+    h, w = free.shape
+    flat = np.zeros((h + 2) * (w + 2), np.int32)  # padded by one cell: neighbours never leave it
+    view = flat.reshape(h + 2, w + 2)
+    view[1:-1, 1:-1] = np.where(free, labels, 0)
+    todo = np.flatnonzero((np.pad(free, 1) & (view == 0)).ravel())
+    offsets = (-1, 1, -(w + 2), w + 2)
     steps = 0
-    while todo.any() and (max_steps is None or steps < max_steps):
-        grown = cv2.dilate(out, _CROSS)
-        upd = todo & (grown > 0)
-        if not upd.any():
+    while len(todo) and (max_steps is None or steps < max_steps):
+        best = flat[todo + offsets[0]]
+        for o in offsets[1:]:
+            np.maximum(best, flat[todo + o], out=best)
+        hit = best > 0
+        if not hit.any():
             break
-        out[upd] = grown[upd]
-        todo &= ~upd
+        flat[todo[hit]] = best[hit]
+        todo = todo[~hit]
         steps += 1
-    return out.astype(np.int32)
+    return view[1:-1, 1:-1].copy()
 
 
 def label_unreached(labels: np.ndarray, free: np.ndarray, speck_cells: float) -> np.ndarray:
