@@ -162,6 +162,69 @@ def demo(output: Path) -> None:
     out.print(f"  picture      : {picture}")
 
 
+def _method_option(f):
+    from .rooms import DEFAULT_METHOD, METHODS
+
+    return click.option("--method", type=click.Choice(list(METHODS)), default=DEFAULT_METHOD, show_default=True,
+                        help="Room segmentation method (see docs/rooms.md).")(f)
+
+
+@app.command()
+@click.argument("map_path", metavar="MAP", type=PATH)
+@_method_option
+@click.option("-o", "--output", type=PATH, required=True, help="16-bit PNG of room ids to write.")
+@click.option("--resolution", type=float, default=None,
+              help="Metres per pixel; required when MAP is an image rather than a map.yaml.")
+def segment(map_path: Path, method: str, output: Path, resolution: float | None) -> None:
+    """Segment MAP (map.yaml, or an image: grey >= 250 free) into rooms: one id per room, 0 = none."""
+    from PIL import Image
+
+    from .io.atomic import atomic_file
+    from .io.image_map import load_image_map
+    from .io.mapserver import load_map
+    from .rooms import segment_rooms
+
+    if output.suffix.lower() != ".png":
+        raise IntelliMoveError(f"{output}: the output must be a .png file (16-bit room ids)")
+    if map_path.suffix.lower() in (".yaml", ".yml"):
+        if resolution is not None:
+            raise IntelliMoveError(f"{map_path}: --resolution is for images only; a map.yaml gives its own")
+        grid = load_map(map_path)
+    else:
+        if resolution is None:
+            raise IntelliMoveError(f"{map_path}: an image needs --resolution (metres per pixel)")
+        grid = load_image_map(map_path, resolution)
+    seg = segment_rooms(grid, method)
+    if not output.parent.is_dir():
+        raise IntelliMoveError(f"{output}: folder {output.parent} does not exist")
+    with atomic_file(output) as handle:
+        Image.fromarray(seg.labels).save(handle, format="PNG")
+    area = float(grid.free.sum()) * grid.resolution ** 2
+    out.print(f"{map_path.name}: {seg.n_rooms} rooms, {len(seg.doors)} doors in {area:.0f} m^2 of free space "
+              f"({method}, {seg.seconds:.2f} s) -> {output}")
+
+
+@app.command()
+@click.argument("map_yaml", metavar="MAP.yaml", type=PATH)
+@click.option("-o", "--output", type=PATH, required=True, help="Bundle directory to write.")
+@_method_option
+@click.option("--robot-radius", default=0.2, show_default=True, help="Robot radius (m) for graph weights.")
+def build(map_yaml: Path, output: Path, method: str, robot_radius: float) -> None:
+    """Turn a bare SLAM map (map_server MAP.yaml) into a bundle: rooms, doors and graph."""
+    from .io.bundle import save_bundle
+    from .pipeline import build_from_map
+
+    if not (robot_radius >= 0):
+        raise IntelliMoveError(f"--robot-radius must be >= 0 metres, got {robot_radius}")
+    t0 = time.perf_counter()
+    smap = build_from_map(map_yaml, method=method, robot_radius=robot_radius)
+    save_bundle(smap, output)
+    _print_summary(smap, title=f"{map_yaml.name} -> {output}/ ({method})")
+    if smap.warnings:
+        out.print(f"  warnings     : {len(smap.warnings)} (see `intellimove info {output}`)")
+    out.print(f"  done in {time.perf_counter() - t0:.2f} s")
+
+
 def main() -> None:
     """Entry point: run the app, turning IntelliMove errors into one line and exit code 2."""
     try:

@@ -12,8 +12,11 @@ from pathlib import Path
 
 from .floorplan import FloorplanRaster, rasterise_floorplan
 from .graph import build_graph
+from .grid import OccupancyGrid
 from .io.floorplan_xml import read_floorplan_xml
+from .io.mapserver import load_map
 from .objects.furnish import furnish
+from .rooms import DEFAULT_METHOD, room_layer, segment_rooms
 from .semantic_map import SemanticMap
 
 DEFAULT_RESOLUTION = 0.05
@@ -40,6 +43,34 @@ def import_floorplan(
         smap.provenance = {**smap.provenance, "furniture": {"synthetic": True, "seed": seed}}
     smap = replace(smap, robot_radius=robot_radius)
     return build_graph(smap), raster
+
+
+def build_from_grid(
+    grid: OccupancyGrid,
+    *,
+    method: str = DEFAULT_METHOD,
+    robot_radius: float = DEFAULT_ROBOT_RADIUS,
+    params: dict[str, float] | None = None,
+    provenance: dict | None = None,
+) -> SemanticMap:
+    """Occupancy grid -> rooms and doors (``method``, see ``intellimove.rooms``) -> semantic
+    map with its graph, weighted for a robot of ``robot_radius`` metres."""
+    segmentation = segment_rooms(grid, method, **(params or {}))
+    smap = room_layer(grid, segmentation, robot_radius=robot_radius, provenance=provenance)
+    return build_graph(smap, robot_radius=robot_radius)
+
+
+def build_from_map(
+    path: str | os.PathLike,
+    *,
+    method: str = DEFAULT_METHOD,
+    robot_radius: float = DEFAULT_ROBOT_RADIUS,
+    params: dict[str, float] | None = None,
+) -> SemanticMap:
+    """A map_server ``map.yaml`` (any SLAM's output) -> semantic map with rooms, doors and graph."""
+    grid = load_map(path)
+    return build_from_grid(grid, method=method, robot_radius=robot_radius, params=params,
+                           provenance={"source": str(path)})
 
 
 def example_office_path() -> Path:

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..errors import MapValueError
 from ..grid import OccupancyGrid
-from ..semantic_map import Door
+from ..semantic_map import Door, Room, SemanticMap
 from . import constriction, distance, morphological, voronoi
 from .doors import find_doors
 
@@ -130,4 +130,37 @@ def segment_rooms(grid: OccupancyGrid, method: str = DEFAULT_METHOD, **params: f
     return RoomSegmentation(labels16, doors, method, dict(params), time.perf_counter() - t0)
 
 
-__all__ = ["DEFAULT_METHOD", "METHODS", "RoomSegmentation", "find_doors", "segment_rooms"]
+def room_layer(grid: OccupancyGrid, seg: RoomSegmentation, *, robot_radius: float = 0.2,
+               provenance: dict[str, Any] | None = None) -> SemanticMap:
+    """A :class:`SemanticMap` (no objects, no graph edges yet) of ``grid`` and its segmentation.
+
+    Room ``k`` is label ``k``: named ``"room k"``, category ``"room"`` (nothing in a bare
+    grid tells a kitchen from an office), ``area`` = its cells in m², ``anchor`` = the centre
+    of its cell farthest from the room's border (map frame, metres), so the anchor stands
+    well inside the room on a free cell. Doors are ``seg.doors``.
+    """
+    import cv2
+    from scipy import ndimage
+
+    if seg.labels.shape != grid.shape:
+        raise MapValueError(f"segmentation has shape {seg.labels.shape} but the grid has {grid.shape}")
+    labels = seg.labels
+    res = grid.resolution
+    rooms: dict[int, Room] = {}
+    for rid, box in enumerate(ndimage.find_objects(labels.astype(np.int32)), start=1):
+        if box is None:
+            continue
+        inside = labels[box] == rid
+        dist = cv2.distanceTransform(np.pad(inside, 1).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+        r, c = np.unravel_index(int(np.argmax(dist)), dist.shape)
+        x, y = grid.cell_to_world(r - 1 + box[0].start, c - 1 + box[1].start)
+        rooms[rid] = Room(id=rid, name=f"room {rid}", category="room",
+                          anchor=(round(float(x), 4), round(float(y), 4)),
+                          area=round(float(inside.sum()) * res * res, 3))
+    doors = {d.id: d for d in seg.doors}
+    prov = {"importer": "segment_rooms", "method": seg.method, "params": dict(seg.params),
+            "resolution": res, **(provenance or {})}
+    return SemanticMap(grid, labels, rooms, doors, robot_radius=robot_radius, provenance=prov)
+
+
+__all__ = ["DEFAULT_METHOD", "METHODS", "RoomSegmentation", "find_doors", "room_layer", "segment_rooms"]

@@ -4,10 +4,10 @@ A room is a basin of the clearance map (distance to the nearest obstacle) and a 
 *constriction*: a passage clearly narrower than the spaces on both of its sides. The method
 builds the merge tree of the clearance's upper level sets and cuts it at constrictions:
 
-1. **Clutter.** Obstacle parts that stand free (not joined to the walls), are compact
-   (thicker than ``clutter_thickness``) and cover at most ``clutter_area`` m² are furniture
-   or clutter, not structure: they count as free while the rooms are found (their cells stay
-   unlabelled at the end). Thin free-standing parts (wall pieces between two doors) stay.
+1. **Clutter.** Obstacle parts that stand free (not joined to the walls) and are small (at
+   most ``clutter_area`` m² and ``clutter_length`` m across) are furniture or clutter, not
+   structure: they count as free while the rooms are found (their cells stay unlabelled at
+   the end). Longer free-standing parts, such as wall pieces between two doors, stay.
 2. **Level sets.** The clearance is thresholded at levels from ``door_width / 2`` down to
    ``min_door_width / 2`` in steps of ``step`` metres. Every part above the top level is a
    space that no door-sized passage splits; a part that first appears at a lower level is a
@@ -36,29 +36,26 @@ import numpy as np
 from ._common import adjacency, cells, cells2, clearance, components, grow, label_unreached, merge_small, relabel
 
 DEFAULTS = {"door_width": 1.4, "min_door_width": 0.3, "constriction": 1.5, "margin": 0.1, "step": 0.05,
-            "room_area_min": 1.0, "clutter_area": 2.0, "clutter_thickness": 0.3, "clutter_extent": 0.6,
+            "room_area_min": 1.0, "clutter_area": 1.0, "clutter_length": 1.2,
             "room_width": 0.8, "work_resolution": 0.1}
 
 
-def declutter(free: np.ndarray, max_cells: float, min_thickness_cells: float, max_extent_cells: float) -> np.ndarray:
-    """``free`` plus the obstacle parts of at most ``max_cells`` cells that do not touch the
-    image border and are compact: at least ``min_thickness_cells`` thick somewhere, or no
-    longer than ``max_extent_cells`` in any direction (thin and long parts are walls)."""
-    if max_cells <= 0:
+def declutter(free: np.ndarray, max_cells: float, max_length_cells: float) -> np.ndarray:
+    """``free`` plus the obstacle parts that stand free (do not touch the image border, so
+    they are not the outside or a wall joined to it), cover at most ``max_cells`` cells and
+    whose bounding box's diagonal is at most ``max_length_cells`` (an upper bound on their
+    length in any direction, so a wall piece of that length or more always stays)."""
+    if max_cells <= 0 or max_length_cells <= 0:
         return free
     obstacle = np.pad(~free, 1, constant_values=True)
-    n, comp, stats, _ = cv2.connectedComponentsWithStats(obstacle.astype(np.uint8), connectivity=8,
+    _n, comp, stats, _ = cv2.connectedComponentsWithStats(obstacle.astype(np.uint8), connectivity=8,
                                                          ltype=cv2.CV_32S)
-    area = stats[:, cv2.CC_STAT_AREA]
-    small = area <= max_cells
-    small[0] = False
-    small[comp[0, 0]] = False  # the part that holds the border: the outside and the walls
-    if not small[1:].any():
+    diagonal = np.hypot(stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT])
+    clutter = (stats[:, cv2.CC_STAT_AREA] <= max_cells) & (diagonal <= max_length_cells)
+    clutter[0] = False
+    clutter[comp[0, 0]] = False  # the part that holds the border
+    if not clutter.any():
         return free
-    inside = cv2.distanceTransform(obstacle.astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-    thick = label_max(inside, comp, n, small[comp])[0] * 2.0 >= min_thickness_cells
-    short = np.maximum(stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT]) <= max_extent_cells
-    clutter = small & (thick | short)
     return free | clutter[comp[1:-1, 1:-1]]
 
 
@@ -114,11 +111,9 @@ def merge_tree_seeds(free: np.ndarray, dist: np.ndarray, levels: list[float], *,
             i = parent[i]
         return i
 
-    prev = math.inf
     for t in levels:
         n, comp, _ = components(dist > t)
         if n <= 1:
-            prev = t
             continue
         # spaces already known, and the part of this level that holds each
         ids = np.arange(1, len(parent))
@@ -138,7 +133,7 @@ def merge_tree_seeds(free: np.ndarray, dist: np.ndarray, levels: list[float], *,
                 rep_c.append(int(c))
             part = np.concatenate([part, new]).astype(int)
         # merge decisions inside each part that holds several spaces
-        s = prev if math.isfinite(prev) else t
+        s = t  # the pass lies between this level and the one above: its lower bound
         by_part: dict[int, list[int]] = {}
         for sid, k in zip(range(1, len(parent)), part.tolist(), strict=True):
             root = find(sid)
@@ -169,7 +164,6 @@ def merge_tree_seeds(free: np.ndarray, dist: np.ndarray, levels: list[float], *,
         lut[0] = 0
         grown = lut[comp]
         seeds = np.where(grown > 0, grown, seeds)
-        prev = t
     roots = np.array([find(i) for i in range(len(parent))], np.int32)
     return roots[seeds], sorted({int(roots[d]) for d in deferred})
 
@@ -203,7 +197,7 @@ def merge_into_neighbours(labels: np.ndarray, ids: list[int]) -> np.ndarray:
 
 def segment(free: np.ndarray, resolution: float, *, door_width: float = 1.4, min_door_width: float = 0.3,
             constriction: float = 1.5, margin: float = 0.1, step: float = 0.05, room_area_min: float = 1.0,
-            clutter_area: float = 2.0, clutter_thickness: float = 0.3, clutter_extent: float = 0.6,
+            clutter_area: float = 1.0, clutter_length: float = 1.2,
             room_width: float = 0.8, work_resolution: float = 0.1, speck_area: float = 0.25) -> np.ndarray:
     """Room labels (int32, 0 = no room) of the boolean ``(row, col)`` mask ``free``.
 
@@ -223,9 +217,9 @@ def segment(free: np.ndarray, resolution: float, *, door_width: float = 1.4, min
         Spacing (m) of the clearance levels.
     room_area_min : float
         Parts smaller than this (m²) join the neighbour they touch most.
-    clutter_area, clutter_thickness, clutter_extent : float
-        Free-standing obstacle parts up to this area (m²) that are at least this thick (m) or
-        at most this long (m) are furniture, ignored while segmenting (0 area: keep every obstacle).
+    clutter_area, clutter_length : float
+        Free-standing obstacle parts of at most this area (m²) and length (m) are furniture
+        or clutter, ignored while segmenting (0: keep every obstacle).
     room_width : float
         A space narrower than this everywhere (m) is no room of its own.
     work_resolution : float
@@ -233,8 +227,7 @@ def segment(free: np.ndarray, resolution: float, *, door_width: float = 1.4, min
     speck_area : float
         Free components of at most this area (m²) with no room are noise and stay 0.
     """
-    space = declutter(free, cells2(clutter_area, resolution), cells(clutter_thickness, resolution),
-                      cells(clutter_extent, resolution))
+    space = declutter(free, cells2(clutter_area, resolution), cells(clutter_length, resolution))
     f = max(1, int(work_resolution / resolution + 1e-9))
     coarse = _pool(space, f)
     res_c = resolution * f
