@@ -57,11 +57,13 @@ def relabel(labels: np.ndarray) -> np.ndarray:
     return lut[labels]
 
 
-def grow(labels: np.ndarray, free: np.ndarray, max_steps: int | None = None) -> np.ndarray:
+def grow(labels: np.ndarray, free: np.ndarray, max_steps: int | None = None, *,
+         connectivity: int = 4) -> np.ndarray:
     """Grow the seed ``labels`` over the ``free`` cells they can reach: a wavefront that
-    advances one cell (4-neighbours, so it never slips between diagonal wall cells) per
-    step, up to ``max_steps`` steps (default: until it stops). Where two fronts meet decides
-    the boundary (the larger label wins a tie); free cells no seed reaches stay 0.
+    advances one cell per step (to 4-neighbours, so it never slips between diagonal wall
+    cells; or to 8-neighbours), up to ``max_steps`` steps (default: until it stops). Where
+    two fronts meet decides the boundary (the larger label wins a tie); free cells no seed
+    reaches stay 0.
 
     Works on the list of unlabelled cells only, so topping up a nearly complete labelling
     costs little however large the grid is.
@@ -71,7 +73,9 @@ def grow(labels: np.ndarray, free: np.ndarray, max_steps: int | None = None) -> 
     view = flat.reshape(h + 2, w + 2)
     view[1:-1, 1:-1] = np.where(free, labels, 0)
     todo = np.flatnonzero((np.pad(free, 1) & (view == 0)).ravel())
-    offsets = (-1, 1, -(w + 2), w + 2)
+    offsets: tuple[int, ...] = (-1, 1, -(w + 2), w + 2)
+    if connectivity == 8:
+        offsets += (-(w + 3), -(w + 1), w + 1, w + 3)
     steps = 0
     while len(todo) and (max_steps is None or steps < max_steps):
         best = flat[todo + offsets[0]]
@@ -90,15 +94,8 @@ def label_unreached(labels: np.ndarray, free: np.ndarray, speck_cells: float) ->
     """Complete ``labels`` over ``free``: free cells that touch a room only diagonally join
     it, and every free component that holds no label gets a new label of its own, unless it
     is a speck of at most ``speck_cells`` cells (sensor noise: left 0)."""
-    out = labels.astype(np.int32, copy=True)
+    out = grow(labels, free, connectivity=8)
     todo = free & (out == 0)
-    while todo.any():
-        grown = cv2.dilate(out.astype(np.float32), _K3).astype(np.int32)
-        upd = todo & (grown > 0)
-        if not upd.any():
-            break
-        out[upd] = grown[upd]
-        todo &= ~upd
     if not todo.any():
         return out
     n, comp, area = components(todo)

@@ -244,7 +244,7 @@ def segment(free: np.ndarray, resolution: float, *, door_width: float = 1.4, min
         seeds = np.repeat(np.repeat(seeds, f, axis=0), f, axis=1)[:h, :w]
     labels = grow(np.where(space, seeds, 0), space)
     labels = merge_into_neighbours(labels, deferred)
-    labels = merge_small(relabel(labels), cells2(room_area_min, resolution))
+    labels = merge_small(labels, cells2(room_area_min, resolution))
     labels = grow(np.where(free, labels, 0), free)  # cells that only furniture linked to a room
     labels = label_unreached(labels, free, cells2(speck_area, resolution))
     return relabel(labels)

@@ -54,9 +54,8 @@ def find_doors(labels: np.ndarray, grid: OccupancyGrid, *, min_width: float | No
     cuts = np.flatnonzero(np.diff(group)) + 1
     doors: list[Door] = []
     for s, e in zip(np.r_[0, cuts].tolist(), np.r_[cuts, len(group)].tolist(), strict=True):
-        pr, pc = rr[s:e], cc[s:e]
-        cells = np.unique(np.stack([pr, pc], axis=1), axis=0)
-        x, y = grid.cell_to_world(cells[:, 0], cells[:, 1])
+        # a cell touching the other room on two sides is listed twice: harmless for the extent
+        x, y = grid.cell_to_world(rr[s:e], cc[s:e])
         pts = np.stack([np.asarray(x, float), np.asarray(y, float)], axis=1)
         mean = pts.mean(axis=0)
         if len(pts) >= 2:
