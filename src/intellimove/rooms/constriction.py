@@ -33,7 +33,7 @@ import math
 import cv2
 import numpy as np
 
-from ._common import adjacency, cells, cells2, clearance, components, grow, label_unreached, merge_small, relabel
+from ._common import adjacency, cells, cells2, clearance, grow, label_unreached, merge_small, relabel
 
 DEFAULTS = {"door_width": 1.4, "min_door_width": 0.3, "constriction": 1.5, "margin": 0.1, "step": 0.05,
             "room_area_min": 1.0, "clutter_area": 1.0, "clutter_length": 1.2,
@@ -59,34 +59,16 @@ def declutter(free: np.ndarray, max_cells: float, max_length_cells: float) -> np
     return free | clutter[comp[1:-1, 1:-1]]
 
 
-def label_max(values: np.ndarray, labels: np.ndarray, n: int, mask: np.ndarray
-              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per label 0..n-1: the largest value over the cells in ``mask``, and its (row, col)."""
-    rows, cols = np.nonzero(mask)
-    lab = labels[rows, cols]
-    val = values[rows, cols]
-    best = np.full(n, -np.inf)
-    r_out = np.zeros(n, np.int64)
-    c_out = np.zeros(n, np.int64)
-    if len(lab):
-        order = np.lexsort((val, lab))
-        lab, val, rows, cols = lab[order], val[order], rows[order], cols[order]
-        last = np.r_[np.flatnonzero(np.diff(lab)), len(lab) - 1]
-        best[lab[last]] = val[last]
-        r_out[lab[last]] = rows[last]
-        c_out[lab[last]] = cols[last]
-    return best, r_out, c_out
-
-
 def _pool(free: np.ndarray, f: int) -> np.ndarray:
     """Coarse free mask: a coarse cell is free only if all its ``f x f`` fine cells are."""
     if f == 1:
         return free
     h, w = free.shape
-    hc, wc = -(-h // f), -(-w // f)
-    padded = np.zeros((hc * f, wc * f), bool)
+    padded = np.zeros((-(-h // f) * f, -(-w // f) * f), np.uint8)
     padded[:h, :w] = free
-    return padded.reshape(hc, f, wc, f).all(axis=(1, 3))
+    eroded = cv2.erode(padded, np.ones((f, f), np.uint8), anchor=(0, 0), borderType=cv2.BORDER_CONSTANT,
+                       borderValue=0)
+    return eroded[::f, ::f].astype(bool)
 
 
 def merge_tree_seeds(free: np.ndarray, dist: np.ndarray, levels: list[float], *, ratio: float,
@@ -111,8 +93,21 @@ def merge_tree_seeds(free: np.ndarray, dist: np.ndarray, levels: list[float], *,
             i = parent[i]
         return i
 
-    for t in levels:
-        n, comp, _ = components(dist > t)
+    # every part of a level set holds a local maximum of the clearance (its own peak):
+    # the maxima, highest first, give each new part its peak and a cell inside it
+    peaks = free & (dist >= cv2.dilate(dist, np.ones((3, 3), np.uint8))) & (dist > levels[-1])
+    pr, pc = np.nonzero(peaks)
+    pv = dist[pr, pc]
+    order = np.argsort(-pv, kind="stable")
+    pr, pc, pv = pr[order], pc[order], pv[order]
+    # the free cells in order of the first level they are above (a stable sort of small ints)
+    flat_free = np.flatnonzero(free.ravel())
+    band = len(levels) - np.searchsorted(np.asarray(levels[::-1]), dist.ravel()[flat_free], side="left")
+    by_band = flat_free[np.argsort(band.astype(np.int16), kind="stable")]
+    band_end = np.searchsorted(np.sort(band), np.arange(1, len(levels) + 1), side="left")
+    seeds_flat = seeds.ravel()
+    for li, t in enumerate(levels):
+        n, comp = cv2.connectedComponents((dist > t).astype(np.uint8), connectivity=8, ltype=cv2.CV_32S)
         if n <= 1:
             continue
         # spaces already known, and the part of this level that holds each
@@ -123,14 +118,18 @@ def merge_tree_seeds(free: np.ndarray, dist: np.ndarray, levels: list[float], *,
         owned[0] = True
         new = np.flatnonzero(~owned)
         if len(new):
+            k = int(np.searchsorted(-pv, -t, side="left"))  # the maxima above t
+            where = comp[pr[:k], pc[:k]]
             is_new = np.zeros(n, bool)
             is_new[new] = True
-            top_val, top_r, top_c = label_max(dist, comp, n, is_new[comp])
-            for p, r, c in zip(top_val[new].tolist(), top_r[new].tolist(), top_c[new].tolist(), strict=True):
+            first = np.unique(where[is_new[where]], return_index=True)[1]
+            idx = np.flatnonzero(is_new[where])[first]  # highest maximum of each new part
+            new = where[idx]
+            for i in idx.tolist():
                 parent.append(len(parent))
-                peak.append(float(p))
-                rep_r.append(int(r))
-                rep_c.append(int(c))
+                peak.append(float(pv[i]))
+                rep_r.append(int(pr[i]))
+                rep_c.append(int(pc[i]))
             part = np.concatenate([part, new]).astype(int)
         # merge decisions inside each part that holds several spaces
         s = t  # the pass lies between this level and the one above: its lower bound
@@ -162,8 +161,11 @@ def merge_tree_seeds(free: np.ndarray, dist: np.ndarray, levels: list[float], *,
             if roots:
                 lut[k] = roots[0]
         lut[0] = 0
-        grown = lut[comp]
-        seeds = np.where(grown > 0, grown, seeds)
+        # cells that rose above the level now: the space of their part, if it holds one
+        cells_now = by_band[band_end[li - 1] if li else 0: band_end[li]]
+        value = lut[comp.ravel()[cells_now]]
+        keep = value > 0
+        seeds_flat[cells_now[keep]] = value[keep]
     roots = np.array([find(i) for i in range(len(parent))], np.int32)
     return roots[seeds], sorted({int(roots[d]) for d in deferred})
 
@@ -239,12 +241,12 @@ def segment(free: np.ndarray, resolution: float, *, door_width: float = 1.4, min
                                        half_door=cells(top, res_c) + 1e-6,
                                        room_clearance=cells(room_width / 2.0, res_c))
     seeds = grow(seeds, coarse)  # the coarse free space, then up to the fine grid
+    seeds = merge_into_neighbours(seeds, deferred)
+    seeds = merge_small(seeds, cells2(room_area_min, res_c))
     if f > 1:
         h, w = free.shape
         seeds = np.repeat(np.repeat(seeds, f, axis=0), f, axis=1)[:h, :w]
     labels = grow(np.where(space, seeds, 0), space)
-    labels = merge_into_neighbours(labels, deferred)
-    labels = merge_small(labels, cells2(room_area_min, resolution))
     labels = grow(np.where(free, labels, 0), free)  # cells that only furniture linked to a room
     labels = label_unreached(labels, free, cells2(speck_area, resolution))
     return relabel(labels)
