@@ -62,30 +62,41 @@ def grow(labels: np.ndarray, free: np.ndarray, max_steps: int | None = None, *,
     """Grow the seed ``labels`` over the ``free`` cells they can reach: a wavefront that
     advances one cell per step (to 4-neighbours, so it never slips between diagonal wall
     cells; or to 8-neighbours), up to ``max_steps`` steps (default: until it stops). Where
-    two fronts meet decides the boundary (the larger label wins a tie); free cells no seed
-    reaches stay 0.
+    two fronts meet decides the boundary; free cells no seed reaches stay 0.
 
-    Works on the list of unlabelled cells only, so topping up a nearly complete labelling
-    costs little however large the grid is.
+    A breadth-first search from the seeds' border: each step touches only the cells next to
+    the last front, so the whole growth costs time in proportion to the cells it labels.
     """
     h, w = free.shape
-    flat = np.zeros((h + 2) * (w + 2), np.int32)  # padded by one cell: neighbours never leave it
-    view = flat.reshape(h + 2, w + 2)
+    stride = w + 2
+    flat = np.zeros((h + 2) * stride, np.int32)  # padded by one cell: neighbours never leave it
+    view = flat.reshape(h + 2, stride)
     view[1:-1, 1:-1] = np.where(free, labels, 0)
-    todo = np.flatnonzero((np.pad(free, 1) & (view == 0)).ravel())
-    offsets: tuple[int, ...] = (-1, 1, -(w + 2), w + 2)
+    open_ = np.zeros_like(flat, dtype=bool)
+    open_.reshape(h + 2, stride)[1:-1, 1:-1] = free & (view[1:-1, 1:-1] == 0)
+    offsets: tuple[int, ...] = (-1, 1, -stride, stride)
     if connectivity == 8:
-        offsets += (-(w + 3), -(w + 1), w + 1, w + 3)
+        offsets += (-stride - 1, -stride + 1, stride - 1, stride + 1)
+    # the front: labelled cells with an open neighbour
+    seeded = view > 0
+    near_open = np.zeros_like(seeded)
+    o2 = open_.reshape(h + 2, stride)
+    near_open[1:-1, 1:-1] = o2[:-2, 1:-1] | o2[2:, 1:-1] | o2[1:-1, :-2] | o2[1:-1, 2:]
+    if connectivity == 8:
+        near_open[1:-1, 1:-1] |= o2[:-2, :-2] | o2[:-2, 2:] | o2[2:, :-2] | o2[2:, 2:]
+    front = np.flatnonzero((seeded & near_open).ravel())
     steps = 0
-    while len(todo) and (max_steps is None or steps < max_steps):
-        best = flat[todo + offsets[0]]
-        for o in offsets[1:]:
-            np.maximum(best, flat[todo + o], out=best)
-        hit = best > 0
-        if not hit.any():
-            break
-        flat[todo[hit]] = best[hit]
-        todo = todo[~hit]
+    while len(front) and (max_steps is None or steps < max_steps):
+        value = flat[front]
+        parts = []
+        for o in offsets:  # a cell two front cells reach takes the first one's label
+            cand = front + o
+            ok = open_[cand]
+            cell = cand[ok]
+            flat[cell] = value[ok]
+            open_[cell] = False
+            parts.append(cell)
+        front = np.concatenate(parts)
         steps += 1
     return view[1:-1, 1:-1].copy()
 
