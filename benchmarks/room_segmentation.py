@@ -92,7 +92,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--variants", nargs="*", default=["plain", "furnished"], choices=["plain", "furnished"])
     ap.add_argument("--no-floors", action="store_true", help="skip the importer floors")
     ap.add_argument("--floors", type=int, default=None, help="only the first N importer floors")
-    ap.add_argument("--repeat", type=int, default=1, help="runs per map for the time (median)")
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="runs per benchmark map for its time (median; importer floors run once)")
     ap.add_argument("--per-map", action="store_true", help="print one row per map too")
     ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                     help="a parameter for the (single) method given with --methods")
@@ -121,7 +122,7 @@ def main(argv: list[str] | None = None) -> int:
     for path in floors:
         grid, truth = floor_case(path)
         for method in args.methods:
-            seg, dt = timed(grid, method, args.repeat, params)
+            seg, dt = timed(grid, method, 1, params)
             pred = np.where(_door_cells(grid, truth), 0, seg.labels.astype(np.int32))
             s = score(pred, truth)
             rows.append(("floors", method, path.stem, s.recall, s.precision, s.n_segments, s.n_rooms, dt))
@@ -140,24 +141,29 @@ def _door_cells(grid: OccupancyGrid, truth: np.ndarray) -> np.ndarray:
 def print_table(rows: list[tuple]) -> None:
     sets = [s for s in ("plain", "furnished", "floors") if any(r[0] == s for r in rows)]
     methods = list(dict.fromkeys(r[1] for r in rows))
-    head = "| method | " + " | ".join(f"{s} R / P %" for s in sets) + " | segments / rooms | s per map: median (max) |"
+    head = ("| method | " + " | ".join(f"{s} R / P %" for s in sets) + " | segments / rooms ("
+            + ", ".join(sets) + ") | s per benchmark map: median (max) |")
+    if "floors" in sets:
+        head += " s per floor: median (max) |"
     print()
     print(head)
     print("|" + "---|" * (head.count("|") - 1))
     for m in methods:
-        cells = []
-        segs, rooms, times = 0, 0, []
+        cells, counts = [], []
         for s in sets:
             sel = [r for r in rows if r[0] == s and r[1] == m]
             cells.append(f"{100 * np.mean([r[3] for r in sel]):.1f} / {100 * np.mean([r[4] for r in sel]):.1f}")
-            segs += sum(r[5] for r in sel)
-            rooms += sum(r[6] for r in sel)
-            times += [r[7] for r in sel if s != "floors"] or [r[7] for r in sel]
-        print(f"| {m} | " + " | ".join(cells) + f" | {segs} / {rooms} | {statistics.median(times):.2f} "
-              f"({max(times):.2f}) |")
+            counts.append(f"{sum(r[5] for r in sel)} / {sum(r[6] for r in sel)}")
+        line = f"| {m} | " + " | ".join(cells) + " | " + ", ".join(counts) + " |"
+        bench = [r[7] for r in rows if r[1] == m and r[0] != "floors"]
+        line += f" {statistics.median(bench):.2f} ({max(bench):.2f}) |" if bench else " |"
+        if "floors" in sets:
+            fl = [r[7] for r in rows if r[1] == m and r[0] == "floors"]
+            line += f" {statistics.median(fl):.2f} ({max(fl):.2f}) |"
+        print(line)
     n = {s: len({r[2] for r in rows if r[0] == s}) for s in sets}
     print()
-    print("maps: " + ", ".join(f"{s} {n[s]}" for s in sets))
+    print("maps: " + ", ".join(f"{s} {n[s]}" for s in sets) + "; R = recall, P = precision (benchmark definitions)")
 
 
 if __name__ == "__main__":
