@@ -2,8 +2,9 @@
 
 1. The generalised Voronoi graph of the free space is approximated by its skeleton
    (scikit-image), pruned of short side branches.
-2. *Critical points* are skeleton cells whose clearance is the smallest within
-   ``neighbourhood`` metres along the skeleton: the narrowest spots of passages.
+2. *Critical points* are skeleton cells (away from junctions) whose clearance is the
+   smallest within ``neighbourhood`` metres along the skeleton: the narrowest spots of
+   passages.
    Critical points closer than ``min_critical_distance`` times their clearance to a narrower
    one are dropped.
 3. Each critical point is joined by a *critical line* to its two nearest obstacle cells on
@@ -53,8 +54,11 @@ def critical_points(skel: np.ndarray, dist: np.ndarray, radius_cells: float, spa
     near_junction = cv2.dilate(junction.astype(np.uint8), _K3).astype(bool)
     big = np.float32(1e9)
     values = np.where(skel, dist, big).astype(np.float32)
-    r = max(1, round(radius_cells))
-    local_min = cv2.erode(values, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1)))
+    # the smallest clearance within radius_cells steps *along the skeleton*: a min-filter
+    # that only spreads through skeleton cells, one step per round
+    local_min = values.copy()
+    for _ in range(max(1, round(radius_cells))):
+        local_min = np.where(skel, np.minimum(local_min, cv2.erode(local_min, _K3)), big)
     cand = skel & ~near_junction & (values <= local_min + 1e-3) & (dist >= 1.0)
     n, comp, _ = components(cand)
     if n <= 1:
