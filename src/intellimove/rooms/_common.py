@@ -52,6 +52,8 @@ def relabel(labels: np.ndarray) -> np.ndarray:
         return labels.copy()
     present = np.bincount(labels.ravel(), minlength=top + 1) > 0
     present[0] = False
+    if present[1:].all():  # already 1..N
+        return labels.copy()
     lut = np.zeros(top + 1, np.int32)
     lut[present] = np.arange(1, int(present.sum()) + 1, dtype=np.int32)
     return lut[labels]
@@ -105,7 +107,10 @@ def label_unreached(labels: np.ndarray, free: np.ndarray, speck_cells: float) ->
     """Complete ``labels`` over ``free``: free cells that touch a room only diagonally join
     it, and every free component that holds no label gets a new label of its own, unless it
     is a speck of at most ``speck_cells`` cells (sensor noise: left 0)."""
-    out = grow(labels, free, connectivity=8)
+    out = labels.astype(np.int32, copy=True)
+    if not (free & (out == 0)).any():
+        return out
+    out = grow(out, free, connectivity=8)
     todo = free & (out == 0)
     if not todo.any():
         return out

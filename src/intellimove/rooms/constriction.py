@@ -247,6 +247,8 @@ def segment(free: np.ndarray, resolution: float, *, door_width: float = 1.4, min
         h, w = free.shape
         seeds = np.repeat(np.repeat(seeds, f, axis=0), f, axis=1)[:h, :w]
     labels = grow(np.where(space, seeds, 0), space)
-    labels = grow(np.where(free, labels, 0), free)  # cells that only furniture linked to a room
+    labels = np.where(free, labels, 0)
+    if (free & (labels == 0)).any():  # cells that only furniture linked to a room
+        labels = grow(labels, free)
     labels = label_unreached(labels, free, cells2(speck_area, resolution))
     return relabel(labels)
