@@ -71,6 +71,13 @@ def _pool(free: np.ndarray, f: int) -> np.ndarray:
     return eroded[::f, ::f].astype(bool)
 
 
+def _upsample(coarse: np.ndarray, f: int, h: int, w: int) -> np.ndarray:
+    """A coarse image repeated ``f x f`` times and cut to ``h x w``."""
+    if f == 1:
+        return coarse
+    return np.repeat(np.repeat(coarse, f, axis=0), f, axis=1)[:h, :w]
+
+
 def merge_tree_seeds(free: np.ndarray, dist: np.ndarray, levels: list[float], *, ratio: float,
                      margin: float, half_door: float, room_clearance: float) -> tuple[np.ndarray, list[int]]:
     """Seed labels of the spaces that constrictions keep apart (module docstring, 2-4).
@@ -229,10 +236,15 @@ def segment(free: np.ndarray, resolution: float, *, door_width: float = 1.4, min
     speck_area : float
         Free components of at most this area (m²) with no room are noise and stay 0.
     """
-    space = declutter(free, cells2(clutter_area, resolution), cells(clutter_length, resolution))
     f = max(1, int(work_resolution / resolution + 1e-9))
-    coarse = _pool(space, f)
+    h, w = free.shape
     res_c = resolution * f
+    # clutter is found on the coarse grid (a coarse cell is an obstacle if any of its cells
+    # is); the fine cells it covers count as free space too
+    coarse_free = _pool(free, f)
+    coarse = declutter(coarse_free, cells2(clutter_area, res_c), cells(clutter_length, res_c))
+    clutter = coarse & ~coarse_free
+    space = free | _upsample(clutter, f, h, w) if clutter.any() else free
     dist = clearance(coarse)
     top, bottom = door_width / 2.0, min_door_width / 2.0
     n_levels = max(1, math.floor((top - bottom) / step + 1e-9) + 1)
@@ -242,11 +254,8 @@ def segment(free: np.ndarray, resolution: float, *, door_width: float = 1.4, min
                                        room_clearance=cells(room_width / 2.0, res_c))
     seeds = grow(seeds, coarse)  # the coarse free space, then up to the fine grid
     seeds = merge_into_neighbours(seeds, deferred)
-    seeds = merge_small(seeds, cells2(room_area_min, res_c))
-    if f > 1:
-        h, w = free.shape
-        seeds = np.repeat(np.repeat(seeds, f, axis=0), f, axis=1)[:h, :w]
-    labels = grow(np.where(space, seeds, 0), space)
+    seeds = relabel(merge_small(seeds, cells2(room_area_min, res_c)))
+    labels = grow(np.where(space, _upsample(seeds, f, h, w), 0), space)
     labels = np.where(free, labels, 0)
     if (free & (labels == 0)).any():  # cells that only furniture linked to a room
         labels = grow(labels, free)
