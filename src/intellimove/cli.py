@@ -162,10 +162,13 @@ def demo(output: Path) -> None:
     out.print(f"  picture      : {picture}")
 
 
-def _method_option(f):
-    from .rooms import DEFAULT_METHOD, METHODS
+#: The room segmentation methods of ``intellimove.rooms.METHODS``, default first; spelled out
+#: here so that the CLI starts without importing OpenCV (a test keeps the two in step).
+ROOM_METHODS = ("constriction", "morphological", "distance", "voronoi")
 
-    return click.option("--method", type=click.Choice(list(METHODS)), default=DEFAULT_METHOD, show_default=True,
+
+def _method_option(f):
+    return click.option("--method", type=click.Choice(ROOM_METHODS), default=ROOM_METHODS[0], show_default=True,
                         help="Room segmentation method (see docs/rooms.md).")(f)
 
 

@@ -28,6 +28,12 @@ def corridor_image(path):
     return grid
 
 
+def test_cli_lists_every_method_and_the_default():
+    from intellimove import cli, rooms
+
+    assert set(cli.ROOM_METHODS) == set(rooms.METHODS) and cli.ROOM_METHODS[0] == rooms.DEFAULT_METHOD
+
+
 def test_segment_an_image_and_a_map_yaml(tmp_path):
     grid = corridor_image(tmp_path / "floor.png")
     proc = run("segment", tmp_path / "floor.png", "--resolution", 0.05, "-o", tmp_path / "rooms.png")
