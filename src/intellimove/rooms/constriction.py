@@ -13,17 +13,19 @@ builds the merge tree of the clearance's upper level sets and cuts it at constri
    space that no door-sized passage splits; a part that first appears at a lower level is a
    new space (a small room) with its peak clearance.
 3. **Merging.** When, going down one level, a part of the level set joins several spaces,
-   they are joined by a pass of clearance ``s`` (the level above). A space stays apart from
-   the widest space of the part (its *elder*) only if the pass is a door: the space's own
-   peak clearance exceeds ``s`` by ``margin`` metres and the elder's peak is at least
-   ``constriction`` times ``s``. Otherwise the space merges into the elder (union-find).
-4. **Labels.** Each cell above a level takes the space of its part while that part holds a
-   single space; the rest of the free space is filled by a wavefront from these seeds, so
+   they are joined by a pass of clearance ``s`` (at least this level). A space stays apart
+   from the widest space of the part (its *elder*) only if the pass is a door: its own peak
+   clearance is at least ``s + margin`` and at least ``room_width / 2``, and the elder's peak
+   is at least ``constriction`` times ``s``. Otherwise the space merges into the elder
+   (union-find); where several rooms meet at once, it merges at the end into the neighbour it
+   touches most.
+4. **Labels.** Each cell rising above a level takes the space of its part if that part holds
+   a single space; the rest of the free space is filled by a wavefront from these seeds, so
    the boundaries fall in the middle of the constrictions. Parts smaller than
    ``room_area_min`` then join the neighbour they touch most.
 
-The level sets are computed at ``work_resolution`` (cells pooled so a coarse cell is free
-only if all its fine cells are), the final labels at the grid's own resolution.
+Steps 1-3 run at ``work_resolution`` (a coarse cell is free only if all its fine cells are),
+the final labels at the grid's own resolution.
 """
 
 from __future__ import annotations
