@@ -4,8 +4,10 @@ import numpy as np
 import pytest
 from grids import RES, blank, carve, two_rooms
 
+from intellimove.errors import MapValueError
 from intellimove.grid import OccupancyGrid
 from intellimove.rooms import find_doors
+from intellimove.semantic_map import DoorKind
 
 
 def test_one_stretch_of_contact_is_one_door():
@@ -57,3 +59,16 @@ def test_three_rooms_in_a_row():
     seg = segment_rooms(OccupancyGrid(data, RES))
     assert seg.n_rooms == 3
     assert sorted(d.rooms for d in seg.doors) == [(1, 2), (2, 3)]
+
+
+def test_wide_contacts_are_openings_and_shapes_must_agree():
+    grid = OccupancyGrid(np.zeros((30, 10), np.int8), 0.1)
+    labels = np.zeros((30, 10), np.uint16)
+    labels[:, :5] = 1
+    labels[:, 5:] = 2
+    (cut,) = find_doors(labels, grid)
+    assert cut.kind is DoorKind.OPENING and cut.width == pytest.approx(3.0)
+    (door,) = find_doors(labels, grid, opening_width=3.5)
+    assert door.kind is DoorKind.DOOR
+    with pytest.raises(MapValueError, match="shape"):
+        find_doors(labels[:5], grid)

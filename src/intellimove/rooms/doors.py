@@ -4,7 +4,8 @@ Two rooms are adjacent where a cell of one touches a cell of the other (4-neighb
 connected stretch of such contacts between the same two rooms is one door: its centre is the
 contact cell nearest the stretch's mean (so the door stands on a free cell), its width the
 stretch's extent along its principal axis plus one cell, and its yaw the direction of that
-axis in the map frame.
+axis in the map frame. A stretch wider than :data:`OPENING_WIDTH` is an open cut between two
+spaces (``DoorKind.OPENING``) rather than a doorway.
 """
 
 from __future__ import annotations
@@ -18,12 +19,17 @@ from ..errors import MapValueError
 from ..grid import OccupancyGrid
 from ..semantic_map import Door, DoorKind
 
+#: Contacts wider than this (m) are open cuts between spaces (``DoorKind.OPENING``), not doorways.
+OPENING_WIDTH = 2.0
 
-def find_doors(labels: np.ndarray, grid: OccupancyGrid, *, min_width: float | None = None) -> list[Door]:
+
+def find_doors(labels: np.ndarray, grid: OccupancyGrid, *, min_width: float | None = None,
+               opening_width: float = OPENING_WIDTH) -> list[Door]:
     """Doors (ids 1..N) between the rooms of ``labels`` (``(row, col)`` ints, 0 = no room).
 
     ``min_width`` (metres, default two cells) drops contacts narrower than that, such as
-    two rooms touching at one corner cell.
+    two rooms touching at one corner cell. Contacts wider than ``opening_width`` metres
+    are of kind ``opening`` (an open cut), the others ``door``.
     """
     if labels.shape != grid.shape:
         raise MapValueError(f"labels have shape {labels.shape}, the grid {grid.shape}")
@@ -60,14 +66,14 @@ def find_doors(labels: np.ndarray, grid: OccupancyGrid, *, min_width: float | No
         k = int(kk[s])
         for sid in np.unique(stretch).tolist():
             sel = stretch == sid
-            door = _door(grid, pr[sel], pc[sel], k, len(doors) + 1, res, min_w)
+            door = _door(grid, pr[sel], pc[sel], k, len(doors) + 1, res, min_w, opening_width)
             if door is not None:
                 doors.append(door)
     return doors
 
 
 def _door(grid: OccupancyGrid, rows: np.ndarray, cols: np.ndarray, pair: int, door_id: int, res: float,
-          min_w: float) -> Door | None:
+          min_w: float, opening_w: float) -> Door | None:
     """The door of one stretch of contact cells (a cell touching the other room on two
     sides is listed twice: harmless for the extent)."""
     x, y = grid.cell_to_world(rows, cols)
@@ -88,4 +94,5 @@ def _door(grid: OccupancyGrid, rows: np.ndarray, cols: np.ndarray, pair: int, do
         yaw = yaw + math.pi if yaw <= -math.pi / 2 else yaw - math.pi
     return Door(id=door_id, rooms=(pair >> 32, pair & 0xFFFFFFFF),
                 center=(round(float(pts[i, 0]), 4), round(float(pts[i, 1]), 4)),
-                width=round(width, 4), yaw=round(yaw, 6), kind=DoorKind.DOOR)
+                width=round(width, 4), yaw=round(yaw, 6),
+                kind=DoorKind.OPENING if width > opening_w else DoorKind.DOOR)
