@@ -2,7 +2,7 @@ import math
 
 import numpy as np
 import pytest
-from grids import RES, blank, carve, two_rooms
+from room_grids import RES, blank, carve, two_rooms
 
 from intellimove.errors import MapValueError
 from intellimove.grid import OccupancyGrid

@@ -1,5 +1,5 @@
 import pytest
-from grids import RES, corridor_with_rooms, two_rooms
+from room_grids import RES, corridor_with_rooms, two_rooms
 
 from intellimove.errors import MapValueError
 from intellimove.pipeline import build_from_grid

@@ -3,8 +3,8 @@ import subprocess
 import sys
 
 import numpy as np
-from grids import corridor_with_rooms
 from PIL import Image
+from room_grids import corridor_with_rooms
 
 from intellimove.io.mapserver import save_map
 

@@ -2,9 +2,9 @@ import math
 
 import numpy as np
 import pytest
-from grids import RES, blank, carve, corridor_with_rooms, furnished_room, two_rooms, wide_opening
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from room_grids import RES, blank, carve, corridor_with_rooms, furnished_room, two_rooms, wide_opening
 
 import intellimove.rooms as rooms
 from intellimove.errors import MapValueError
