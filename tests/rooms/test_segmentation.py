@@ -142,3 +142,20 @@ def test_invariants_hold_on_random_maps(boxes, method):
         data[r: r + h, c: c + w] = OCCUPIED if (r + c) % 3 else UNKNOWN
     grid = OccupancyGrid(data, 0.1)
     assert_invariants(grid, segment_rooms(grid, method))
+
+
+def test_a_space_whose_peak_equals_a_level_keeps_its_cells():
+    # clearance (cells) along a strip: a wide space (peak 10), a pass of 4 and a narrow space
+    # whose plateau is exactly 5 cells, one of the levels (0.5 m at 0.1 m); float rounding of
+    # the levels once left such a plateau without a seed, and its room vanished
+    from intellimove.rooms._common import cells
+    from intellimove.rooms.constriction import merge_tree_seeds
+
+    profile = [10, 10, 9, 8, 7, 6, 5, 4, 4, 5, 5, 5, 4]
+    dist = np.tile(np.array(profile, np.float32), (3, 1))
+    free = np.ones(dist.shape, bool)
+    levels = [cells(0.7 - i * 0.05, 0.1) for i in range(12)]
+    seeds, deferred = merge_tree_seeds(free, dist, levels, ratio=1.5, margin=1.0, half_door=7.0,
+                                       room_clearance=4.0)
+    wide, narrow = int(seeds[1, 0]), int(seeds[1, 10])
+    assert wide > 0 and narrow > 0 and wide != narrow and deferred == []

@@ -104,18 +104,21 @@ def merge_tree_seeds(free: np.ndarray, dist: np.ndarray, levels: list[float], *,
 
     # every part of a level set holds a local maximum of the clearance (its own peak):
     # the maxima, highest first, give each new part its peak and a cell inside it
-    peaks = free & (dist >= cv2.dilate(dist, np.ones((3, 3), np.uint8))) & (dist > levels[-1])
+    # one number type for every comparison with the levels (the clearance is float32), so
+    # that a cell is above a level in the level set exactly when its band says so
+    lv = np.asarray(levels, dtype=dist.dtype)
+    peaks = free & (dist >= cv2.dilate(dist, np.ones((3, 3), np.uint8))) & (dist > lv[-1])
     pr, pc = np.nonzero(peaks)
     pv = dist[pr, pc]
     order = np.argsort(-pv, kind="stable")
     pr, pc, pv = pr[order], pc[order], pv[order]
     # the free cells in order of the first level they are above (a stable sort of small ints)
     flat_free = np.flatnonzero(free.ravel())
-    band = len(levels) - np.searchsorted(np.asarray(levels[::-1]), dist.ravel()[flat_free], side="left")
+    band = len(lv) - np.searchsorted(lv[::-1], dist.ravel()[flat_free], side="left")
     by_band = flat_free[np.argsort(band.astype(np.int16), kind="stable")]
     band_end = np.searchsorted(np.sort(band), np.arange(1, len(levels) + 1), side="left")
     seeds_flat = seeds.ravel()
-    for li, t in enumerate(levels):
+    for li, t in enumerate(lv.tolist()):
         n, comp = cv2.connectedComponents((dist > t).astype(np.uint8), connectivity=8, ltype=cv2.CV_32S)
         if n <= 1:
             continue
@@ -143,9 +146,11 @@ def merge_tree_seeds(free: np.ndarray, dist: np.ndarray, levels: list[float], *,
         # merge decisions inside each part that holds several spaces
         s = t  # the pass lies between this level and the one above: its lower bound
         by_part: dict[int, list[int]] = {}
+        dead_in: dict[int, set[int]] = {}
         for sid, k in zip(range(1, len(parent)), part.tolist(), strict=True):
             root = find(sid)
             if root in dead:
+                dead_in.setdefault(k, set()).add(root)
                 continue
             lst = by_part.setdefault(k, [])
             if root not in lst:
@@ -169,6 +174,9 @@ def merge_tree_seeds(free: np.ndarray, dist: np.ndarray, levels: list[float], *,
                     parent[r] = elder
             if roots:
                 lut[k] = roots[0]
+                for d in dead_in.get(k, ()):  # the rooms it met are one now: it joins that one
+                    parent[d] = roots[0]
+                    dead.discard(d)
         lut[0] = 0
         # cells that rose above the level now: the space of their part, if it holds one
         cells_now = by_band[band_end[li - 1] if li else 0: band_end[li]]
@@ -176,7 +184,7 @@ def merge_tree_seeds(free: np.ndarray, dist: np.ndarray, levels: list[float], *,
         keep = value > 0
         seeds_flat[cells_now[keep]] = value[keep]
     roots = np.array([find(i) for i in range(len(parent))], np.int32)
-    return roots[seeds], sorted({int(roots[d]) for d in deferred})
+    return roots[seeds], sorted({int(roots[d]) for d in deferred if d in dead})
 
 
 def merge_into_neighbours(labels: np.ndarray, ids: list[int]) -> np.ndarray:
