@@ -17,6 +17,7 @@ def test_room_layer_has_rooms_doors_and_anchors_inside():
         assert room.area == pytest.approx(16.0, abs=0.1)
         assert smap.room_at(*room.anchor) == rid
     assert smap.provenance["method"] == "constriction"
+    assert smap.provenance["params"]["door_width"] == 1.4  # the defaults are recorded too
 
 
 def test_build_from_grid_gives_a_graph_in_metres():

@@ -49,7 +49,8 @@ class RoomSegmentation:
 
     ``labels`` is a ``uint16`` ``(row, col)`` image of the grid's shape: the room id of each
     cell, 1..``n_rooms``, 0 = not a room (obstacles, unknown cells, isolated free specks).
-    ``doors`` join adjacent rooms (map frame, metres). ``seconds`` is the time taken.
+    ``doors`` join adjacent rooms (map frame, metres). ``params`` are the parameters used
+    (defaults included); ``seconds`` is the time taken.
     """
 
     labels: np.ndarray
@@ -67,6 +68,16 @@ class RoomSegmentation:
         return np.bincount(self.labels.ravel(), minlength=self.n_rooms + 1)[1:] * resolution**2
 
 
+def method_parameters(method: str) -> dict[str, float]:
+    """The parameters of ``method`` and their defaults (metres, square metres or factors)."""
+    import inspect
+
+    if method not in METHODS:
+        raise MapValueError(f"unknown segmentation method {method!r}; expected one of {', '.join(METHODS)}")
+    sig = inspect.signature(METHODS[method])
+    return {k: p.default for k, p in sig.parameters.items() if k not in ("free", "resolution")}
+
+
 def _check(grid: OccupancyGrid, method: str, params: dict[str, Any]) -> Callable[..., np.ndarray]:
     if method not in METHODS:
         raise MapValueError(f"unknown segmentation method {method!r}; expected one of {', '.join(METHODS)}")
@@ -79,9 +90,7 @@ def _check(grid: OccupancyGrid, method: str, params: dict[str, Any]) -> Callable
         raise MapValueError(f"resolution {grid.resolution} m/cell is too coarse for room segmentation "
                             f"(doors would span less than 4 cells); need <= {MAX_RESOLUTION} m/cell")
     fn = METHODS[method]
-    import inspect
-
-    allowed = set(inspect.signature(fn).parameters) - {"free", "resolution"}
+    allowed = set(method_parameters(method))
     for key, value in params.items():
         if key not in allowed:
             raise MapValueError(f"method {method!r} has no parameter {key!r}; expected one of "
@@ -127,7 +136,8 @@ def segment_rooms(grid: OccupancyGrid, method: str = DEFAULT_METHOD, **params: f
         raise MapValueError(f"{int(labels.max())} segments found; room ids must fit in 16 bits")
     labels16 = labels.astype(np.uint16)
     doors = tuple(find_doors(labels16, grid))
-    return RoomSegmentation(labels16, doors, method, dict(params), time.perf_counter() - t0)
+    return RoomSegmentation(labels16, doors, method, {**method_parameters(method), **params},
+                            time.perf_counter() - t0)
 
 
 def room_layer(grid: OccupancyGrid, seg: RoomSegmentation, *, robot_radius: float = 0.2,
@@ -163,4 +173,5 @@ def room_layer(grid: OccupancyGrid, seg: RoomSegmentation, *, robot_radius: floa
     return SemanticMap(grid, labels, rooms, doors, robot_radius=robot_radius, provenance=prov)
 
 
-__all__ = ["DEFAULT_METHOD", "METHODS", "RoomSegmentation", "find_doors", "room_layer", "segment_rooms"]
+__all__ = ["DEFAULT_METHOD", "METHODS", "RoomSegmentation", "find_doors", "method_parameters", "room_layer",
+           "segment_rooms"]

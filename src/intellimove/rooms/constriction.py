@@ -37,10 +37,6 @@ import numpy as np
 
 from ._common import adjacency, cells, cells2, clearance, grow, label_unreached, merge_small, relabel
 
-DEFAULTS = {"door_width": 1.4, "min_door_width": 0.3, "constriction": 1.5, "margin": 0.1, "step": 0.05,
-            "room_area_min": 1.0, "clutter_area": 1.0, "clutter_length": 1.2,
-            "room_width": 0.8, "work_resolution": 0.1}
-
 
 def declutter(free: np.ndarray, max_cells: float, max_length_cells: float) -> np.ndarray:
     """``free`` plus the obstacle parts that stand free (do not touch the image border, so

@@ -13,8 +13,6 @@ import numpy as np
 
 from ._common import cells, cells2, clearance, components, finish
 
-DEFAULTS = {"room_area_min": 0.35, "room_area_max": 163.0, "step": 0.05}
-
 
 def segment(free: np.ndarray, resolution: float, *, room_area_min: float = 0.35, room_area_max: float = 163.0,
             step: float = 0.05, speck_area: float = 0.25) -> np.ndarray:

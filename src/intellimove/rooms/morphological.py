@@ -17,9 +17,6 @@ import numpy as np
 
 from ._common import cells2, components, finish
 
-#: Defaults of the reference implementation (``room_segmentation_action_server_params.yaml``).
-DEFAULTS = {"room_area_min": 0.8, "room_area_max": 47.0}
-
 
 def segment(free: np.ndarray, resolution: float, *, room_area_min: float = 0.8, room_area_max: float = 47.0,
             speck_area: float = 0.25) -> np.ndarray:

@@ -24,9 +24,6 @@ import numpy as np
 
 from ._common import _K3, adjacency, cells, cells2, clearance, components, finish, grow, merge_small, relabel
 
-DEFAULTS = {"room_area_min": 1.53, "neighbourhood": 1.5, "min_critical_distance": 1.6,
-            "prune_length": 0.5, "shared_border": 0.4}
-
 
 def _neighbours(mask: np.ndarray) -> np.ndarray:
     """Number of 8-neighbours of each cell that are in ``mask``."""
