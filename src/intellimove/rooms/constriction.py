@@ -73,7 +73,10 @@ def _upsample(coarse: np.ndarray, f: int, h: int, w: int) -> np.ndarray:
     """A coarse image repeated ``f x f`` times and cut to ``h x w``."""
     if f == 1:
         return coarse
-    return np.repeat(np.repeat(coarse, f, axis=0), f, axis=1)[:h, :w]
+    hc, wc = coarse.shape
+    src = coarse.view(np.uint8) if coarse.dtype == bool else coarse
+    out = cv2.resize(src, (wc * f, hc * f), interpolation=cv2.INTER_NEAREST)[:h, :w]
+    return out.view(bool) if coarse.dtype == bool else out
 
 
 def merge_tree_seeds(free: np.ndarray, dist: np.ndarray, levels: list[float], *, ratio: float,
