@@ -30,3 +30,11 @@ class NoPathError(IntelliMoveError):
 
 class MissingExtraError(IntelliMoveError):
     """An optional part was asked for but its extra is not installed."""
+
+
+class RecordingFormatError(IntelliMoveError):
+    """A sensor recording (CARMEN log, ROS bag, relations file) is missing, malformed or lacks a stream."""
+
+
+class SlamError(IntelliMoveError):
+    """Mapping from a recording cannot proceed (e.g. no usable laser returns)."""

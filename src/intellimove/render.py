@@ -141,3 +141,51 @@ def render_map(
         fig.savefig(handle, format="png")
     plt.close(fig)
     return path
+
+
+def render_occupancy(
+    grid,
+    path: str | os.PathLike,
+    *,
+    trajectory: np.ndarray | None = None,
+    links: Sequence[tuple[np.ndarray, np.ndarray]] = (),
+    title: str | None = None,
+    dpi: int = 150,
+) -> Path:
+    """Draw an :class:`~intellimove.grid.OccupancyGrid` (black occupied, white free, grey
+    unknown) with an optional trajectory (``(N, 2+)`` map-frame metres) and line segments
+    ``links`` (pairs of map-frame points, e.g. loop closures). Returns the path written."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    xmin, xmax, ymin, ymax = grid.extent
+    width_m, height_m = xmax - xmin, ymax - ymin
+    scale = min(14.0 / max(width_m, 1e-9), 14.0 / max(height_m, 1e-9))
+    fig, ax = plt.subplots(figsize=(max(4.0, width_m * scale) + 0.8, max(4.0, height_m * scale) + 0.8), dpi=dpi)
+    img = np.full(grid.shape, 0.78)
+    known = ~grid.unknown
+    img[known] = 1.0 - grid.data[known].astype(float) / 100.0
+    ax.imshow(img, cmap="gray", vmin=0.0, vmax=1.0, extent=(xmin, xmax, ymin, ymax), interpolation="nearest",
+              origin="upper")
+    for a, b in links:
+        ax.plot([a[0], b[0]], [a[1], b[1]], "-", color="#2b8a3e", lw=0.4, alpha=0.5, zorder=3)
+    if trajectory is not None and len(trajectory):
+        traj = np.asarray(trajectory)
+        ax.plot(traj[:, 0], traj[:, 1], "-", color="#d6336c", lw=0.6, alpha=0.8, zorder=4)
+        ax.plot(traj[0, 0], traj[0, 1], "o", color="#1971c2", ms=4, zorder=5)
+    ax.set_xlim(xmin, xmax)
+    ax.set_ylim(ymin, ymax)
+    ax.set_aspect("equal")
+    ax.tick_params(labelsize=7)
+    ax.set_xlabel("x (m)", fontsize=8)
+    ax.set_ylabel("y (m)", fontsize=8)
+    if title:
+        ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    path = Path(path)
+    with atomic_file(path) as handle:
+        fig.savefig(handle, format="png")
+    plt.close(fig)
+    return path

@@ -1,0 +1,160 @@
+"""Occupancy-grid mapping by log-odds ray casting (Moravec & Elfes; Thrun et al., *Probabilistic Robotics* 9.2).
+
+Every beam is a ray from the laser's position (map frame) to its end point, traced cell by
+cell with Bresenham's algorithm (OpenCV's ``polylines`` on a per-scan mask, sub-cell
+precise). Per scan, each cell a ray passed through gets ``logit(p_miss)`` added to its
+log-odds and each cell holding a return gets ``logit(p_hit)`` (a cell that is both within one
+scan counts as a hit; a cell is updated at most once per scan, so cells near the sensor,
+crossed by many beams, are not over-counted). Log-odds are clamped to ``±clamp``. A beam
+without a return (or with one beyond ``max_range``) marks nothing and clears the cells up to
+``no_return_range`` metres (0 turns that off; Cartographer's ``missing_data_ray_length`` is the
+same idea, with the same default of 5 m): the space in front of the laser was free, but an
+arbitrarily long ray through a window would open the map to the outside.
+
+The result converts to an :class:`~intellimove.grid.OccupancyGrid` either as probabilities
+(0..100, −1 where no ray passed) or *trinary* like ROS ``map_saver``: 100 where
+``p >= occupied_threshold``, 0 where ``p <= free_threshold``, −1 otherwise. The grid's origin
+is the lower-left corner of its lower-left cell (``map_server`` convention) and its axes are
+aligned with the map frame.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from ..grid import OccupancyGrid
+from ..recording import LaserScan
+from .se2 import compose
+
+_SHIFT = 4  # OpenCV sub-pixel bits: coordinates in 1/16 cell
+
+
+def logit(p: float) -> float:
+    """``log(p / (1 - p))``."""
+    return math.log(p / (1.0 - p))
+
+
+@dataclass(frozen=True)
+class OccupancyConfig:
+    """Parameters of :func:`integrate_scans` (metres, probabilities)."""
+
+    resolution: float = 0.05
+    max_range: float = 30.0
+    p_hit: float = 0.7
+    p_miss: float = 0.4
+    clamp: float = 6.0
+    no_return_range: float = 5.0
+    occupied_threshold: float = 0.65
+    free_threshold: float = 0.4
+    margin: float = 0.5
+
+    def __post_init__(self) -> None:
+        if not (self.resolution > 0 and math.isfinite(self.resolution)):
+            raise ValueError(f"resolution must be a finite number > 0 (metres), got {self.resolution}")
+        if not (0.5 < self.p_hit < 1.0 and 0.0 < self.p_miss < 0.5):
+            raise ValueError(f"need 0.5 < p_hit < 1 and 0 < p_miss < 0.5, got {self.p_hit}, {self.p_miss}")
+        if not (0.0 <= self.free_threshold < self.occupied_threshold <= 1.0):
+            raise ValueError("need 0 <= free_threshold < occupied_threshold <= 1")
+
+
+@dataclass(frozen=True, eq=False)
+class LogOddsGrid:
+    """Log-odds per cell (``(H, W)`` float32, row 0 = top = largest y) and whether any ray
+    reached the cell; ``origin`` is the map-frame ``(x, y, 0)`` of the lower-left corner."""
+
+    log_odds: np.ndarray
+    observed: np.ndarray
+    resolution: float
+    origin: tuple[float, float, float]
+
+    @property
+    def probability(self) -> np.ndarray:
+        """Occupancy probability per cell (0.5 where unobserved)."""
+        return 1.0 / (1.0 + np.exp(-self.log_odds.astype(np.float64)))
+
+    def to_occupancy(self, *, trinary: bool = True, occupied_threshold: float = 0.65,
+                     free_threshold: float = 0.4) -> OccupancyGrid:
+        """As an :class:`OccupancyGrid` (see the module docstring)."""
+        p = self.probability
+        if trinary:
+            data = np.full(p.shape, -1, np.int8)
+            data[p <= free_threshold + 1e-9] = 0
+            data[p >= occupied_threshold - 1e-9] = 100
+        else:
+            data = np.rint(p * 100.0).astype(np.int8)
+        data[~self.observed] = -1
+        return OccupancyGrid(data, self.resolution, self.origin)
+
+
+def _beam_ends(scan: LaserScan, pose: np.ndarray, max_range: float, clear: float):
+    sensor = compose(pose, np.asarray(scan.sensor_offset, dtype=np.float64))
+    r = scan.ranges
+    a = scan.angles + sensor[2]
+    with np.errstate(invalid="ignore"):
+        finite = np.isfinite(r) & (r >= scan.range_min)
+        hit = finite & (r < scan.range_max) & (r < max_range)
+    if clear > 0:
+        too_close = np.isfinite(r) & (r < scan.range_min)
+        ray = ~too_close  # NaN/inf is "no return" in ROS; it still clears
+        length = np.where(hit, r, min(clear, max_range))
+    else:
+        ray = hit
+        length = np.where(hit, r, 0.0)
+    ends = sensor[:2] + np.column_stack([length * np.cos(a), length * np.sin(a)])
+    return sensor[:2], ends[ray], hit[ray]
+
+
+def integrate_scans(scans: Sequence[LaserScan], poses: np.ndarray,
+                    config: OccupancyConfig | None = None) -> LogOddsGrid:
+    """Log-odds grid of ``scans`` taken with the robot base at ``poses`` (``(N, 3)``, map frame).
+
+    The grid covers every ray end plus ``config.margin`` metres.
+    """
+    config = config or OccupancyConfig()
+    poses = np.asarray(poses, dtype=np.float64).reshape(-1, 3)
+    if len(scans) != len(poses):
+        raise ValueError(f"{len(scans)} scans but {len(poses)} poses")
+    res = config.resolution
+    rays = [_beam_ends(s, p, config.max_range, config.no_return_range) for s, p in zip(scans, poses, strict=True)]
+    allpts = np.vstack([np.vstack([o[None, :], e]) for o, e, _ in rays]) if rays else np.zeros((1, 2))
+    lo = np.floor((allpts.min(axis=0) - config.margin) / res) * res
+    hi = allpts.max(axis=0) + config.margin
+    W = math.ceil((hi[0] - lo[0]) / res)
+    H = math.ceil((hi[1] - lo[1]) / res)
+    L = np.zeros((H, W), np.float32)
+    observed = np.zeros((H, W), bool)
+    l_hit, l_miss = logit(config.p_hit), logit(config.p_miss)
+    scale = float(1 << _SHIFT)
+
+    def to_px(xy: np.ndarray) -> np.ndarray:  # (col, row) in cells, pixel centres at integers
+        return np.column_stack([(xy[:, 0] - lo[0]) / res - 0.5, H - (xy[:, 1] - lo[1]) / res - 0.5])
+
+    for origin, ends, hit in rays:
+        if len(ends) == 0:
+            continue
+        pix = to_px(np.vstack([origin[None, :], ends]))
+        c0, r0 = np.floor(pix.min(axis=0)).astype(int) - 1
+        c1, r1 = np.ceil(pix.max(axis=0)).astype(int) + 2
+        c0, r0 = max(c0, 0), max(r0, 0)
+        c1, r1 = min(c1, W), min(r1, H)
+        local = pix - (c0, r0)
+        fixed = np.rint(local * scale).astype(np.int32)
+        lines = np.stack([np.repeat(fixed[:1], len(ends), axis=0), fixed[1:]], axis=1)   # (B, 2, 2)
+        mask = np.zeros((r1 - r0, c1 - c0), np.uint8)
+        cv2.polylines(mask, list(lines), False, 1, lineType=cv2.LINE_8, shift=_SHIFT)
+        hits = np.zeros_like(mask, dtype=bool)
+        hc = np.floor(local[1:][hit] + 0.5).astype(np.int64)
+        inside = (hc[:, 0] >= 0) & (hc[:, 0] < mask.shape[1]) & (hc[:, 1] >= 0) & (hc[:, 1] < mask.shape[0])
+        hits[hc[inside, 1], hc[inside, 0]] = True
+        free = (mask > 0) & ~hits
+        roi = L[r0:r1, c0:c1]
+        roi[free] += l_miss
+        roi[hits] += l_hit
+        np.clip(roi, -config.clamp, config.clamp, out=roi)
+        observed[r0:r1, c0:c1] |= free | hits
+    return LogOddsGrid(L, observed, res, (float(lo[0]), float(lo[1]), 0.0))
