@@ -162,6 +162,99 @@ def demo(output: Path) -> None:
     out.print(f"  picture      : {picture}")
 
 
+@app.command()
+@click.argument("recording", type=PATH)
+@click.option("-o", "--output", type=PATH, required=True, help="map_server YAML to write (image written next to it).")
+@click.option("--trajectory", "trajectory_path", type=PATH, default=None,
+              help="Trajectory file (timestamp x y theta per scan) [default: <output>_trajectory.txt].")
+@click.option("--picture", type=PATH, default=None, help="Also draw the map and trajectory to this PNG.")
+@click.option("--resolution", default=0.05, show_default=True, help="Grid cell size in metres.")
+@click.option("--max-range", default=30.0, show_default=True, help="Laser returns beyond this (m) are not used.")
+@click.option("--loop-closure/--no-loop-closure", default=True, show_default=True,
+              help="Detect loop closures and optimise the pose graph (needs the 'slam' extra).")
+@click.option("--probabilities", is_flag=True, help="Write occupancy probabilities (PNG, scale mode) instead of "
+              "free/occupied/unknown.")
+@click.option("--scan-topic", default=None, help="Bags: the sensor_msgs/LaserScan topic.")
+@click.option("--odom-topic", default=None, help="Bags: the nav_msgs/Odometry topic.")
+@click.option("--base-frame", default=None, help="Bags: the robot's base frame (for odometry from /tf).")
+def slam(recording: Path, output: Path, trajectory_path: Path | None, picture: Path | None, resolution: float,
+         max_range: float, loop_closure: bool, probabilities: bool, scan_topic: str | None,
+         odom_topic: str | None, base_frame: str | None) -> None:
+    """Build an occupancy grid and trajectory from RECORDING (CARMEN log or ROS 1/2 bag)."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from .io.mapserver import save_map
+    from .io.recording import read_recording
+    from .io.trajectory import write_trajectory
+    from .mapping.occupancy import OccupancyConfig
+    from .mapping.pose_graph import gtsam_available
+    from .mapping.slam import SlamConfig
+    from .pipeline import map_recording
+
+    if not (resolution > 0):
+        raise IntelliMoveError(f"--resolution must be > 0 metres, got {resolution}")
+    if not (max_range > 0):
+        raise IntelliMoveError(f"--max-range must be > 0 metres, got {max_range}")
+    if loop_closure and not gtsam_available():
+        raise IntelliMoveError("loop closure needs GTSAM: install the 'slam' extra (pip install 'intellimove[slam]'), "
+                               "or run with --no-loop-closure for scan matching alone")
+    if output.suffix.lower() not in (".yaml", ".yml"):
+        raise IntelliMoveError(f"-o/--output must name a map_server .yaml file, got {output}")
+    if trajectory_path is None:
+        trajectory_path = output.with_name(f"{output.stem}_trajectory.txt")
+    t0 = time.perf_counter()
+    rec = read_recording(recording, scan_topic=scan_topic, odom_topic=odom_topic, base_frame=base_frame)
+    config = SlamConfig(max_range=max_range, loop_closure=loop_closure)
+    occ = OccupancyConfig(resolution=resolution, max_range=max_range)
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+    with Progress(*columns, console=err, transient=True) as bar:
+        tasks: dict[str, int] = {}
+
+        def progress(stage: str, done: int, total: int) -> None:
+            if stage not in tasks:
+                tasks[stage] = bar.add_task("matching scans" if stage == "scans" else "ray casting", total=total)
+                if stage == "grid" and "scans" in tasks:
+                    bar.update(tasks["scans"], description="matching scans (done; optimised)")
+            bar.update(tasks[stage], completed=done)
+
+        result = map_recording(rec, config=config, occupancy=occ, trinary=not probabilities, progress=progress)
+    output.parent.mkdir(parents=True, exist_ok=True)
+    trajectory_path.parent.mkdir(parents=True, exist_ok=True)
+    image = save_map(result.grid, output)
+    s = result.stats
+    write_trajectory(trajectory_path, result.trajectory, comments=[
+        f"intellimove slam {recording}: {s.scans} scans, {s.keyframes} keyframes, "
+        f"{s.loop_closures + s.refine_closures} loop-closure edges",
+        f"config: {json.dumps(result.config.to_dict())}",
+    ])
+    dt = time.perf_counter() - t0
+    g = result.grid
+    out.print(f"[bold]{recording.name} -> {output} + {image.name}[/bold]")
+    out.print(f"  scans        : {s.scans} over {rec.duration:.1f} s, {s.keyframes} keyframes, "
+              f"{result.trajectory.path_length:.1f} m travelled")
+    if loop_closure:
+        out.print(f"  loop closure : {s.loop_closures} online ({s.loop_attempts} tried), "
+                  f"{s.refine_closures} in refinement")
+    if s.failed_matches:
+        out.print(f"  scan matching: {s.failed_matches} keyframe(s) kept their odometry pose (no match)")
+    out.print(f"  grid         : {g.width} x {g.height} cells at {g.resolution} m, "
+              f"{int(g.free.sum()) * g.resolution ** 2:.0f} m^2 free")
+    out.print(f"  trajectory   : {trajectory_path}")
+    if picture is not None:
+        from .render import render_occupancy
+
+        picture.parent.mkdir(parents=True, exist_ok=True)
+        n_links = s.loop_closures + s.refine_closures
+        render_occupancy(result.grid, picture, trajectory=result.trajectory.poses, links=result.loop_closures,
+                         title=f"{recording.name}: {s.scans} scans, {n_links} loop closures")
+        out.print(f"  picture      : {picture}")
+    for w in rec.warnings:
+        out.print(f"  warning      : {w}")
+    rt = rec.duration / dt if dt > 0 else float("inf")
+    out.print(f"  done in {dt:.1f} s ({rt:.0f}x faster than the recording)" if rec.duration > 0
+              else f"  done in {dt:.1f} s")
+
+
 def main() -> None:
     """Entry point: run the app, turning IntelliMove errors into one line and exit code 2."""
     try:

@@ -6,14 +6,22 @@ Each reads like its table of contents; the stages themselves live in their modul
 from __future__ import annotations
 
 import os
-from dataclasses import replace
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 
 from .floorplan import FloorplanRaster, rasterise_floorplan
 from .graph import build_graph
+from .grid import OccupancyGrid
 from .io.floorplan_xml import read_floorplan_xml
+from .io.recording import read_recording
+from .mapping.occupancy import OccupancyConfig, integrate_scans
+from .mapping.pose_graph import EdgeKind
+from .mapping.slam import SlamConfig, SlamStats, run_slam
 from .objects.furnish import furnish
+from .recording import Recording, Trajectory
 from .semantic_map import SemanticMap
 
 DEFAULT_RESOLUTION = 0.05
@@ -45,3 +53,79 @@ def import_floorplan(
 def example_office_path() -> Path:
     """The floor-plan XML of the example office shipped with the package."""
     return Path(str(resources.files("intellimove") / "data" / "example_office" / "floor.xml"))
+
+
+# ----------------------------------------------------------------------------- metric SLAM
+@dataclass(frozen=True, eq=False)
+class SlamResult:
+    """What :func:`slam_recording` built.
+
+    ``grid`` is the occupancy grid (map frame = odometry frame of the first scan),
+    ``trajectory`` the base pose at every scan, ``loop_closures`` the pairs of map-frame
+    positions ``((x_j, y_j), (x_k, y_k))`` joined by loop-closure edges, ``warnings`` what the
+    reader noticed, ``stats`` counts and seconds per phase, ``config`` the parameters used.
+    """
+
+    grid: OccupancyGrid
+    trajectory: Trajectory
+    loop_closures: tuple[tuple[tuple[float, float], tuple[float, float]], ...]
+    recording: Recording
+    stats: SlamStats
+    config: SlamConfig
+    occupancy: OccupancyConfig
+    seconds: float
+
+    @property
+    def warnings(self) -> tuple[str, ...]:
+        return self.recording.warnings
+
+
+def map_recording(
+    recording: Recording,
+    *,
+    config: SlamConfig | None = None,
+    occupancy: OccupancyConfig | None = None,
+    trinary: bool = True,
+    progress: Callable[[str, int, int], None] | None = None,
+) -> SlamResult:
+    """Recording -> trajectory (graph SLAM) -> occupancy grid (log-odds ray casting).
+
+    ``progress(stage, done, total)`` is called with stage ``"scans"`` while scans are matched
+    and ``"grid"`` while they are ray cast. ``trinary`` gives a free/occupied/unknown grid
+    (like ``map_saver``) rather than probabilities.
+    """
+    config = config or SlamConfig()
+    occupancy = occupancy or OccupancyConfig(max_range=config.max_range)
+    t0 = time.perf_counter()
+    slam, trajectory = run_slam(recording, config,
+                                progress=None if progress is None else (lambda d, n: progress("scans", d, n)))
+    if progress is not None:
+        progress("grid", 0, 1)
+    log_odds = integrate_scans(recording.scans, trajectory.poses, occupancy)
+    grid = log_odds.to_occupancy(trinary=trinary, occupied_threshold=occupancy.occupied_threshold,
+                                 free_threshold=occupancy.free_threshold)
+    if progress is not None:
+        progress("grid", 1, 1)
+    poses = slam.graph.array
+    links = tuple(((float(poses[e.i][0]), float(poses[e.i][1])), (float(poses[e.j][0]), float(poses[e.j][1])))
+                  for e in slam.graph.edges if e.kind is EdgeKind.LOOP)
+    return SlamResult(grid, trajectory, links, recording, slam.stats, config, occupancy, time.perf_counter() - t0)
+
+
+def slam_recording(
+    path: str | os.PathLike,
+    *,
+    config: SlamConfig | None = None,
+    occupancy: OccupancyConfig | None = None,
+    trinary: bool = True,
+    scan_topic: str | None = None,
+    odom_topic: str | None = None,
+    base_frame: str | None = None,
+    progress: Callable[[str, int, int], None] | None = None,
+) -> SlamResult:
+    """CARMEN log or ROS bag at ``path`` -> :class:`SlamResult` (see :func:`map_recording`).
+
+    The topic and frame options apply to bags (see :func:`intellimove.io.rosbag.read_bag`).
+    """
+    recording = read_recording(path, scan_topic=scan_topic, odom_topic=odom_topic, base_frame=base_frame)
+    return map_recording(recording, config=config, occupancy=occupancy, trinary=trinary, progress=progress)

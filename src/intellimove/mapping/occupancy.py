@@ -122,7 +122,7 @@ def integrate_scans(scans: Sequence[LaserScan], poses: np.ndarray,
     res = config.resolution
     rays = [_beam_ends(s, p, config.max_range, config.no_return_range) for s, p in zip(scans, poses, strict=True)]
     allpts = np.vstack([np.vstack([o[None, :], e]) for o, e, _ in rays]) if rays else np.zeros((1, 2))
-    lo = np.floor((allpts.min(axis=0) - config.margin) / res) * res
+    lo = np.round(np.floor((allpts.min(axis=0) - config.margin) / res) * res, 9)
     hi = allpts.max(axis=0) + config.margin
     W = math.ceil((hi[0] - lo[0]) / res)
     H = math.ceil((hi[1] - lo[1]) / res)

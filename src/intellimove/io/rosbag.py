@@ -1,0 +1,193 @@
+"""ROS 1 and ROS 2 bags through the ``rosbags`` library (the ``ros`` extra).
+
+Read from a bag (a ROS 1 ``.bag`` file, or a ROS 2 bag folder / ``.db3`` / ``.mcap``):
+
+* scans: one ``sensor_msgs/LaserScan`` topic (``scan_topic``, or the only one in the bag);
+* odometry: one ``nav_msgs/Odometry`` topic (``odom_topic``, or the only one), else the
+  ``/tf`` transforms from ``odom_frame`` to the base frame (``base_frame``, or the only
+  child of ``odom_frame``);
+* the laser's mounting pose: the chain of ``/tf_static`` transforms from the base frame to
+  the scan's ``header.frame_id`` (a frame equal to the base frame needs none). Without one
+  the laser is taken to sit at the base origin, and a warning says so.
+
+Times are the messages' ``header.stamp`` (the bag's receive time when a stamp is zero).
+Orientation quaternions become yaw ``atan2(2(wz + xy), 1 - 2(y² + z²))``. A missing topic, an
+ambiguous choice or an unreadable bag raises :class:`~intellimove.errors.RecordingFormatError`
+naming what was expected and what the bag holds.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections import deque
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import MissingExtraError, RecordingFormatError
+from ..recording import LaserScan, OdometryPose, Recording, finish_recording
+
+SCAN = "sensor_msgs/msg/LaserScan"
+ODOMETRY = "nav_msgs/msg/Odometry"
+TF = "tf2_msgs/msg/TFMessage"
+BAG_SUFFIXES = (".bag", ".db3", ".mcap")
+
+
+def _rosbags():
+    try:
+        from rosbags.highlevel import AnyReader
+        from rosbags.typesys import Stores, get_typestore
+    except ImportError as err:
+        raise MissingExtraError(
+            "reading ROS bags needs the 'ros' extra: pip install 'intellimove[ros]'"
+        ) from err
+    return AnyReader, Stores, get_typestore
+
+
+def _yaw(q) -> float:
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+def _stamp(header, fallback_ns: int) -> float:
+    sec, nsec = int(header.stamp.sec), int(header.stamp.nanosec)
+    return sec + nsec * 1e-9 if (sec or nsec) else fallback_ns * 1e-9
+
+
+def _frame(name: str) -> str:
+    return name.lstrip("/")
+
+
+def _pick(kind: str, wanted: str | None, conns: list, option: str, where: str, topics: str) -> list:
+    if wanted is not None:
+        chosen = [c for c in conns if c.topic == wanted]
+        if not chosen:
+            raise RecordingFormatError(f"{where}: no {kind} topic {wanted!r} in the bag (topics: {topics})")
+        return chosen
+    names = sorted({c.topic for c in conns})
+    if len(names) > 1:
+        raise RecordingFormatError(f"{where}: several {kind} topics ({', '.join(names)}); choose one with {option}")
+    return conns
+
+
+def _chain(static: dict[tuple[str, str], np.ndarray], start: str, goal: str) -> np.ndarray | None:
+    """Pose of frame ``goal`` in frame ``start`` through static transforms (either direction)."""
+    from ..mapping.se2 import compose, inverse
+
+    edges: dict[str, list[tuple[str, np.ndarray]]] = {}
+    for (parent, child), t in static.items():
+        edges.setdefault(parent, []).append((child, t))
+        edges.setdefault(child, []).append((parent, inverse(t)))
+    seen = {start: np.zeros(3)}
+    todo = deque([start])
+    while todo:
+        f = todo.popleft()
+        if f == goal:
+            return seen[f]
+        for g, t in edges.get(f, []):
+            if g not in seen:
+                seen[g] = compose(seen[f], t)
+                todo.append(g)
+    return None
+
+
+def read_bag(path: str | os.PathLike, *, scan_topic: str | None = None, odom_topic: str | None = None,
+             odom_frame: str = "odom", base_frame: str | None = None,
+             gap_seconds: float | None = None) -> Recording:
+    """Read scans and odometry from a ROS 1/ROS 2 bag into a :class:`~intellimove.recording.Recording`."""
+    AnyReader, Stores, get_typestore = _rosbags()
+    path = Path(path)
+    where = str(path)
+    if not path.exists():
+        raise RecordingFormatError(f"{where}: bag does not exist")
+    bag_path = path.parent if path.suffix in (".db3", ".mcap") and (path.parent / "metadata.yaml").is_file() else path
+    try:
+        reader = AnyReader([bag_path], default_typestore=get_typestore(Stores.ROS2_HUMBLE))
+        reader.open()
+    except Exception as err:  # rosbags raises its own classes per format; report them all alike
+        raise RecordingFormatError(f"{where}: not a readable ROS bag ({' '.join(str(err).split())})") from err
+    try:
+        return _read(reader, where, scan_topic, odom_topic, odom_frame, base_frame, gap_seconds)
+    finally:
+        reader.close()
+
+
+def _read(reader, where, scan_topic, odom_topic, odom_frame, base_frame, gap_seconds) -> Recording:
+    conns = reader.connections
+    topics = ", ".join(sorted(f"{c.topic} [{c.msgtype}]" for c in conns)) or "none"
+    scans_c = _pick("sensor_msgs/LaserScan", scan_topic, [c for c in conns if c.msgtype == SCAN],
+                    "scan_topic", where, topics)
+    if scan_topic is None and not scans_c:
+        raise RecordingFormatError(f"{where}: no sensor_msgs/LaserScan topic in the bag (topics: {topics})")
+    if scan_topic is not None and any(c.msgtype != SCAN for c in scans_c):
+        raise RecordingFormatError(f"{where}: topic {scan_topic!r} is not a sensor_msgs/LaserScan topic")
+    odom_c = [c for c in conns if c.msgtype == ODOMETRY]
+    if odom_topic is not None:
+        odom_c = _pick("nav_msgs/Odometry", odom_topic, odom_c, "odom_topic", where, topics)
+    elif len({c.topic for c in odom_c}) > 1:
+        _pick("nav_msgs/Odometry", None, odom_c, "odom_topic", where, topics)
+    tf_c = [c for c in conns if c.msgtype == TF and c.topic in ("/tf", "tf")]
+    static_c = [c for c in conns if c.msgtype == TF and c.topic in ("/tf_static", "tf_static")]
+    if not odom_c and not tf_c:
+        raise RecordingFormatError(
+            f"{where}: no odometry in the bag: expected a nav_msgs/Odometry topic or /tf transforms "
+            f"(topics: {topics})"
+        )
+
+    static: dict[tuple[str, str], np.ndarray] = {}
+    for conn, _, raw in reader.messages(connections=static_c):
+        for tr in reader.deserialize(raw, conn.msgtype).transforms:
+            t = tr.transform
+            static[(_frame(tr.header.frame_id), _frame(tr.child_frame_id))] = np.array(
+                [t.translation.x, t.translation.y, _yaw(t.rotation)])
+
+    odometry: list[OdometryPose] = []
+    if odom_c:
+        for conn, ts, raw in reader.messages(connections=odom_c):
+            msg = reader.deserialize(raw, conn.msgtype)
+            p = msg.pose.pose
+            odometry.append(OdometryPose(_stamp(msg.header, ts), p.position.x, p.position.y, _yaw(p.orientation)))
+            if base_frame is None and msg.child_frame_id:
+                base_frame = _frame(msg.child_frame_id)
+    else:
+        moving = []
+        for conn, ts, raw in reader.messages(connections=tf_c):
+            for tr in reader.deserialize(raw, conn.msgtype).transforms:
+                if _frame(tr.header.frame_id) == odom_frame:
+                    moving.append((_frame(tr.child_frame_id), _stamp(tr.header, ts), tr.transform))
+        children = sorted({m[0] for m in moving})
+        if base_frame is None:
+            if len(children) != 1:
+                found = ", ".join(children) if children else "none"
+                raise RecordingFormatError(
+                    f"{where}: cannot tell the base frame from /tf: children of {odom_frame!r} are {found}; "
+                    "name it with base_frame"
+                )
+            base_frame = children[0]
+        for child, stamp, t in moving:
+            if child == base_frame:
+                odometry.append(OdometryPose(stamp, t.translation.x, t.translation.y, _yaw(t.rotation)))
+        if not odometry:
+            raise RecordingFormatError(
+                f"{where}: /tf has no transform {odom_frame!r} -> {base_frame!r} (children of {odom_frame!r}: "
+                f"{', '.join(children) or 'none'})"
+            )
+
+    warnings: list[str] = []
+    offsets: dict[str, tuple[float, float, float]] = {}
+    scans: list[LaserScan] = []
+    for conn, ts, raw in reader.messages(connections=scans_c):
+        msg = reader.deserialize(raw, conn.msgtype)
+        frame = _frame(msg.header.frame_id)
+        if frame not in offsets:
+            chain = None if base_frame is None else (np.zeros(3) if frame == base_frame
+                                                     else _chain(static, base_frame, frame))
+            if chain is None:
+                warnings.append(f"no /tf_static transform from {base_frame!r} to the laser frame {frame!r}; "
+                                "assuming the laser at the base origin")
+                chain = np.zeros(3)
+            offsets[frame] = tuple(float(v) for v in chain)
+        scans.append(LaserScan(_stamp(msg.header, ts), np.asarray(msg.ranges, dtype=np.float64),
+                               float(msg.angle_min), float(msg.angle_increment), float(msg.range_min),
+                               float(msg.range_max), None, offsets[frame], f"{where}:{conn.topic}"))
+    return finish_recording(scans, odometry, source=where, warnings=warnings, gap_seconds=gap_seconds)
