@@ -31,23 +31,31 @@ from scipy.spatial import cKDTree
 
 from .se2 import wrap
 
+UNUSED, LINE, POINT = 0, 1, 2
+
 
 @dataclass(frozen=True, eq=False)
 class PointMap:
     """Reference points in the map frame with unit normals and a KD-tree.
 
-    ``planar[i]`` says the neighbourhood of point ``i`` is a straight line (smallest over
-    largest spread below ``planarity``); only such points carry a usable normal.
+    ``kind[i]`` says how point ``i`` is used by :func:`align`: :data:`LINE` when its
+    neighbourhood (``neighbours`` nearest points within ``radius``) is straight (smallest over
+    largest spread at most ``planarity``), so its normal is usable; :data:`POINT` when it is
+    not straight but dense (``min_dense`` neighbours within ``dense_radius``: a corner or
+    clutter), matched point to point; :data:`UNUSED` otherwise (a sparse point, e.g. far along
+    a wall, whose neighbourhood says nothing reliable and which, matched point to point, would
+    invent a constraint along the wall).
     """
 
     points: np.ndarray
     normals: np.ndarray
-    planar: np.ndarray
+    kind: np.ndarray
     tree: cKDTree = field(repr=False)
 
     @classmethod
     def from_points(cls, points: np.ndarray, *, voxel: float = 0.02, neighbours: int = 6,
-                    radius: float = 0.25, planarity: float = 0.08) -> PointMap:
+                    radius: float = 1.0, planarity: float = 0.08, dense_radius: float = 0.12,
+                    min_dense: int = 3) -> PointMap:
         """Build from ``(M, 2)`` map-frame points (merged per ``voxel`` metres first)."""
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         if voxel > 0 and len(pts):
@@ -59,7 +67,7 @@ class PointMap:
             pts = merged / counts[:, None]
         tree = cKDTree(pts)
         normals = np.zeros_like(pts)
-        planar = np.zeros(len(pts), dtype=bool)
+        kind = np.full(len(pts), UNUSED, dtype=np.int8)
         k = min(neighbours + 1, len(pts))
         if k >= 3:
             dist, idx = tree.query(pts, k=k, distance_upper_bound=radius)
@@ -78,8 +86,11 @@ class PointMap:
             half = 0.5 * (a + c)
             rad = np.sqrt((0.5 * (a - c)) ** 2 + b ** 2)
             lam_max, lam_min = half + rad, half - rad
-            planar = (cnt >= 3) & (lam_min <= planarity * np.maximum(lam_max, 1e-12))
-        return cls(pts, normals, planar, tree)
+            line = (cnt >= 3) & (lam_min <= planarity * np.maximum(lam_max, 1e-12))
+            dense = (dist <= dense_radius).sum(axis=1) - 1 >= min_dense
+            kind[dense] = POINT
+            kind[line] = LINE
+        return cls(pts, normals, kind, tree)
 
     def __len__(self) -> int:
         return int(self.points.shape[0])
@@ -137,9 +148,14 @@ def align(reference: PointMap, points: np.ndarray, initial: np.ndarray, *,
             if ok.sum() < 3:
                 break
             w_pts, q_idx = world[ok], idx[ok]
+            kind = reference.kind[q_idx]
+            used = kind != UNUSED
+            w_pts, q_idx, kind = w_pts[used], q_idx[used], kind[used]
+            if len(q_idx) < 3:
+                break
             rel = w_pts - pose[:2]
             dth = np.column_stack([-rel[:, 1], rel[:, 0]])  # d(world)/d(theta)
-            planar = reference.planar[q_idx]
+            planar = kind == LINE
             # point-to-line rows for planar references
             nrm = reference.normals[q_idx[planar]]
             r1 = np.einsum("ij,ij->i", nrm, w_pts[planar] - reference.points[q_idx[planar]])
