@@ -83,8 +83,8 @@ class LogOddsGrid:
         p = self.probability
         if trinary:
             data = np.full(p.shape, -1, np.int8)
-            data[p <= free_threshold + 1e-9] = 0
-            data[p >= occupied_threshold - 1e-9] = 100
+            data[p <= free_threshold + 1e-6] = 0  # log-odds are float32
+            data[p >= occupied_threshold - 1e-6] = 100
         else:
             data = np.rint(p * 100.0).astype(np.int8)
         data[~self.observed] = -1

@@ -3,8 +3,10 @@
 Nodes are robot poses ``(x, y, theta)`` in the map frame; an edge ``(i, j, z, Ω)`` says pose
 ``j`` seen from pose ``i`` is ``z`` (metres, radians) with information ``Ω`` for an error in
 ``j``'s frame (GTSAM ``BetweenFactorPose2``: ``Log(z⁻¹ ⊕ xᵢ⁻¹ ⊕ xⱼ)``, order ``x, y, θ``).
-Loop-closure edges get a Cauchy kernel so that a wrong closure that slipped through the
-checks bends the map less than a right one straightens it.
+Loop-closure edges can get a robust kernel (``huber`` or ``cauchy``, width in standard
+deviations of the edge) so that a wrong closure that slipped through the checks bends the map
+less. Huber is convex: a right closure far from the current estimate (drift) still pulls the
+graph all the way, with a bounded force; Cauchy ignores large errors, right or wrong.
 
 GTSAM (``pip install 'intellimove[slam]'``) is imported only here, inside the functions that
 need it; without it they raise :class:`~intellimove.errors.MissingExtraError`.
@@ -62,13 +64,15 @@ def gtsam_available() -> bool:
 class PoseGraph:
     """Poses and relative constraints, optimised by Levenberg-Marquardt (batch) or iSAM2.
 
-    ``loop_kernel`` is the Cauchy kernel's width in units of the edge's standard deviation
-    (whitened error); ``None`` turns robust weighting off.
+    ``loop_kernel`` is ``"huber"``, ``"cauchy"`` or ``None`` (plain least squares) for loop
+    edges, ``loop_kernel_width`` its width in units of the edge's standard deviation (whitened
+    error).
     """
 
     poses: list[np.ndarray] = field(default_factory=list)
     edges: list[Edge] = field(default_factory=list)
-    loop_kernel: float | None = 1.0
+    loop_kernel: str | None = "huber"
+    loop_kernel_width: float = 3.0
     _isam: object = field(default=None, repr=False)
     _pending_factors: list = field(default_factory=list, repr=False)
     _pending_values: list = field(default_factory=list, repr=False)
@@ -97,7 +101,10 @@ class PoseGraph:
         info = np.asarray(edge.information, dtype=np.float64)
         model = gtsam.noiseModel.Gaussian.Information(0.5 * (info + info.T))
         if edge.kind is EdgeKind.LOOP and self.loop_kernel is not None:
-            model = gtsam.noiseModel.Robust.Create(gtsam.noiseModel.mEstimator.Cauchy.Create(self.loop_kernel), model)
+            kernels = {"huber": gtsam.noiseModel.mEstimator.Huber, "cauchy": gtsam.noiseModel.mEstimator.Cauchy}
+            if self.loop_kernel not in kernels:
+                raise ValueError(f"loop_kernel must be 'huber', 'cauchy' or None, got {self.loop_kernel!r}")
+            model = gtsam.noiseModel.Robust.Create(kernels[self.loop_kernel].Create(self.loop_kernel_width), model)
         z = edge.measurement
         return gtsam.BetweenFactorPose2(edge.i, edge.j, gtsam.Pose2(float(z[0]), float(z[1]), float(z[2])), model)
 

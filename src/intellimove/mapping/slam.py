@@ -68,7 +68,8 @@ class SlamConfig:
     icp_sigma_floor: float = 0.02
     loop_closure: bool = True
     loop: LoopClosureConfig = field(default_factory=LoopClosureConfig)
-    loop_kernel: float | None = 1.0
+    loop_kernel: str | None = "huber"
+    loop_kernel_width: float = 3.0
     refine_passes: int = 2
     refine_distance: float = 1.5
     refine_min_inliers: float = 0.7
@@ -102,7 +103,7 @@ class GraphSlam:
 
     def __init__(self, config: SlamConfig | None = None) -> None:
         self.config = config or SlamConfig()
-        self.graph = PoseGraph(loop_kernel=self.config.loop_kernel)
+        self.graph = PoseGraph(loop_kernel=self.config.loop_kernel, loop_kernel_width=self.config.loop_kernel_width)
         self.stats = SlamStats()
         self.closures: list[Closure] = []
         self._points: list[np.ndarray] = []      # per keyframe, base frame
