@@ -3,8 +3,8 @@ import pytest
 
 from intellimove.errors import SlamError
 from intellimove.mapping.pose_graph import gtsam_available
-from intellimove.mapping.slam import GraphSlam, SlamConfig, run_slam
 from intellimove.mapping.simulate import OdometryNoise
+from intellimove.mapping.slam import GraphSlam, SlamConfig, run_slam
 from intellimove.pipeline import map_recording
 from slam_world import loop_poses, simulate_recording
 

@@ -135,7 +135,8 @@ def _read(reader, where, scan_topic, odom_topic, odom_frame, base_frame, gap_sec
         )
 
     static: dict[tuple[str, str], np.ndarray] = {}
-    for conn, _, raw in reader.messages(connections=static_c):
+    # (rosbags reads every connection when given an empty list: guard each call)
+    for conn, _, raw in (reader.messages(connections=static_c) if static_c else ()):
         for tr in reader.deserialize(raw, conn.msgtype).transforms:
             t = tr.transform
             static[(_frame(tr.header.frame_id), _frame(tr.child_frame_id))] = np.array(
