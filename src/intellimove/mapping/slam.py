@@ -70,7 +70,7 @@ class SlamConfig:
     loop: LoopClosureConfig = field(default_factory=LoopClosureConfig)
     loop_kernel: str | None = "huber"
     loop_kernel_width: float = 3.0
-    refine_passes: int = 2
+    refine_passes: int = 1
     refine_distance: float = 1.5
     refine_min_inliers: float = 0.7
 
