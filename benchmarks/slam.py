@@ -20,6 +20,11 @@ relation whose two times match the same scan scores ``|δ*|`` whatever the traje
 146-relation mean cannot fall below the floor printed in the header). Times are wall-clock
 seconds of ``map_recording`` (matching, loop closure, optimisation, ray casting) on this
 machine; "x real time" is the log's duration over that.
+
+A diagnostic follows the table: the relations among the 118 that their own two scans
+contradict (ICP of the second scan onto the first, started at the relation's relative pose,
+settles more than 0.1 m or 2° away: the matched scans are not the ones the relation was
+made from), and every trajectory's score on the rest.
 """
 
 from __future__ import annotations
@@ -35,7 +40,8 @@ import numpy as np
 
 from intellimove.io.carmen import read_carmen
 from intellimove.io.relations import read_relations
-from intellimove.mapping.evaluation import RelationScore, score_relations
+from intellimove.mapping.evaluation import RelationScore, match_times, score_relations
+from intellimove.mapping.scan_matching import PointMap, align
 from intellimove.mapping.simulate import OdometryNoise, noisy_odometry
 from intellimove.mapping.slam import SlamConfig
 from intellimove.pipeline import map_recording
@@ -56,6 +62,19 @@ def fmt(score: RelationScore, *, rot: bool = False) -> str:
     if rot:
         return f"{score.rotational_mean_deg:5.2f} ± {score.rotational_std_deg:5.2f}"
     return f"{score.translational_mean:6.3f} ± {score.translational_std:5.3f}"
+
+
+def contradicted(rec: Recording, relations, score: RelationScore) -> np.ndarray:
+    """Per scored relation: do its two matched scans contradict it? (see the module docstring)"""
+    t = rec.timestamps + INTEL_CLOCK_OFFSET
+    a = match_times(t, relations.t1[score.index], TOLERANCE)
+    b = match_times(t, relations.t2[score.index], TOLERANCE)
+    out = np.zeros(len(score), bool)
+    for k in range(len(score)):
+        truth = relations.delta[score.index[k]]
+        fit = align(PointMap.from_points(rec.scans[a[k]].points(30.0)), rec.scans[b[k]].points(30.0), truth)
+        out[k] = np.hypot(*(fit.pose[:2] - truth[:2])) > 0.1 or abs(fit.pose[2] - truth[2]) > np.radians(2.0)
+    return out
 
 
 def main() -> int:
@@ -103,6 +122,7 @@ def main() -> int:
     if args.quick:
         methods = methods[-1:]
     last_result = None
+    full_scores: list[tuple[str, RelationScore]] = []
     for t_pct, r_deg in levels:
         noise = OdometryNoise.level(t_pct / 100.0, r_deg)
         label = f"{t_pct:g} %, {r_deg:g} deg/m"
@@ -126,9 +146,20 @@ def main() -> int:
             rt_txt = f"{rec.duration / statistics.mean(secs):10.0f}x" if secs else f"{'-':>11s}"
             print(f"{label:16s} {name:24s} {fmt(pooled):>20s} {fmt(pooled.distinct()):>20s} "
                   f"{fmt(pooled.distinct(), rot=True):>20s} {t_txt} {rt_txt}", flush=True)
+            if name == "full pipeline":
+                full_scores.append((f"full pipeline, {t_pct:g} %, {r_deg:g} deg/m", pooled.distinct()))
             label = ""
     if args.seeds > 1:
         print(f"(each row pools {args.seeds} noise seeds)")
+    bad = contradicted(rec, relations, ref.distinct())
+    print()
+    print(f"diagnostic: {int(bad.sum())} of the {len(bad)} relations are contradicted by their own two scans; "
+          f"on the other {int((~bad).sum())}:")
+    distinct_index = ref.distinct().index
+    for name, sc in [("GMapping (stored poses)", ref.distinct()), *full_scores]:
+        keep = ~bad[np.searchsorted(distinct_index, sc.index)]
+        good, rest = sc.subset(keep), sc.subset(~keep)
+        print(f"  {name:40s} {fmt(good):>16s} m   (on the {len(rest)} contradicted: {fmt(rest)} m)")
     if args.picture and last_result is not None:
         from intellimove.render import render_occupancy
 

@@ -141,3 +141,29 @@ def test_not_a_bag(tmp_path):
     (tmp_path / "junk.bag").write_bytes(b"not a bag at all")
     with pytest.raises(RecordingFormatError, match=r"junk\.bag: not a readable ROS bag"):
         read_recording(tmp_path / "junk.bag")
+
+
+def test_slam_from_a_ros2_bag_with_an_offset_laser(tmp_path):
+    """A laser mounted 0.3 m ahead of the base: the trajectory is the base's, not the laser's."""
+    from intellimove.mapping.se2 import compose
+    from intellimove.mapping.simulate import simulate_scan
+    from intellimove.mapping.slam import SlamConfig
+    from intellimove.pipeline import slam_recording
+    from slam_world import WALLS, loop_poses
+
+    truth = loop_poses()[:40]
+    offset = np.array([0.3, 0.0, 0.0])
+    w = BagWriter(2)
+    w.tf(0.0, "base_link", "laser", *offset, topic="/tf_static")
+    angles = -math.pi / 2 + math.pi / 180 * np.arange(181)
+    for k, pose in enumerate(truth):
+        w.odom(k * 0.5, *pose)
+        w.scan(k * 0.5 + 0.01, simulate_scan(WALLS, compose(pose, offset), angles, max_range=19.0,
+                                             no_return=float("inf")))
+    result = slam_recording(w.write(tmp_path / "offset_bag"), config=SlamConfig(loop_closure=False))
+    est = result.trajectory.poses
+    assert np.hypot(*(est[:, :2] - truth[:, :2]).T).max() < 0.03
+    g = result.grid
+    for x, y in [(20.0, 3.0), (10.0, 0.0)]:          # right wall x = 20 and bottom wall y = 0
+        near = [g.occupied[g.world_to_cell(x + dx, y + dy)] for dx in (-0.02, 0.02) for dy in (-0.02, 0.02)]
+        assert any(near), (x, y)
