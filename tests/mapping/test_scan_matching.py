@@ -87,3 +87,19 @@ def test_information_is_weak_along_a_featureless_corridor():
     weakest = vecs[:, 0]
     assert abs(weakest[0]) > 0.99          # the unconstrained direction is x, along the corridor
     assert vals[0] < 1e-3 * vals[1]
+
+
+def test_motion_prior_decides_between_poses_the_scan_cannot_tell_apart():
+    corridor = np.array([[-20, 0.02, 20, 0.02], [-20, 1.98, 20, 1.98]], float)
+    angles = np.radians(np.arange(-80.0, 80.0, 1.0))
+    ref = transform_points(np.array([0.0, 1.0, 0.0]), scan_points(corridor, np.array([0.0, 1.0, 0.0]), angles))
+    pts = scan_points(corridor, np.array([0.4, 1.0, 0.0]), angles)
+    field = LikelihoodField.from_points(ref, margin=1.0)
+    guess = np.array([0.45, 1.1, 0.0])
+    found = correlative_search(field, pts, guess, linear_window=0.5, angular_window=0.05, angular_step=0.01,
+                               prior=(0.1, 0.05))
+    assert abs(found.pose[0] - guess[0]) < 0.15            # along the corridor: stays near the guess
+    assert abs(found.pose[1] - 1.0) < 0.03                  # across it: the walls decide
+    # without the prior the along-corridor position is whatever the beam sampling favours
+    free = correlative_search(field, pts, guess, linear_window=0.5, angular_window=0.05, angular_step=0.01)
+    assert abs(free.pose[1] - 1.0) < 0.03 and abs(free.pose[0] - guess[0]) > 0.3

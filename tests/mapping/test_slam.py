@@ -60,3 +60,43 @@ def test_keyframes_skip_scans_that_barely_moved():
 def test_no_scans_is_an_error():
     with pytest.raises(SlamError, match="no scans"):
         GraphSlam().finish()
+
+
+def test_a_featureless_corridor_leaves_the_along_corridor_motion_to_odometry():
+    import math
+
+    from intellimove.mapping.simulate import noisy_odometry, simulate_scan
+    from intellimove.recording import LaserScan, Recording
+
+    walls = np.array([[-100, -1.5, 100, -1.5], [-100, 1.5, 100, 1.5]], float)
+    truth = np.column_stack([np.arange(60) * 0.5, np.zeros(60), np.zeros(60)])
+    angles = np.radians(np.arange(-90.0, 90.0, 1.0))
+    odo = noisy_odometry(truth, OdometryNoise.level(0.05, 1.0), 0)
+    rng = np.random.default_rng(0)
+    scans = []
+    for i, (p, o) in enumerate(zip(truth, odo, strict=True)):
+        r = simulate_scan(walls, p, angles, max_range=20.0, no_return=81.83)
+        r = np.where(r < 20.0, r + rng.normal(0.0, 0.01, r.shape), r)
+        scans.append(LaserScan(float(i), r, -math.pi / 2, math.pi / 180, 0.0, 81.83, tuple(o)))
+    _, traj = run_slam(Recording(tuple(scans)), SlamConfig(loop_closure=False))
+    steps = np.diff(traj.poses[:, 0])
+    # across the corridor and in heading the walls fix the pose; along it, the steps follow
+    # odometry (0.5 m + 2.5 % bias + noise) instead of jumping around inside the search window
+    assert np.abs(traj.poses[:, 1]).max() < 0.03 and np.abs(traj.poses[:, 2]).max() < math.radians(0.5)
+    assert np.abs(steps - np.diff(odo[:, 0])).max() < 0.25
+    assert abs(traj.poses[-1, 0] - truth[-1, 0]) < abs(odo[-1, 0] - truth[-1, 0]) + 0.3
+
+
+def test_fuse_keeps_constrained_directions_and_takes_odometry_in_weak_ones():
+    from intellimove.mapping.slam import fuse
+
+    measured = np.array([1.0, 2.0, 0.0])
+    predicted = np.array([1.3, 2.1, 0.02])
+    prior = np.diag([100.0, 100.0, 1000.0])
+    strong = np.diag([1e6, 1e6, 1e7])
+    assert np.allclose(fuse(measured, strong, predicted, prior), measured)
+    corridor = np.diag([1e-3, 1e6, 1e7])     # nothing along x
+    out = fuse(measured, corridor, predicted, prior)
+    assert out[0] == pytest.approx(1.3, abs=1e-4) and out[1] == pytest.approx(2.0) and out[2] == pytest.approx(0.0)
+    equal = np.diag([50.0, 1e6, 1e7])        # half as strong as odometry along x: 2/3 of the way
+    assert fuse(measured, equal, predicted, prior)[0] == pytest.approx(1.2)

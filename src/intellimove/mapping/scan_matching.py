@@ -40,8 +40,9 @@ class PointMap:
 
     ``kind[i]`` says how point ``i`` is used by :func:`align`: :data:`LINE` when its
     neighbourhood (``neighbours`` nearest points within ``radius``) is straight (smallest over
-    largest spread at most ``planarity``), so its normal is usable; :data:`POINT` when it is
-    not straight but dense (``min_dense`` neighbours within ``dense_radius``: a corner or
+    largest spread at most ``planarity``, or a spread across the line of at most
+    ``line_tolerance`` metres: a wall seen with range noise), so its normal is usable;
+    :data:`POINT` when it is not straight but dense (``min_dense`` neighbours within ``dense_radius``: a corner or
     clutter), matched point to point; :data:`UNUSED` otherwise (a sparse point, e.g. far along
     a wall, whose neighbourhood says nothing reliable and which, matched point to point, would
     invent a constraint along the wall).
@@ -53,9 +54,9 @@ class PointMap:
     tree: cKDTree = field(repr=False)
 
     @classmethod
-    def from_points(cls, points: np.ndarray, *, voxel: float = 0.02, neighbours: int = 6,
-                    radius: float = 1.0, planarity: float = 0.08, dense_radius: float = 0.12,
-                    min_dense: int = 3) -> PointMap:
+    def from_points(cls, points: np.ndarray, *, voxel: float = 0.02, neighbours: int = 10,
+                    radius: float = 1.0, planarity: float = 0.08, line_tolerance: float = 0.015,
+                    dense_radius: float = 0.12, min_dense: int = 3) -> PointMap:
         """Build from ``(M, 2)`` map-frame points (merged per ``voxel`` metres first)."""
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         if voxel > 0 and len(pts):
@@ -86,7 +87,8 @@ class PointMap:
             half = 0.5 * (a + c)
             rad = np.sqrt((0.5 * (a - c)) ** 2 + b ** 2)
             lam_max, lam_min = half + rad, half - rad
-            line = (cnt >= 3) & (lam_min <= planarity * np.maximum(lam_max, 1e-12))
+            across = np.sqrt(np.maximum(lam_min, 0.0) / np.maximum(cnt, 1))
+            line = (cnt >= 3) & ((lam_min <= planarity * np.maximum(lam_max, 1e-12)) | (across <= line_tolerance))
             dense = (dist <= dense_radius).sum(axis=1) - 1 >= min_dense
             kind[dense] = POINT
             kind[line] = LINE
@@ -258,23 +260,42 @@ class SearchResult:
 
 
 def correlative_search(field: LikelihoodField, points: np.ndarray, center: np.ndarray, *,
-                       linear_window: float, angular_window: float, angular_step: float) -> SearchResult:
+                       linear_window: float, angular_window: float, angular_step: float,
+                       prior: tuple[float, float] | None = None, prior_weight: float = 0.02) -> SearchResult:
     """Best pose within ``±linear_window`` metres (in x and y) and ``±angular_window`` radians
     of ``center`` on a grid of one field cell and ``angular_step`` radians.
 
-    ``points`` are ``(N, 2)`` in the base frame. Exact over that grid (branch and bound on
-    the block maxima); translations are quantised to the field's cells.
+    ``points`` are ``(N, 2)`` in the base frame. The objective is the mean likelihood of the
+    points, minus, with ``prior = (sigma_linear, sigma_angular)``, ``prior_weight`` times half
+    the squared Mahalanobis distance from ``center`` (Olson's motion prior, weak: it decides
+    between poses the scan cannot tell apart, such as positions along a featureless corridor).
+    Exact over the grid (branch and bound on block maxima, with the smallest penalty in each
+    block); translations are quantised to the field's cells. The result's ``score`` is the
+    mean likelihood at the chosen pose, without the penalty.
     """
     pts = np.asarray(points, dtype=np.float64)
     center = np.asarray(center, dtype=np.float64)
+    n = max(len(pts), 1)
     res, b = field.resolution, field.block
     nx, ny = field.fine.shape
     W = max(math.ceil(linear_window / res), 0)
     starts = np.arange(-W, W + 1, b)                       # block starts (fine offsets, cells)
     n_ang = max(math.floor(angular_window / angular_step + 1e-9), 0)
-    angles = center[2] + angular_step * np.arange(-n_ang, n_ang + 1)
+    steps = np.arange(-n_ang, n_ang + 1)
+    angles = center[2] + angular_step * steps
+    offs = np.arange(b)
+    if prior is None:
+        pen_lin = lambda d: np.zeros(np.shape(d))  # noqa: E731
+        pen_ang = np.zeros(len(angles))
+    else:
+        k_lin = n * prior_weight * 0.5 * (res / prior[0]) ** 2
+        pen_lin = lambda d: k_lin * np.square(d, dtype=np.float64)  # noqa: E731
+        pen_ang = n * prior_weight * 0.5 * (angular_step * steps / prior[1]) ** 2
+    # smallest penalty over each block's offsets start .. start + b - 1 (cells)
+    nearest = np.where((starts <= 0) & (starts + b - 1 >= 0), 0, np.minimum(np.abs(starts), np.abs(starts + b - 1)))
+    block_pen = pen_lin(nearest)
     base_cells = []
-    coarse_scores = np.empty((len(angles), len(starts), len(starts)), np.float32)
+    bounds = np.empty((len(angles), len(starts), len(starts)), np.float64)
     for a_i, th in enumerate(angles):
         c, s = math.cos(th), math.sin(th)
         wx = c * pts[:, 0] - s * pts[:, 1] + center[0]
@@ -284,25 +305,27 @@ def correlative_search(field: LikelihoodField, points: np.ndarray, center: np.nd
         base_cells.append((fx, fy))
         ix = np.clip(fx[:, None] + starts[None, :], 0, nx - 1)
         iy = np.clip(fy[:, None] + starts[None, :], 0, ny - 1)
-        coarse_scores[a_i] = field.coarse[ix[:, :, None], iy[:, None, :]].sum(axis=0)
-    order = np.argsort(coarse_scores, axis=None)[::-1]
-    best, best_pose = -1.0, center.copy()
-    offs = np.arange(b)
+        coarse = field.coarse[ix[:, :, None], iy[:, None, :]].sum(axis=0, dtype=np.float64)
+        bounds[a_i] = coarse - block_pen[:, None] - block_pen[None, :] - pen_ang[a_i]
+    order = np.argsort(bounds, axis=None)[::-1]
+    flat = bounds.reshape(-1)
+    best, best_pose, best_score = -np.inf, center.copy(), 0.0
     evaluated = 0
-    flat = coarse_scores.reshape(-1)
     for k in order:
         if flat[k] <= best:
             break
-        a_i, mx, my = np.unravel_index(k, coarse_scores.shape)
+        a_i, mx, my = np.unravel_index(k, bounds.shape)
         fx, fy = base_cells[a_i]
         ix = np.clip(fx[:, None] + starts[mx] + offs[None, :], 0, nx - 1)
         iy = np.clip(fy[:, None] + starts[my] + offs[None, :], 0, ny - 1)
-        fine = field.fine[ix[:, :, None], iy[:, None, :]].sum(axis=0)
+        like = field.fine[ix[:, :, None], iy[:, None, :]].sum(axis=0, dtype=np.float64)
+        obj = like - pen_lin(starts[mx] + offs)[:, None] - pen_lin(starts[my] + offs)[None, :] - pen_ang[a_i]
         evaluated += 1
-        j = int(np.argmax(fine))
-        if fine.flat[j] > best:
-            best = float(fine.flat[j])
-            dx, dy = np.unravel_index(j, fine.shape)
+        j = int(np.argmax(obj))
+        if obj.flat[j] > best:
+            best = float(obj.flat[j])
+            best_score = float(like.flat[j])
+            dx, dy = np.unravel_index(j, obj.shape)
             best_pose = np.array([center[0] + (starts[mx] + dx) * res, center[1] + (starts[my] + dy) * res,
                                   float(wrap(angles[a_i]))])
-    return SearchResult(best_pose, best / max(len(pts), 1), evaluated)
+    return SearchResult(best_pose, best_score / n, evaluated)

@@ -7,8 +7,9 @@ taken after the robot moved ``min_travel`` metres or turned ``min_turn`` radians
 1. **Front end.** The odometry increment predicts the new keyframe's pose; a correlative
    search within a window sized by the odometry noise model, then point-to-line ICP, match
    the scan to the *local map* (the last ``local_map_scans`` keyframes at their current
-   estimates). The graph gets an odometry edge and a scan-matching edge to the previous
-   keyframe.
+   estimates). Along directions the scan does not constrain (a featureless corridor) the
+   pose follows the odometry prediction (:func:`fuse`).
+   The graph gets an odometry edge and a scan-matching edge to the previous keyframe.
 2. **Loop closure** (:mod:`.loop_closure`). Earlier keyframes near the new one are tried; a
    verified closure adds a robust edge and the graph is re-optimised incrementally (iSAM2),
    so later searches start from corrected poses.
@@ -64,6 +65,8 @@ class SlamConfig:
     angular_step: float = math.radians(1.0)
     field_resolution: float = 0.05
     field_sigma: float = 0.08
+    motion_prior_weight: float = 0.02
+    fuse_prediction: bool = True
     min_match_inliers: float = 0.3
     icp_sigma_floor: float = 0.02
     loop_closure: bool = True
@@ -171,11 +174,13 @@ class GraphSlam:
                 field_ = LikelihoodField.from_points(ref, resolution=c.field_resolution, sigma=c.field_sigma,
                                                      margin=lin + 1.0)
                 found = correlative_search(field_, points, predicted, linear_window=lin, angular_window=ang,
-                                           angular_step=c.angular_step)
+                                           angular_step=c.angular_step, prior=(sig[0], sig[2]),
+                                           prior_weight=c.motion_prior_weight)
                 result = align(PointMap.from_points(ref), points, found.pose, sigma_floor=c.icp_sigma_floor)
                 if result.inlier_fraction >= c.min_match_inliers:
                     match = result
-                    pose = result.pose
+                    pose = (fuse(result.pose, result.information, predicted, np.diag(1.0 / sig ** 2))
+                            if c.fuse_prediction else result.pose)
         self.graph.add_node(pose)
         self.graph.add_edge(Edge(k - 1, k, inc, np.diag(1.0 / sig ** 2), EdgeKind.ODOMETRY))
         if match is not None:
@@ -283,6 +288,30 @@ class GraphSlam:
     def scan_points(self) -> list[np.ndarray]:
         """The base-frame points of every scan added, in order."""
         return self._scan_points
+
+
+def fuse(measured: np.ndarray, information: np.ndarray, predicted: np.ndarray,
+         prior_information: np.ndarray) -> np.ndarray:
+    """Replace a scan-matched pose by the odometry prediction along the directions the scan
+    does not constrain.
+
+    Both informations are for perturbations in the base frame (3x3, x y θ; the prior's is
+    diagonal). In coordinates whitened by the prior, the directions where the match's
+    information is below the prior's (eigenvalue < 1: e.g. along a featureless corridor) take
+    the information-weighted blend of match and prediction; all other directions keep the
+    match untouched (degeneracy-aware "solution remapping", Zhang et al., ICRA 2016), so a
+    well-constrained match is never pulled towards drifting odometry.
+    """
+    s = 1.0 / np.sqrt(np.diag(prior_information))          # prior standard deviations
+    white = information * s[:, None] * s[None, :]
+    lam, U = np.linalg.eigh(0.5 * (white + white.T))
+    weak = lam < 1.0
+    if not weak.any():
+        return np.asarray(measured, dtype=np.float64)
+    z = between(measured, predicted) / s
+    Ud = U[:, weak]
+    step_white = Ud @ ((Ud.T @ z) / (lam[weak] + 1.0))
+    return compose(measured, step_white * s)
 
 
 def run_slam(recording: Recording, config: SlamConfig | None = None, *,
