@@ -210,12 +210,13 @@ def slam(recording: Path, output: Path, trajectory_path: Path | None, picture: P
     with Progress(*columns, console=err, transient=True) as bar:
         tasks: dict[str, int] = {}
 
+        names = {"scans": "matching scans, closing loops", "refine": "refining loop closures",
+                 "grid": "ray casting the grid"}
+
         def progress(stage: str, done: int, total: int) -> None:
             if stage not in tasks:
-                tasks[stage] = bar.add_task("matching scans" if stage == "scans" else "ray casting", total=total)
-                if stage == "grid" and "scans" in tasks:
-                    bar.update(tasks["scans"], description="matching scans (done; optimised)")
-            bar.update(tasks[stage], completed=done)
+                tasks[stage] = bar.add_task(names.get(stage, stage), total=total)
+            bar.update(tasks[stage], completed=done, total=total)
 
         result = map_recording(rec, config=config, occupancy=occ, trinary=not probabilities, progress=progress)
     output.parent.mkdir(parents=True, exist_ok=True)

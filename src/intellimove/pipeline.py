@@ -90,15 +90,15 @@ def map_recording(
 ) -> SlamResult:
     """Recording -> trajectory (graph SLAM) -> occupancy grid (log-odds ray casting).
 
-    ``progress(stage, done, total)`` is called with stage ``"scans"`` while scans are matched
-    and ``"grid"`` while they are ray cast. ``trinary`` gives a free/occupied/unknown grid
-    (like ``map_saver``) rather than probabilities.
+    ``progress(stage, done, total)`` is called with stage ``"scans"`` while scans are matched,
+    ``"refine"`` during the refinement pass and ``"grid"`` while scans are ray cast.
+    ``trinary`` gives a free/occupied/unknown grid (like ``map_saver``) rather than
+    probabilities.
     """
     config = config or SlamConfig()
     occupancy = occupancy or OccupancyConfig(max_range=config.max_range)
     t0 = time.perf_counter()
-    slam, trajectory = run_slam(recording, config,
-                                progress=None if progress is None else (lambda d, n: progress("scans", d, n)))
+    slam, trajectory = run_slam(recording, config, progress=progress)
     if progress is not None:
         progress("grid", 0, 1)
     log_odds = integrate_scans(recording.scans, trajectory.poses, occupancy)

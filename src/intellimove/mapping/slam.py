@@ -229,7 +229,7 @@ class GraphSlam:
         return closed
 
     # ------------------------------------------------------------------ finish
-    def _refine(self) -> int:
+    def _refine(self, progress: Callable[[int, int], None] | None = None) -> int:
         """Match every keyframe against nearby visits at the optimised poses; returns edges added."""
         c, lc = self.config, self.config.loop
         poses = self.graph.array
@@ -237,6 +237,8 @@ class GraphSlam:
         cache: dict[int, tuple[PointMap, LikelihoodField]] = {}
         added = 0
         for k in range(len(poses)):
+            if progress is not None:
+                progress(k, len(poses))
             visits = candidate_visits(poses[:, :2], path, k, search_distance=c.refine_distance,
                                       min_separation=lc.min_separation, max_visits=lc.max_visits + 1)
             for j in visits:
@@ -256,10 +258,14 @@ class GraphSlam:
                     continue
                 self.graph.add_edge(Edge(j, k, between(poses[j], result.pose), result.information, EdgeKind.LOOP))
                 added += 1
+        if progress is not None:
+            progress(len(poses), len(poses))
         return added
 
-    def finish(self) -> np.ndarray:
-        """Final optimisation (and refinement); returns the ``(K, 3)`` keyframe poses."""
+    def finish(self, progress: Callable[[int, int], None] | None = None) -> np.ndarray:
+        """Final optimisation (and refinement); returns the ``(K, 3)`` keyframe poses.
+
+        ``progress(done, total)`` is called per keyframe during the refinement passes."""
         if not self._points:
             raise SlamError("no scans were given to the mapper")
         c = self.config
@@ -270,7 +276,7 @@ class GraphSlam:
             self.stats.seconds["optimisation"] += t1 - t0
             for _ in range(c.refine_passes):
                 t1 = time.perf_counter()
-                self.stats.refine_closures += self._refine()
+                self.stats.refine_closures += self._refine(progress)
                 t2 = time.perf_counter()
                 self.graph.optimize()
                 self.stats.seconds["refinement"] += time.perf_counter() - t1
@@ -315,10 +321,11 @@ def fuse(measured: np.ndarray, information: np.ndarray, predicted: np.ndarray,
 
 
 def run_slam(recording: Recording, config: SlamConfig | None = None, *,
-             progress: Callable[[int, int], None] | None = None) -> tuple[GraphSlam, Trajectory]:
+             progress: Callable[[str, int, int], None] | None = None) -> tuple[GraphSlam, Trajectory]:
     """Map ``recording``: returns the finished :class:`GraphSlam` and the trajectory of every scan.
 
-    ``progress(done, total)`` is called after each scan. Raises :class:`SlamError` when no scan
+    ``progress(stage, done, total)`` is called after each scan (stage ``"scans"``) and per
+    keyframe of each refinement pass (stage ``"refine"``). Raises :class:`SlamError` when no scan
     has a usable return.
     """
     config = config or SlamConfig()
@@ -331,8 +338,8 @@ def run_slam(recording: Recording, config: SlamConfig | None = None, *,
         usable += len(pts) > 0
         slam.add_scan(pts, odom[i], scan.timestamp)
         if progress is not None:
-            progress(i + 1, n)
+            progress("scans", i + 1, n)
     if usable == 0:
         raise SlamError(f"{recording.source}: no scan has a return within {config.max_range} m")
-    slam.finish()
+    slam.finish(None if progress is None else (lambda d, k: progress("refine", d, k)))
     return slam, slam.trajectory()
