@@ -159,7 +159,7 @@ def main() -> int:
     for name, sc in [("GMapping (stored poses)", ref.distinct()), *full_scores]:
         keep = ~bad[np.searchsorted(distinct_index, sc.index)]
         good, rest = sc.subset(keep), sc.subset(~keep)
-        print(f"  {name:40s} {fmt(good):>16s} m   (on the {len(rest)} contradicted: {fmt(rest)} m)")
+        print(f"  {name:40s} {fmt(good):>16s} m   (on the {int(bad.sum())} contradicted: {fmt(rest)} m)")
     if args.picture and last_result is not None:
         from intellimove.render import render_occupancy
 

@@ -9,8 +9,9 @@ each visit is tried, nearest visit first.
 Verification matches ``k``'s scan against the *submap* of ``j`` (the scans of nodes
 ``j - h .. j + h`` at their estimated poses) with a correlative search over a window as large
 as the drift that can have built up since the last closure, then ICP. A closure is accepted
-when enough of the scan's points land on the submap (``min_inlier_fraction``) and the
-correlative score is high (``min_score``); otherwise it is rejected. Accepted closures become
+when enough of the scan's points land on the submap (``min_inlier_fraction``), the
+correlative score is high (``min_score``) and ICP stayed near the correlative optimum
+(``max_icp_shift``); otherwise it is rejected. Accepted closures become
 robust (Cauchy) edges of the pose graph.
 """
 
@@ -47,6 +48,7 @@ class LoopClosureConfig:
     angular_step: float = np.radians(1.0)
     min_inlier_fraction: float = 0.6
     min_score: float = 0.45
+    max_icp_shift: float = 0.3
     field_resolution: float = 0.05
     field_sigma: float = 0.08
 
@@ -108,6 +110,6 @@ def verify_closure(points_k: np.ndarray, submap: np.ndarray, guess: np.ndarray, 
     if result.inlier_fraction < config.min_inlier_fraction:
         return None
     moved = np.hypot(*(result.pose[:2] - found.pose[:2]))
-    if moved > 0.3:   # ICP wandered far from the correlative optimum: not a clear match
+    if moved > config.max_icp_shift:   # ICP wandered far from the correlative optimum: not a clear match
         return None
     return result, found.score

@@ -75,6 +75,9 @@ class SlamConfig:
     loop_kernel_width: float = 3.0
     refine_passes: int = 1
     refine_distance: float = 1.5
+    refine_window: float = 0.2
+    refine_angle: float = math.radians(3.0)
+    refine_angular_step: float = math.radians(0.5)
     refine_min_inliers: float = 0.7
 
     def to_dict(self) -> dict:
@@ -116,7 +119,6 @@ class GraphSlam:
         self._scan_odom: list[np.ndarray] = []
         self._scan_time: list[float] = []
         self._last_closure_path = 0.0
-        self._scan_points: list[np.ndarray] = []
 
     @property
     def keyframe_count(self) -> int:
@@ -137,7 +139,6 @@ class GraphSlam:
         odometry = np.asarray(odometry, dtype=np.float64)
         self._scan_odom.append(odometry)
         self._scan_time.append(float(timestamp))
-        self._scan_points.append(points)
         self.stats.scans += 1
         if self._points:
             inc = between(self._odom[-1], odometry)
@@ -251,8 +252,8 @@ class GraphSlam:
                 pts = self._points[k]
                 if len(pts) < 20:
                     continue
-                found = correlative_search(fld, pts, poses[k], linear_window=0.2, angular_window=math.radians(3),
-                                           angular_step=math.radians(0.5))
+                found = correlative_search(fld, pts, poses[k], linear_window=c.refine_window,
+                                           angular_window=c.refine_angle, angular_step=c.refine_angular_step)
                 result = align(pm, pts, found.pose, sigma_floor=c.icp_sigma_floor)
                 if result.inlier_fraction < c.refine_min_inliers or found.score < lc.min_score:
                     continue
@@ -277,10 +278,8 @@ class GraphSlam:
             for _ in range(c.refine_passes):
                 t1 = time.perf_counter()
                 self.stats.refine_closures += self._refine(progress)
-                t2 = time.perf_counter()
                 self.graph.optimize()
                 self.stats.seconds["refinement"] += time.perf_counter() - t1
-                del t2
         return self.graph.array
 
     def trajectory(self) -> Trajectory:
@@ -290,10 +289,6 @@ class GraphSlam:
         idx = np.array(self._scan_kf)
         inc = between(kf_odom[idx], np.array(self._scan_odom))
         return Trajectory(np.array(self._scan_time), compose(kf[idx], inc))
-
-    def scan_points(self) -> list[np.ndarray]:
-        """The base-frame points of every scan added, in order."""
-        return self._scan_points
 
 
 def fuse(measured: np.ndarray, information: np.ndarray, predicted: np.ndarray,
