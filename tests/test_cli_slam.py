@@ -52,3 +52,28 @@ def test_slam_bad_input_is_one_line_and_writes_nothing(tmp_path):
     empty.write_text("# nothing here\n")
     assert_one_line_error(run("slam", empty, "-o", tmp_path / "m.yaml"), "no laser scans")
     assert_one_line_error(run("slam", bad, "-o", tmp_path / "m.png"), "must name a map_server .yaml")
+
+
+def test_missing_extras_are_named(log, tmp_path):
+    """With GTSAM or rosbags unimportable, the command says which extra to install."""
+    import os
+    import subprocess
+    import sys
+
+    fake = tmp_path / "fake"
+    for name in ("gtsam", "rosbags"):
+        (fake / name).mkdir(parents=True)
+        (fake / name / "__init__.py").write_text(f"raise ImportError('{name} hidden by the test')\n")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(fake), os.environ.get("PYTHONPATH", "")])}
+
+    def cli(*args):
+        return subprocess.run([sys.executable, "-m", "intellimove", *map(str, args)], capture_output=True,
+                              text=True, env=env, timeout=300)
+
+    path, _ = log
+    assert_one_line_error(cli("slam", path, "-o", tmp_path / "m.yaml"), "'slam' extra", "--no-loop-closure")
+    assert not (tmp_path / "m.yaml").exists()
+    assert cli("slam", path, "-o", tmp_path / "m.yaml", "--no-loop-closure").returncode == 0
+    (tmp_path / "x.bag").write_bytes(b"")
+    assert_one_line_error(cli("slam", tmp_path / "x.bag", "-o", tmp_path / "b.yaml", "--no-loop-closure"),
+                          "'ros' extra", "pip install 'intellimove[ros]'")

@@ -183,6 +183,7 @@ def slam(recording: Path, output: Path, trajectory_path: Path | None, picture: P
     """Build an occupancy grid and trajectory from RECORDING (CARMEN log or ROS 1/2 bag)."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+    from .errors import MissingExtraError
     from .io.mapserver import save_map
     from .io.recording import read_recording
     from .io.trajectory import write_trajectory
@@ -196,8 +197,8 @@ def slam(recording: Path, output: Path, trajectory_path: Path | None, picture: P
     if not (max_range > 0):
         raise IntelliMoveError(f"--max-range must be > 0 metres, got {max_range}")
     if loop_closure and not gtsam_available():
-        raise IntelliMoveError("loop closure needs GTSAM: install the 'slam' extra (pip install 'intellimove[slam]'), "
-                               "or run with --no-loop-closure for scan matching alone")
+        raise MissingExtraError("loop closure needs GTSAM: install the 'slam' extra (pip install 'intellimove[slam]'), "
+                                "or run with --no-loop-closure for scan matching alone")
     if output.suffix.lower() not in (".yaml", ".yml"):
         raise IntelliMoveError(f"-o/--output must name a map_server .yaml file, got {output}")
     if trajectory_path is None:
