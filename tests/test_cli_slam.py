@@ -1,5 +1,7 @@
 """``intellimove slam`` on a small synthetic CARMEN log, run as a subprocess."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -77,3 +79,16 @@ def test_missing_extras_are_named(log, tmp_path):
     (tmp_path / "x.bag").write_bytes(b"")
     assert_one_line_error(cli("slam", tmp_path / "x.bag", "-o", tmp_path / "b.yaml", "--no-loop-closure"),
                           "'ros' extra", "pip install 'intellimove[ros]'")
+
+
+@pytest.mark.skipif(not gtsam_available(), reason="GTSAM not installed (pip install 'intellimove[slam]')")
+def test_build_runs_the_whole_pipeline_from_a_recording(log, tmp_path):
+    path, _ = log
+    bundle = tmp_path / "b"
+    proc = run("build", path, "-o", bundle)
+    assert proc.returncode == 0, proc.stderr
+    assert "slam         :" in proc.stdout and "rooms" in proc.stdout
+    info = json.loads(run("info", bundle, "--json").stdout)
+    assert info["rooms"] >= 1 and info["provenance"]["slam"]["scans"] > 0
+    proc = run("plan", bundle, "--from", "room 1", "--to", "room:1", "--json")
+    assert proc.returncode == 0, proc.stderr

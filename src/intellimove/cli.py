@@ -291,24 +291,47 @@ def segment(map_path: Path, method: str, output: Path, resolution: float | None)
 
 
 @app.command()
-@click.argument("map_yaml", metavar="MAP.yaml", type=PATH)
+@click.argument("source", metavar="MAP.yaml|RECORDING", type=PATH)
 @click.option("-o", "--output", type=PATH, required=True, help="Bundle directory to write.")
 @_method_option
 @click.option("--robot-radius", default=0.2, show_default=True, help="Robot radius (m) for graph weights.")
-def build(map_yaml: Path, output: Path, method: str, robot_radius: float) -> None:
-    """Turn a bare SLAM map (map_server MAP.yaml) into a bundle: rooms, doors and graph."""
+@click.option("--resolution", default=0.05, show_default=True,
+              help="Grid cell size (m) when SOURCE is a recording.")
+def build(source: Path, output: Path, method: str, robot_radius: float, resolution: float) -> None:
+    """Turn a bare SLAM map (map_server MAP.yaml) or a RECORDING (CARMEN log, ROS bag: SLAM
+    first) into a bundle: rooms, doors and graph."""
     from .io.bundle import save_bundle
-    from .pipeline import build_from_map
+    from .pipeline import build_from_grid, build_from_map
 
     if not (robot_radius >= 0):
         raise IntelliMoveError(f"--robot-radius must be >= 0 metres, got {robot_radius}")
     t0 = time.perf_counter()
-    smap = build_from_map(map_yaml, method=method, robot_radius=robot_radius)
+    if source.suffix.lower() in (".yaml", ".yml"):
+        smap = build_from_map(source, method=method, robot_radius=robot_radius)
+    else:
+        from dataclasses import asdict
+
+        from .io.recording import read_recording
+        from .mapping.occupancy import OccupancyConfig
+        from .mapping.slam import SlamConfig
+
+        if not (resolution > 0):
+            raise IntelliMoveError(f"--resolution must be > 0 metres, got {resolution}")
+        _need_gtsam()
+        rec = read_recording(source)
+        config = SlamConfig()
+        result = _map_with_progress(rec, config, OccupancyConfig(resolution=resolution, max_range=config.max_range))
+        smap = build_from_grid(result.grid, method=method, robot_radius=robot_radius,
+                               provenance={"source": str(source), "slam": asdict(result.stats)})
+        out.print(f"  slam         : {result.stats.scans} scans, "
+                  f"{result.stats.loop_closures + result.stats.refine_closures} loop closures, {result.seconds:.1f} s")
     save_bundle(smap, output)
-    _print_summary(smap, title=f"{map_yaml.name} -> {output}/ ({method})")
+    _print_summary(smap, title=f"{source.name} -> {output}/ ({method})")
     if smap.warnings:
         out.print(f"  warnings     : {len(smap.warnings)} (see `intellimove info {output}`)")
     out.print(f"  done in {time.perf_counter() - t0:.2f} s")
+
+
 @app.command()
 @click.argument("recording", type=PATH)
 @click.option("-o", "--output", type=PATH, required=True, help="map_server YAML to write (image written next to it).")
@@ -328,24 +351,18 @@ def slam(recording: Path, output: Path, trajectory_path: Path | None, picture: P
          max_range: float, loop_closure: bool, probabilities: bool, scan_topic: str | None,
          odom_topic: str | None, base_frame: str | None) -> None:
     """Build an occupancy grid and trajectory from RECORDING (CARMEN log or ROS 1/2 bag)."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-    from .errors import MissingExtraError
     from .io.mapserver import save_map
     from .io.recording import read_recording
     from .io.trajectory import write_trajectory
     from .mapping.occupancy import OccupancyConfig
-    from .mapping.pose_graph import gtsam_available
     from .mapping.slam import SlamConfig
-    from .pipeline import map_recording
 
     if not (resolution > 0):
         raise IntelliMoveError(f"--resolution must be > 0 metres, got {resolution}")
     if not (max_range > 0):
         raise IntelliMoveError(f"--max-range must be > 0 metres, got {max_range}")
-    if loop_closure and not gtsam_available():
-        raise MissingExtraError("loop closure needs GTSAM: install the 'slam' extra (pip install 'intellimove[slam]'), "
-                                "or run with --no-loop-closure for scan matching alone")
+    if loop_closure:
+        _need_gtsam()
     if output.suffix.lower() not in (".yaml", ".yml"):
         raise IntelliMoveError(f"-o/--output must name a map_server .yaml file, got {output}")
     if trajectory_path is None:
@@ -354,19 +371,7 @@ def slam(recording: Path, output: Path, trajectory_path: Path | None, picture: P
     rec = read_recording(recording, scan_topic=scan_topic, odom_topic=odom_topic, base_frame=base_frame)
     config = SlamConfig(max_range=max_range, loop_closure=loop_closure)
     occ = OccupancyConfig(resolution=resolution, max_range=max_range)
-    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
-    with Progress(*columns, console=err, transient=True) as bar:
-        tasks: dict[str, int] = {}
-
-        names = {"scans": "matching scans, closing loops", "refine": "refining loop closures",
-                 "grid": "ray casting the grid"}
-
-        def progress(stage: str, done: int, total: int) -> None:
-            if stage not in tasks:
-                tasks[stage] = bar.add_task(names.get(stage, stage), total=total)
-            bar.update(tasks[stage], completed=done, total=total)
-
-        result = map_recording(rec, config=config, occupancy=occ, trinary=not probabilities, progress=progress)
+    result = _map_with_progress(rec, config, occ, trinary=not probabilities)
     output.parent.mkdir(parents=True, exist_ok=True)
     trajectory_path.parent.mkdir(parents=True, exist_ok=True)
     image = save_map(result.grid, output)
@@ -402,6 +407,35 @@ def slam(recording: Path, output: Path, trajectory_path: Path | None, picture: P
     rt = rec.duration / dt if dt > 0 else float("inf")
     out.print(f"  done in {dt:.1f} s ({rt:.0f}x faster than the recording)" if rec.duration > 0
               else f"  done in {dt:.1f} s")
+
+
+def _need_gtsam() -> None:
+    from .errors import MissingExtraError
+    from .mapping.pose_graph import gtsam_available
+
+    if not gtsam_available():
+        raise MissingExtraError("loop closure needs GTSAM: install the 'slam' extra (pip install 'intellimove[slam]'), "
+                                "or run with --no-loop-closure for scan matching alone")
+
+
+def _map_with_progress(rec, config, occupancy, *, trinary: bool = True):
+    """:func:`intellimove.pipeline.map_recording` with a progress bar on stderr."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from .pipeline import map_recording
+
+    names = {"scans": "matching scans, closing loops", "refine": "refining loop closures",
+             "grid": "ray casting the grid"}
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+    with Progress(*columns, console=err, transient=True) as bar:
+        tasks: dict[str, int] = {}
+
+        def progress(stage: str, done: int, total: int) -> None:
+            if stage not in tasks:
+                tasks[stage] = bar.add_task(names.get(stage, stage), total=total)
+            bar.update(tasks[stage], completed=done, total=total)
+
+        return map_recording(rec, config=config, occupancy=occupancy, trinary=trinary, progress=progress)
 
 
 def main() -> None:
