@@ -21,13 +21,15 @@ seed 0, robot radius 0.2 m, 0.05 m cells):
 
 Prints one row per map and a summary. Plan and grid-search times are CPU milliseconds of the
 planning thread (``time.thread_time``), which other processes on a shared machine do not
-inflate; the summary also gives wall-clock times. ``semantic`` is the planner's own wall-clock
-figure for goal resolution plus the choice of target and doors.
+inflate; the summary also gives wall-clock times. ``semantic`` is goal resolution plus the
+choice of target and doors, ``plan`` adds the metric path. Plans are timed with Python's garbage
+collector paused, as ``timeit`` does.
 """
 
 from __future__ import annotations
 
 import argparse
+import gc
 import math
 import random
 import statistics
@@ -112,17 +114,21 @@ def run_map(name: str, path: Path, queries: int, seed: int) -> dict:
     queries_ = [(start_point(), random_goal(rng, smap)) for _ in range(queries)]
     # all plans first, then the grid searches: neither evicts the other's data from the caches
     planner.plan(*queries_[0])  # one untimed warm-up: Python's first-call costs are not a plan's
-    plans, full, wall = [], [], []
-    for start, goal in queries_:
-        c0, w0 = time.thread_time(), time.perf_counter()
-        try:
-            plans.append(planner.plan(start, goal))
-        except NoPathError:
-            plans.append(None)
-        if plans[-1] is not None:
-            full.append((time.thread_time() - c0) * 1e3)
-            wall.append((time.perf_counter() - w0) * 1e3)
-    sem = [p.timing_ms["semantic"] for p in plans if p is not None]
+    plans = []
+    gc.collect()
+    gc.disable()  # as timeit does: the benchmark's own garbage is not the planner's time
+    try:
+        for start, goal in queries_:
+            try:
+                plans.append(planner.plan(start, goal))
+            except NoPathError:
+                plans.append(None)
+    finally:
+        gc.enable()
+    done = [p for p in plans if p is not None]
+    sem = [p.timing_ms["semantic_cpu"] for p in done]
+    full = [p.timing_ms["total_cpu"] for p in done]
+    wall = [p.timing_ms["total"] for p in done]
     base_ms, ratios = [], []
     ok = reachable = invalid = wrong_unreachable = 0
     for (start, goal), plan in zip(queries_, plans, strict=True):
@@ -211,7 +217,7 @@ def main() -> int:
     print(f"maps: {len(rows)}; known targets: {ok}/{reach} reachable goals planned with a valid path "
           f"({100.0 * ok / max(reach, 1):.1f} %), invalid paths: {sum(r['invalid'] for r in rows)}, "
           f"plans to goals the grid search cannot reach: {sum(r['wrong_unreachable'] for r in rows)}")
-    print(f"semantic search: median {statistics.median(alls):.3f} ms, p99 {pct(alls, 99):.3f} ms, "
+    print(f"semantic search (CPU): median {statistics.median(alls):.3f} ms, p99 {pct(alls, 99):.3f} ms, "
           f"max {max(alls):.3f} ms")
     print(f"full plan with metric path (CPU): median {statistics.median(allf):.3f} ms, p99 {pct(allf, 99):.3f} ms, "
           f"max {max(allf):.3f} ms; worst per-map p99 {max(pct(r['full'], 99) for r in rows):.3f} ms")

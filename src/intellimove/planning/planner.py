@@ -235,7 +235,7 @@ class SemanticPlanner:
     def plan(self, start: Point | str | Goal, goal: str | Goal, *, costs: CostModel | None = None) -> Plan:
         """Plan from ``start`` (a map-frame ``(x, y)`` in metres, or anything a goal can
         name) to ``goal``. Raises :class:`GoalNotFound` or :class:`NoPathError`."""
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         costs = costs or CostModel()
         costs = replace(costs, closed_doors=frozenset(costs.closed_doors | self.closed))
         resolved = self.resolve(goal)
@@ -266,7 +266,7 @@ class SemanticPlanner:
         route, st, st_node = best
         if len(starts) > 1:
             notes.append(f"start named {len(starts)} places; planned from the one with the cheapest plan")
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.thread_time()
         target = route.spec.node if isinstance(route.spec, Target) else door_node(route.spec)
         chain = self._chain(route, routing)
         rooms = self._room_sequence(st.room, chain, route, routing)
@@ -275,14 +275,15 @@ class SemanticPlanner:
         order: list[int] = []
         if mode == "discovery":
             order = self._visiting_order(st, ranked, costs, routing)
-        t2 = time.perf_counter()
+        t2, c2 = time.perf_counter(), time.thread_time()
         return Plan(
             mode=mode, goal=resolved, target=target, start=st.point, start_node=st_node,
             semantic_path=semantic, rooms=rooms, room_names=[self.smap.rooms[r].name for r in rooms],
             waypoints=waypoints, cost=polyline_length(waypoints),
             objective={**costs.describe(), "value": round(route.cost, 4)},
             ranked_rooms=ranked, visiting_order=order,
-            timing_ms={"semantic": (t1 - t0) * 1e3, "total": (t2 - t0) * 1e3}, notes=notes,
+            timing_ms={"semantic": (t1 - t0) * 1e3, "total": (t2 - t0) * 1e3,
+                       "semantic_cpu": (c1 - c0) * 1e3, "total_cpu": (c2 - c0) * 1e3}, notes=notes,
         )
 
     def _best_start(self, starts, specs, costs, routing) -> tuple[_Route, _Start, str | None] | None:
