@@ -123,13 +123,23 @@ def distance_fields(
     return dist[:, :n], pred
 
 
-def trace(pred: np.ndarray, node: int) -> list[int]:
-    """Nodes from ``node`` back along one field's predecessors to its seed (both included)."""
+def trace(pred: np.ndarray, node: int, *, stop=None, first: int = 32) -> list[int]:
+    """Nodes from ``node`` back along one field's predecessors to its seed (both included).
+
+    ``stop(node) -> bool``, when given, is asked after ``first`` steps and then at doubling
+    intervals whether the rest of the way can be skipped; the path then ends at that node.
+    """
+    links = memoryview(pred)  # plain-int indexing, faster than ndarray.item
     path = [int(node)]
-    nxt = pred.item(node)
+    nxt = links[node]
+    ask = first
     while nxt >= 0:
         path.append(nxt)
-        nxt = pred.item(nxt)
+        if stop is not None and len(path) == ask:
+            if stop(nxt):
+                break
+            ask *= 2
+        nxt = links[nxt]
     return path
 
 

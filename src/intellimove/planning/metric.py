@@ -20,30 +20,26 @@ from .precompute import RoomField, simplify_polyline
 def line_of_sight(costmap: Costmap, p: tuple[float, float], q: tuple[float, float]) -> bool:
     """Whether the straight segment p-q (map frame, m) stays on walkable cells, sampled
     every half cell."""
-    res = costmap.resolution
-    n = int(math.dist(p, q) / (0.5 * res)) + 2
-    t = np.linspace(0.0, 1.0, n)
-    x = p[0] + t * (q[0] - p[0])
-    y = p[1] + t * (q[1] - p[1])
-    rows, cols = costmap.world_to_cell(x, y)
-    if rows.min() < 0 or cols.min() < 0 or rows.max() >= costmap.height or cols.max() >= costmap.width:
-        return False
-    return bool((costmap.data[rows, cols] < 253).all())
+    return bool(lines_of_sight(costmap, p, np.array([q]))[0])
 
 
 def lines_of_sight(costmap: Costmap, p: tuple[float, float], qs: np.ndarray) -> np.ndarray:
-    """:func:`line_of_sight` from ``p`` to each point of ``qs`` (``(n, 2)``, m) in one pass."""
-    res = costmap.resolution
+    """Whether each straight segment from ``p`` to a point of ``qs`` (``(n, 2)``, map frame,
+    m) stays on walkable cells, sampled every half cell; one vectorised pass."""
     qs = np.asarray(qs, dtype=float).reshape(-1, 2)
-    lengths = np.hypot(qs[:, 0] - p[0], qs[:, 1] - p[1])
-    counts = (lengths / (0.5 * res)).astype(np.int64) + 2
+    res, h = costmap.resolution, costmap.height
+    # continuous (row, col) cell coordinates of the ends
+    u0, v0 = costmap.world_to_grid_metres(p[0], p[1])
+    u, v = costmap.world_to_grid_metres(qs[:, 0], qs[:, 1])
+    r0, c0 = h - float(v0) / res - 0.5, float(u0) / res - 0.5
+    r1, c1 = h - v / res - 0.5, u / res - 0.5
+    counts = (2 * np.maximum(np.abs(r1 - r0), np.abs(c1 - c0))).astype(np.int64) + 2
     seg = np.repeat(np.arange(len(qs)), counts)
     starts = np.cumsum(counts) - counts
     t = (np.arange(counts.sum()) - starts[seg]) / (counts[seg] - 1)
-    x = p[0] + t * (qs[seg, 0] - p[0])
-    y = p[1] + t * (qs[seg, 1] - p[1])
-    rows, cols = costmap.world_to_cell(x, y)
-    inside = (rows >= 0) & (cols >= 0) & (rows < costmap.height) & (cols < costmap.width)
+    rows = np.rint(r0 + t * (r1[seg] - r0)).astype(np.int64)
+    cols = np.rint(c0 + t * (c1[seg] - c0)).astype(np.int64)
+    inside = (rows >= 0) & (cols >= 0) & (rows < h) & (cols < costmap.width)
     ok = np.zeros(len(seg), bool)
     ok[inside] = costmap.data[rows[inside], cols[inside]] < 253
     return np.minimum.reduceat(ok, starts).astype(bool)
@@ -55,11 +51,27 @@ def octile(p: tuple[float, float], q: tuple[float, float]) -> float:
     return max(dx, dy) + (math.sqrt(2.0) - 1.0) * min(dx, dy)
 
 
-def traced_cells(rf: RoomField, row: int, node: int) -> np.ndarray:
-    """Global ``(row, col)`` cells from ``node`` back to the seeds of source ``row``."""
-    nodes = trace(rf.pred[row], node)
-    cells = rf.space.graph.cells[nodes]
-    return cells + [rf.space.window[0].start, rf.space.window[1].start]
+def traced_cells(rf: RoomField, row: int, node: int, *, costmap: Costmap | None = None,
+                 sees: tuple[float, float] | None = None) -> np.ndarray:
+    """Global ``(row, col)`` cells from ``node`` back to the seeds of source ``row``; with
+    ``costmap`` and ``sees`` it stops early at a cell with a line of sight to that point
+    (the rest of the way is then a straight step)."""
+    r0, c0 = rf.space.window[0].start, rf.space.window[1].start
+    cells = rf.space.graph.cells
+    stop = None
+    if costmap is not None and sees is not None:
+        u, v = costmap.world_to_grid_metres(*sees)  # the point in continuous (row, col) cells
+        target = (costmap.height - v / costmap.resolution - 0.5, u / costmap.resolution - 0.5)
+        data = costmap.data
+
+        def stop(n: int) -> bool:
+            rr, cc = cells[n, 0] + r0, cells[n, 1] + c0
+            k = 2 * int(max(abs(target[0] - rr), abs(target[1] - cc))) + 2
+            t = np.linspace(0.0, 1.0, k)
+            lr = np.rint(rr + t * (target[0] - rr)).astype(np.intp)
+            lc = np.rint(cc + t * (target[1] - cc)).astype(np.intp)
+            return bool((data[lr, lc] < 253).all())
+    return cells[trace(rf.pred[row], node, stop=stop)] + [r0, c0]
 
 
 def cells_to_points(costmap: Costmap, cells: np.ndarray) -> np.ndarray:

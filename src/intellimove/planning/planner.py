@@ -108,40 +108,54 @@ class _Start:
 
 
 @dataclass
-class _Local:
-    """Candidates inside one room: their distances from the room's sources and a sample of
-    their reach cells for straight approaches."""
+class _RoomTable:
+    """The targets of one room: distances from the room's sources and a sample of their
+    reach cells for straight approaches."""
 
-    targets: list[Target]
-    via: np.ndarray  # (sources, candidates)
-    points: np.ndarray
+    cols: np.ndarray  # their columns in the global target list
+    via: np.ndarray  # (sources, targets)
+    points: np.ndarray  # sampled reach cells, map frame
     offsets: np.ndarray
-    owner: np.ndarray
-    which: np.ndarray
+    owner: np.ndarray  # which of this room's targets each sampled cell belongs to
+    which: np.ndarray  # the cell's index in its target's seeds
 
 
 @dataclass
-class _Candidates:
-    targets: list[Target]
-    rooms: np.ndarray
-    via: np.ndarray
-    doors: list[int]
-    local: dict[int, _Local] = field(default_factory=dict)
+class _Tables:
+    """Every target as sparse portal entries (``portal``, ``val``, ``col``: the distance from
+    a portal of the target's room to target ``col``) plus per-room tables."""
 
-    def here(self, room: int) -> _Local | None:
-        if room not in self.local:
-            idx = np.flatnonzero(self.rooms == room)
-            if not len(idx):
-                self.local[room] = None  # type: ignore[assignment]
-            else:
-                ts = [self.targets[i] for i in idx]
-                self.local[room] = _Local(
-                    ts, np.stack([t.via for t in ts], axis=1),
-                    np.concatenate([t.points[t.sample] for t in ts]),
-                    np.concatenate([t.offsets[t.sample] for t in ts]),
-                    np.repeat(np.arange(len(ts)), [len(t.sample) for t in ts]),
-                    np.concatenate([t.sample for t in ts]))
-        return self.local[room]
+    targets: list[Target]
+    column: dict[str, int]
+    rooms: np.ndarray
+    portal: np.ndarray
+    val: np.ndarray
+    col: np.ndarray
+    by_room: dict[int, _RoomTable]
+
+
+def _tables(data: PlannerData) -> _Tables:
+    targets = list(data.targets.values())
+    portal, val, col = [], [], []
+    for c, t in enumerate(targets):
+        rows = data.fields[t.room].portal_rows
+        portal.append(np.fromiter(rows, dtype=np.int64, count=len(rows)))
+        val.append(t.via[list(rows.values())] if rows else np.zeros(0))
+        col.append(np.full(len(rows), c, np.int64))
+    rooms = np.array([t.room for t in targets], dtype=np.int64)
+    by_room = {}
+    for room in np.unique(rooms):
+        cols = np.flatnonzero(rooms == room)
+        ts = [targets[i] for i in cols]
+        by_room[int(room)] = _RoomTable(
+            cols, np.stack([t.via for t in ts], axis=1),
+            np.concatenate([t.points[t.sample] for t in ts]), np.concatenate([t.offsets[t.sample] for t in ts]),
+            np.repeat(np.arange(len(ts)), [len(t.sample) for t in ts]), np.concatenate([t.sample for t in ts]))
+    def cat(parts: list[np.ndarray], dtype: type) -> np.ndarray:
+        return np.concatenate(parts) if parts else np.zeros(0, dtype)
+
+    return _Tables(targets, {t.node: c for c, t in enumerate(targets)}, rooms, cat(portal, np.int64),
+                   cat(val, np.float64), cat(col, np.int64), by_room)
 
 
 _PLAIN = CostModel().key()
@@ -174,8 +188,8 @@ class SemanticPlanner:
         self.resolver = GoalResolver(smap, self.ranker.knows)
         self.closed = {d.id for d in smap.doors.values() if not d.is_open}
         self._anchor_cache: dict[tuple, np.ndarray] = {}
-        self._all: tuple[dict[str, int], np.ndarray, np.ndarray] | None = None
-        self._cand_cache: dict[tuple, _Candidates] = {}
+        self._all: _Tables | None = None
+        self._cand_cache: dict[tuple, tuple[np.ndarray, list[int]]] = {}
         self._resolve_cache: dict[str, ResolvedGoal] = {}
         # the default cost model's tables, ready before the first plan
         default = CostModel(closed_doors=frozenset(self.closed))
@@ -441,31 +455,25 @@ class SemanticPlanner:
             costs = replace(costs, forbid=costs.forbid - {room})
         return costs.factor(room, cat)
 
-    def _candidates(self, specs: Sequence[Any]) -> _Candidates:
-        """Target specs as one matrix: ``via[p, c]`` metres from portal p to target c when p
-        is a portal of c's room, else inf (columns of one matrix over all targets); cached
-        per target set until objects change."""
+    @property
+    def _table(self) -> _Tables:
+        if self._all is None:
+            self._all = _tables(self.data)
+        return self._all
+
+    def _candidates(self, specs: Sequence[Any]) -> tuple[np.ndarray, list[int]]:
+        """Target specs as a boolean mask over all targets, and the door specs (cached per
+        target set until objects change)."""
         key = tuple(s.node if isinstance(s, Target) else s for s in specs)
         cached = self._cand_cache.get(key)
-        if cached is not None:
-            return cached
-        if self._all is None:
-            targets = list(self.data.targets.values())
-            via = np.full((len(self.data.portals), len(targets)), np.inf)
-            for c, t in enumerate(targets):
-                rows = self.data.fields[t.room].portal_rows
-                if rows:
-                    via[list(rows), c] = t.via[list(rows.values())]
-            self._all = ({t.node: c for c, t in enumerate(targets)}, via,
-                         np.array([t.room for t in targets], dtype=np.int64))
-        column, via, rooms = self._all
-        targets = [s for s in specs if isinstance(s, Target)]
-        cols = np.array([column[t.node] for t in targets], dtype=np.int64)
-        cand = _Candidates(targets, rooms[cols], via[:, cols], [s for s in specs if isinstance(s, int)])
-        if len(self._cand_cache) >= 512:
-            self._cand_cache.clear()
-        self._cand_cache[key] = cand
-        return cand
+        if cached is None:
+            table = self._table
+            mask = np.zeros(len(table.targets), bool)
+            mask[[table.column[s.node] for s in specs if isinstance(s, Target)]] = True
+            if len(self._cand_cache) >= 512:
+                self._cand_cache.clear()
+            cached = self._cand_cache[key] = (mask, [s for s in specs if isinstance(s, int)])
+        return cached
 
     def _best(self, st: _Start, specs: Sequence[Any], costs: CostModel, routing) -> _Route | None:
         data = self.data
@@ -490,40 +498,49 @@ class SemanticPlanner:
             if math.isfinite(route.cost) and (best is None or route.cost < best.cost):
                 best = route
 
-        cand = self._candidates(specs)
-        for door in cand.doors:  # a door: walk to the nearest of its portals
+        mask, doors = self._candidates(specs)
+        for door in doors:  # a door: walk to the nearest of its portals
             for p in data.door_portals(door):
                 if p in rf_s.portal_rows:
                     offer(_Route(f_s * float(st.dist[rf_s.portal_rows[p]]), door, "door", pg=p, ps=p))
                 elif math.isfinite(d_p[p]):
                     offer(_Route(float(d_p[p]), door, "door", ps=int(from_p[p]), pg=p))
-        if not cand.targets:
+        if not mask.any():
             return best
-        f = np.array([self._factor(costs, int(r)) for r in cand.rooms]) if costs.key() != _PLAIN else None
-        if n_portals:
-            via = cand.via if f is None else np.where(np.isfinite(f), cand.via * np.where(np.isfinite(f), f, 1.0),
-                                                        np.inf)
-            c = d_p[:, None] + via
-            p, col = np.unravel_index(int(np.argmin(c)), c.shape)
-            offer(_Route(float(c[p, col]), cand.targets[col], "via", ps=int(from_p[p]), pg=int(p)))
-        local = cand.here(st.room)
-        if local is not None:
-            c = st.dist[:, None] + local.via
-            k, col = np.unravel_index(int(np.argmin(c)), c.shape)
-            offer(_Route(f_s * float(c[k, col]), local.targets[col], "direct", row=int(k)))
+        table = self._table
+        sel = np.flatnonzero(mask[table.col])
+        if len(sel):
+            cols = table.col[sel]
+            val = table.val[sel]
+            if costs.key() != _PLAIN:
+                f = np.array([self._factor(costs, int(r)) for r in table.rooms[cols]])
+                val = np.where(np.isfinite(f), val * np.where(np.isfinite(f), f, 1.0), np.inf)
+            c = d_p[table.portal[sel]] + val
+            i = int(np.argmin(c))
+            offer(_Route(float(c[i]), table.targets[int(cols[i])], "via", ps=int(from_p[table.portal[sel[i]]]),
+                         pg=int(table.portal[sel[i]])))
+        room = table.by_room.get(st.room)
+        here = mask[room.cols] if room is not None else None
+        if here is not None and here.any():
+            local = np.flatnonzero(here)
+            c = st.dist[:, None] + room.via[:, local]
+            k, j = np.unravel_index(int(np.argmin(c)), c.shape)
+            offer(_Route(f_s * float(c[k, j]), table.targets[int(room.cols[local[j]])], "direct", row=int(k)))
             # a straight approach can beat the field route: try the sampled reach cells of the
             # targets here whose straight-line bound could still win, cheapest first
-            bound = f_s * (_octile_many(st.point, local.points) + local.offsets)
+            cells = np.flatnonzero(here[room.owner])
+            bound = f_s * (_octile_many(st.point, room.points[cells]) + room.offsets[cells])
             order = np.flatnonzero(bound < best.cost) if best is not None else np.arange(len(bound))
             if len(order) > 16:
                 order = order[np.argpartition(bound[order], 16)[:16]]
             order = order[np.argsort(bound[order])]
             if len(order):
-                seen = lines_of_sight(data.costmap, st.point, local.points[order])
+                seen = lines_of_sight(data.costmap, st.point, room.points[cells[order]])
                 if seen.any():
-                    i = int(order[int(np.argmax(seen))])
-                    offer(_Route(float(bound[i]), local.targets[int(local.owner[i])], "los",
-                                 row=int(local.which[i])))
+                    o = int(order[int(np.argmax(seen))])
+                    i = int(cells[o])
+                    offer(_Route(float(bound[o]), table.targets[int(room.cols[room.owner[i]])], "los",
+                                 row=int(room.which[i])))
         return best
 
     def _chain(self, route: _Route, routing) -> list[int]:
@@ -598,14 +615,15 @@ class SemanticPlanner:
             if line_of_sight(cm, st.point, first.point):
                 add(np.array([first.point]), last_kept=True)
             else:
-                cells = traced_cells(rf_s, rf_s.portal_rows[chain[0]], st.node)
+                cells = traced_cells(rf_s, rf_s.portal_rows[chain[0]], st.node, costmap=cm, sees=first.point)
                 add(np.vstack([cells_to_points(cm, cells), [first.point]]), last_kept=True)
             for i, j in itertools.pairwise(chain):
                 add(self._hop_points(i, j, routing.hop_room[(i, j)]), last_kept=True)
             if isinstance(spec, Target):
                 rf_g = data.fields[spec.room]
                 row = rf_g.portal_rows[chain[-1]]
-                cells = traced_cells(rf_g, row, int(spec.seed_of[row]))[::-1]
+                cells = traced_cells(rf_g, row, int(spec.seed_of[row]), costmap=cm,
+                                     sees=data.portals[chain[-1]].point)[::-1]
                 add(cells_to_points(cm, cells))
         return simplify(cm, np.concatenate(pieces), keep=np.concatenate(keep))
 

@@ -349,12 +349,18 @@ def precompute(smap: SemanticMap, *, robot_radius: float | None = None, opening_
 
 
 def simplify_polyline(points: np.ndarray, costmap: Costmap) -> np.ndarray:
-    """Douglas-Peucker within half a cell (or half the robot radius, if smaller), ends kept."""
+    """Douglas-Peucker within half a cell (or half the robot radius, if smaller), ends kept.
+
+    Long runs of grid cells are thinned to every other cell first when the robot radius is
+    at least two cells (so the simplified line stays a radius minus about 0.1 m clear of
+    every obstacle), which keeps Douglas-Peucker's cost low on long staircase paths."""
     if len(points) <= 2:
         return points
     eps = min(0.45 * costmap.resolution, 0.5 * costmap.robot_radius)
     if eps <= 0:
         return points
+    if len(points) > 64 and costmap.robot_radius >= 2 * costmap.resolution:
+        points = np.concatenate([points[:-1:2], points[-1:]])
     out = cv2.approxPolyDP(points.astype(np.float32).reshape(-1, 1, 2), eps, closed=False).reshape(-1, 2)
     out = out.astype(np.float64)
     out[0], out[-1] = points[0], points[-1]  # exact ends (door centres), not float32 copies
