@@ -29,6 +29,16 @@ _PALETTE = {
 }
 
 
+def _metric_axes(ax, extent: tuple[float, float, float, float]) -> None:
+    """Equal-aspect axes over ``(xmin, xmax, ymin, ymax)`` metres, labelled."""
+    ax.set_xlim(extent[0], extent[1])
+    ax.set_ylim(extent[2], extent[3])
+    ax.set_aspect("equal")
+    ax.tick_params(labelsize=7)
+    ax.set_xlabel("x (m)", fontsize=8)
+    ax.set_ylabel("y (m)", fontsize=8)
+
+
 def category_colours() -> dict[str, tuple[float, float, float]]:
     """A fixed colour per room category (stable across maps)."""
     from matplotlib.colors import to_rgb
@@ -136,12 +146,7 @@ def render_map(
     if handles:
         ax.legend(handles=handles, title="objects", loc="lower left", bbox_to_anchor=(1.01, 0.0),
                   fontsize=6.5, title_fontsize=8, frameon=False, ncol=1 if len(handles) <= 24 else 2)
-    ax.set_xlim(xmin, xmax)
-    ax.set_ylim(ymin, ymax)
-    ax.set_aspect("equal")
-    ax.tick_params(labelsize=7)
-    ax.set_xlabel("x (m)", fontsize=8)
-    ax.set_ylabel("y (m)", fontsize=8)
+    _metric_axes(ax, (xmin, xmax, ymin, ymax))
     summary = f"{len(smap.rooms)} rooms, {len(smap.doors)} doors, {len(smap.objects)} objects"
     ax.set_title(f"{title} — {summary}" if title else summary, fontsize=10)
     path = Path(path)
@@ -183,12 +188,7 @@ def render_occupancy(
         traj = np.asarray(trajectory)
         ax.plot(traj[:, 0], traj[:, 1], "-", color="#d6336c", lw=0.6, alpha=0.8, zorder=4)
         ax.plot(traj[0, 0], traj[0, 1], "o", color="#1971c2", ms=4, zorder=5)
-    ax.set_xlim(xmin, xmax)
-    ax.set_ylim(ymin, ymax)
-    ax.set_aspect("equal")
-    ax.tick_params(labelsize=7)
-    ax.set_xlabel("x (m)", fontsize=8)
-    ax.set_ylabel("y (m)", fontsize=8)
+    _metric_axes(ax, (xmin, xmax, ymin, ymax))
     if title:
         ax.set_title(title, fontsize=9)
     fig.tight_layout()
