@@ -1,0 +1,173 @@
+"""Rebuild the shipped priors (and the room categoriser) from the real data.
+
+Run from the repository root, with the shared data beside it::
+
+    python -m intellimove.places.build ../shared/data
+
+It reads ``discovery/procthor_object_room.csv``, ``discovery/housekeep_object_room.csv``,
+the R2V plans in ``floorplans/r2v/`` and the office/school floors in
+``floorplans/offices/``, and writes ``src/intellimove/places/data/priors.json`` and
+``categoriser.json`` atomically (the package's own copies; pass ``--out`` to write
+elsewhere). The same inputs always give the same files.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+from collections import Counter, defaultdict
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+from ..categories import normalise_label
+from ..errors import MapFormatError
+from .lexicon import normal_form
+from .priors import SCHEMA_VERSION
+
+#: Housekeep room type -> vocabulary category (several onto one: the largest value wins).
+HOUSEKEEP_ROOMS: dict[str, str] = {
+    "bathroom": "bathroom", "bedroom": "bedroom", "childs room": "bedroom", "closet": "storage",
+    "corridor": "corridor", "dining room": "dining room", "exercise room": "gym", "garage": "utility room",
+    "home office": "office", "kitchen": "kitchen", "living room": "living room", "lobby": "lobby",
+    "pantry room": "storage", "playroom": "living room", "storage room": "storage",
+    "television room": "living room", "utility room": "utility room",
+}
+PROCTHOR_ROOMS: dict[str, str] = {"kitchen": "kitchen", "living room": "living room", "bedroom": "bedroom",
+                                  "bathroom": "bathroom"}
+WEIGHTS = {"procthor": 1.0, "housekeep": 0.5, "r2v": 1.0}
+
+PROVENANCE: dict[str, dict[str, str]] = {
+    "procthor": {
+        "title": "ProcTHOR placement annotations (procthor/databases/placement-annotations.json)",
+        "url": "https://github.com/allenai/procthor", "commit": "53d5bd4c", "licence": "Apache-2.0",
+        "citation": "Deitke et al., ProcTHOR: Large-Scale Embodied AI Using Procedural Generation, NeurIPS 2022",
+        "value": "annotation weight / 2 (0 never, 0.5 may appear but unlikely, 1 typical)",
+    },
+    "housekeep": {
+        "title": "Housekeep crowd annotations (cos_eor/scripts/orm/amt_data/data.npy)",
+        "url": "https://github.com/yashkant/housekeep", "commit": "ff57c79",
+        "licence": "MIT (Copyright (c) 2022, Yash Kant and Others)",
+        "citation": "Kant et al., Housekeep: Tidying Virtual Households using Commonsense Reasoning, ECCV 2022",
+        "value": "share of 10 annotators who marked a receptacle of the room type a correct place; "
+                 "room types mapped onto the vocabulary, largest value per category",
+    },
+    "r2v": {
+        "title": "R2V vector floor plans (data/floorplan_representation/), 200-plan development sample",
+        "url": "https://github.com/art-programmer/FloorplanTransformation",
+        "commit": "929e7a309e300fbf1d8c77fb2277e5744cdca43e", "licence": "MIT (Copyright (c) 2018 art-programmer)",
+        "citation": "Liu, Wu, Kohli, Furukawa, Raster-to-Vector: Revisiting Floorplan Transformation, ICCV 2017",
+        "value": "share of the fixture's instances in rooms of the category / the largest share",
+    },
+}
+
+
+def _rows(path: Path) -> Iterable[dict[str, str]]:
+    if not path.is_file():
+        raise MapFormatError(f"{path}: not found (expected the shared discovery data)")
+    with path.open(newline="", encoding="utf-8") as f:
+        yield from csv.DictReader(f)
+
+
+def procthor_table(path: Path) -> dict[str, dict[str, float]]:
+    """``object -> {category: weight / 2}``; objects whose weights are all 0 are left out."""
+    table: dict[str, dict[str, float]] = defaultdict(dict)
+    for n, row in enumerate(_rows(path), start=2):
+        try:
+            cat, count = PROCTHOR_ROOMS[row["room"]], int(row["count"])
+        except (KeyError, ValueError) as err:
+            raise MapFormatError(f"{path}:{n}: bad row ({err})") from None
+        table[normal_form(row["object"])][cat] = count / 2.0
+    return {o: {c: v for c, v in r.items() if v > 0} for o, r in sorted(table.items()) if any(r.values())}
+
+
+def housekeep_table(path: Path) -> dict[str, dict[str, float]]:
+    table: dict[str, dict[str, float]] = defaultdict(dict)
+    for n, row in enumerate(_rows(path), start=2):
+        try:
+            cat = HOUSEKEEP_ROOMS[row["room"]]
+            v = int(row["count"]) / int(row["n_annotations"])
+        except (KeyError, ValueError, ZeroDivisionError) as err:
+            raise MapFormatError(f"{path}:{n}: bad row ({err})") from None
+        key = normal_form(row["object"])
+        table[key][cat] = max(table[key].get(cat, 0.0), v)
+    return {o: {c: round(v, 4) for c, v in r.items() if v > 0} for o, r in sorted(table.items()) if any(r.values())}
+
+
+def r2v_maps(folder: Path) -> list[Any]:
+    """Every R2V plan of ``folder`` rasterised (semantic maps without graph edges)."""
+    from ..io.floorplan_r2v import read_r2v
+    from ..wallplan import rasterise_wallplan
+
+    return [rasterise_wallplan(read_r2v(p))[0] for p in sorted(folder.glob("*.txt"))]
+
+
+def fixture_table(maps: Iterable[Any]) -> tuple[dict[str, dict[str, float]], dict[str, int]]:
+    """``fixture -> {category: share / largest share}`` from the objects of labelled rooms,
+    and the number of instances counted per fixture."""
+    counts: dict[str, Counter[str]] = defaultdict(Counter)
+    for smap in maps:
+        for o in smap.objects.values():
+            if o.room is None:
+                continue
+            room = smap.rooms[o.room]
+            cat = normalise_label(room.label) if room.label else None
+            if cat:
+                counts[normal_form(o.label)][cat] += 1
+    table = {}
+    for label, cnt in sorted(counts.items()):
+        top = max(cnt.values())
+        table[label] = {c: round(v / top, 4) for c, v in sorted(cnt.items())}
+    return table, {k: sum(v.values()) for k, v in sorted(counts.items())}
+
+
+def build_priors(data: Path, r2v: list[Any] | None = None) -> dict[str, Any]:
+    """The priors document (see :mod:`intellimove.places.priors`) from the shared data folder."""
+    disc = data / "discovery"
+    maps = r2v if r2v is not None else r2v_maps(data / "floorplans" / "r2v")
+    fixtures, n_fix = fixture_table(maps)
+    r2v_cats = sorted({c for row in fixtures.values() for c in row} |
+                      {normalise_label(r.label) for m in maps for r in m.rooms.values() if r.label} - {None})
+    sources = {
+        "procthor": {**PROVENANCE["procthor"], "weight": WEIGHTS["procthor"],
+                     "categories": list(PROCTHOR_ROOMS.values()),
+                     "objects": procthor_table(disc / "procthor_object_room.csv")},
+        "housekeep": {**PROVENANCE["housekeep"], "weight": WEIGHTS["housekeep"],
+                      "categories": sorted(set(HOUSEKEEP_ROOMS.values())), "room_map": HOUSEKEEP_ROOMS,
+                      "objects": housekeep_table(disc / "housekeep_object_room.csv")},
+        "r2v": {**PROVENANCE["r2v"], "weight": WEIGHTS["r2v"], "categories": r2v_cats,
+                "plans": len(maps), "instances": n_fix, "objects": fixtures},
+    }
+    return {"schema_version": SCHEMA_VERSION,
+            "built_by": "python -m intellimove.places.build ../shared/data",
+            "note": "object keys are intellimove.places.lexicon.normal_form labels; values in [0, 1]",
+            "sources": sources}
+
+
+def _write_json(doc: dict[str, Any], path: Path) -> None:
+    from ..io.atomic import atomic_file
+
+    with atomic_file(path, "w") as f:
+        f.write(json.dumps(doc, indent=1) + "\n")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m intellimove.places.build", description=__doc__.split("\n")[0])
+    ap.add_argument("data", type=Path, help="the shared data folder (holds discovery/ and floorplans/)")
+    ap.add_argument("--out", type=Path, default=Path(__file__).parent / "data", help="output folder")
+    args = ap.parse_args(argv)
+    from .categorise import build_categoriser_document
+
+    maps = r2v_maps(args.data / "floorplans" / "r2v")
+    priors = build_priors(args.data, maps)
+    os.makedirs(args.out, exist_ok=True)
+    _write_json(priors, args.out / "priors.json")
+    _write_json(build_categoriser_document(args.data, maps, priors), args.out / "categoriser.json")
+    print(f"wrote {args.out / 'priors.json'} and {args.out / 'categoriser.json'}")  # a script, not the library
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,204 @@
+"""Room rankers for discovery: where is an object the map does not hold?
+
+Every ranker follows :class:`intellimove.planning.discovery.RoomRanker`: ``name``,
+``knows(label)`` and ``rank(label, rooms) -> [(room id, score), ...]`` best first, scores in
+[0, 1] summing to 1. They differ in how they get a plausibility per room *category* for a
+label (:meth:`category_scores`); turning that into room scores is shared
+(:func:`scores_for_rooms`).
+
+* :class:`PriorsRanker` (``priors``, the default): the shipped tables, then a lexical
+  fallback for labels no table holds -- synonyms, the head of a compound (``"coffee mug"`` ->
+  ``"mug"``), table labels sharing a word, words that name a category (``"bathroom mirror"``);
+* :class:`EmbeddingRanker` (``embedding``, extra ``[embed]``): the tables for labels they hold,
+  else the MiniLM sentence embedding of the label against every table label (similarity-
+  weighted nearest neighbours) and against the category names;
+* :class:`~intellimove.places.llm.LLMRanker` (``llm``, extra ``[llm]``): asks a chat model.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from ..categories import VOCABULARY
+from ..errors import IntelliMoveError
+from ..semantic_map import Room
+from .lexicon import candidates, normal_form, words
+from .priors import PriorTables, shipped_tables
+
+#: Score every room keeps whatever the evidence (so a search tour still visits it last).
+FLOOR = 0.01
+#: Plausibility of a category no source covers for the label (e.g. ``stairs`` for a mug).
+UNCOVERED = 0.05
+_STOP = frozenset({"a", "an", "the", "of", "for", "and", "with", "in", "on", "to", "set", "box", "item"})
+RANKER_NAMES = ("priors", "embedding", "llm")
+
+
+def scores_for_rooms(cat_scores: Mapping[str, float], rooms: Sequence[Room]) -> list[tuple[int, float]]:
+    """Room scores from category plausibilities: a room of category c gets
+    ``cat_scores[c]`` (``UNCOVERED`` if absent; a room of unknown category ``room`` the mean),
+    plus :data:`FLOOR`, normalised over ``rooms``; best first, ties by room id."""
+    if not rooms:
+        return []
+    mean = float(np.mean(list(cat_scores.values()))) if cat_scores else UNCOVERED
+    raw = []
+    for r in rooms:
+        v = mean if r.category == "room" else cat_scores.get(r.category, UNCOVERED)
+        raw.append(max(0.0, float(v)) + FLOOR)
+    total = sum(raw)
+    pairs = [(r.id, v / total) for r, v in zip(rooms, raw, strict=True)]
+    return sorted(pairs, key=lambda p: (-p[1], p[0]))
+
+
+def _mean_rows(rows: Sequence[tuple[float, Mapping[str, float]]]) -> dict[str, float]:
+    """Weighted mean per category over the rows that cover it."""
+    num: dict[str, float] = {}
+    den: dict[str, float] = {}
+    for w, row in rows:
+        for c, v in row.items():
+            num[c] = num.get(c, 0.0) + w * v
+            den[c] = den.get(c, 0.0) + w
+    return {c: num[c] / den[c] for c in num if den[c] > 0}
+
+
+class PriorsRanker:
+    """The shipped priors tables with a lexical fallback (see module docstring)."""
+
+    name = "priors"
+
+    def __init__(self, tables: PriorTables | None = None) -> None:
+        self.tables = tables or shipped_tables()
+        self._coverage = {c: {c: 1.0} for c in self.tables.categories}
+        self._by_word: dict[str, list[str]] = {}
+        for key in self.tables.labels():
+            for w in set(key.split()) - _STOP:
+                self._by_word.setdefault(w, []).append(key)
+        self._cache: dict[str, dict[str, float]] = {}
+
+    def evidence(self, label: str) -> list[tuple[float, str, dict[str, float]]]:
+        """``(weight, what, plausibilities)`` the tables give for ``label``: the label itself
+        (alone, when a table holds it), else compound heads, labels sharing a word, and
+        words naming a category."""
+        tables = self.tables
+        cands = candidates(label)
+        if cands and tables.knows(cands[0][0]):
+            return [(1.0, cands[0][0], tables.plausibility(cands[0][0]))]
+        key = normal_form(label)
+        if key != (cands[0][0] if cands else "") and tables.knows(key):
+            return [(1.0, key, tables.plausibility(key))]
+        out: list[tuple[float, str, dict[str, float]]] = []
+        for cand, w in cands[1:]:
+            if tables.knows(cand):
+                out.append((w, cand, tables.plausibility(cand)))
+                break  # the longest known head says most
+        ws = [w for w in key.split() if w not in _STOP]
+        seen = {o for _, o, _ in out}
+        for w in ws:
+            for other in self._by_word.get(w, ()):
+                if other in seen:
+                    continue
+                seen.add(other)
+                shared = len(set(ws) & set(other.split()))
+                out.append((0.4 * shared / max(len(ws), len(other.split())), other, tables.plausibility(other)))
+        phrase = " ".join(words(label))
+        for cat in VOCABULARY:
+            if cat != "room" and (f" {cat} " in f" {phrase} " or f" {cat} " in f" {key} "):
+                out.append((1.0, f"category {cat}", {cat: 1.0}))
+        return out
+
+    def category_scores(self, label: str) -> dict[str, float]:
+        """``{category: plausibility in [0, 1]}`` for ``label`` (empty when nothing is known)."""
+        hit = self._cache.get(label)
+        if hit is None:
+            hit = self._cache[label] = _mean_rows([(w, row) for w, _, row in self.evidence(label)])
+        return hit
+
+    def knows(self, label: str) -> bool:
+        return bool(self.category_scores(label))
+
+    def rank(self, label: str, rooms: Sequence[Room]) -> list[tuple[int, float]]:
+        return scores_for_rooms(self.category_scores(label), rooms)
+
+
+class EmbeddingRanker:
+    """Tables for labels they hold, else MiniLM nearest neighbours (see module docstring).
+
+    For an unseen label with embedding q: the ``k`` table labels most similar to q (cosine)
+    vote with weights ``exp((s - s_max) / tau)`` for their plausibilities; the category names
+    vote through ``beta * (sim(q, category) - max) / 0.05`` added to the log of that mean.
+    The encoder and the table-label embeddings are computed once per process.
+    """
+
+    name = "embedding"
+
+    def __init__(self, tables: PriorTables | None = None, *, k: int = 20, tau: float = 0.1,
+                 beta: float = 0.05, encoder=None) -> None:
+        from .minilm import load_encoder
+
+        self.tables = tables or shipped_tables()
+        self.encoder = encoder or load_encoder()
+        self.k, self.tau, self.beta = k, tau, beta
+        self.keys = sorted(self.tables.labels())
+        self.key_vectors = _vectors(self.encoder, self.keys)
+        self.categories = [c for c in self.tables.categories]
+        self.cat_vectors = _vectors(self.encoder, self.categories)
+        self._rows = [self.tables.plausibility(k) for k in self.keys]
+        self._cache: dict[str, dict[str, float]] = {}
+
+    def category_scores(self, label: str) -> dict[str, float]:
+        hit = self._cache.get(label)
+        if hit is not None:
+            return hit
+        key = normal_form(label)
+        if self.tables.knows(key):
+            out = self.tables.plausibility(key)
+        else:
+            q = _vectors(self.encoder, [" ".join(words(label)) or label])[0]
+            sims = self.key_vectors @ q
+            top = np.argsort(-sims)[: self.k]
+            w = np.exp((sims[top] - sims[top].max()) / self.tau)
+            knn = _mean_rows([(float(wi), self._rows[i]) for wi, i in zip(w, top, strict=True)])
+            cs = self.cat_vectors @ q
+            cmax = float(cs.max())
+            logits = {c: math.log(knn.get(c, UNCOVERED) + 0.05) + self.beta * (float(s) - cmax) / 0.05
+                      for c, s in zip(self.categories, cs, strict=True)}
+            top_logit = max(logits.values())
+            out = {c: math.exp(v - top_logit) for c, v in logits.items()}
+        self._cache[label] = out
+        return out
+
+    def knows(self, label: str) -> bool:
+        return bool(words(label))
+
+    def rank(self, label: str, rooms: Sequence[Room]) -> list[tuple[int, float]]:
+        return scores_for_rooms(self.category_scores(label), rooms)
+
+
+_VEC_LOCK = threading.Lock()
+_VEC_CACHE: dict[tuple[int, str], np.ndarray] = {}
+
+
+def _vectors(encoder, texts: Sequence[str]) -> np.ndarray:
+    """Embeddings of ``texts``, each computed once per encoder and process."""
+    with _VEC_LOCK:
+        todo = [t for t in dict.fromkeys(texts) if (id(encoder), t) not in _VEC_CACHE]
+        if todo:
+            for t, v in zip(todo, encoder.encode(todo), strict=True):
+                _VEC_CACHE[(id(encoder), t)] = v
+        return np.stack([_VEC_CACHE[(id(encoder), t)] for t in texts]) if texts else np.zeros((0, 0))
+
+
+def make_ranker(name: str = "priors", **options):
+    """The ranker called ``name`` (``priors``, ``embedding`` or ``llm``)."""
+    if name == "priors":
+        return PriorsRanker(**options)
+    if name == "embedding":
+        return EmbeddingRanker(**options)
+    if name == "llm":
+        from .llm import LLMRanker
+
+        return LLMRanker(**options)
+    raise IntelliMoveError(f"unknown ranker {name!r} (expected one of {', '.join(RANKER_NAMES)})")
