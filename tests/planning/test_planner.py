@@ -14,7 +14,7 @@ from intellimove.errors import GoalNotFound, NoPathError
 from intellimove.geodesic import region_graph
 from intellimove.graph import object_reach
 from intellimove.pipeline import example_office_path, import_floorplan
-from intellimove.planning import SemanticPlanner
+from intellimove.planning import FurnishingRanker, SemanticPlanner
 from intellimove.planning.metric import polyline_length
 from intellimove.semantic_map import ObjectInstance, parse_node
 
@@ -41,7 +41,7 @@ def planner(tmp_path):
         ObjectInstance("bookcase#1", "bookcase", 0.6, 2.8, room=1),
         ObjectInstance("sink#1", "sink", 5.4, 3.0, room=2),
     ])
-    return SemanticPlanner(smap)
+    return SemanticPlanner(smap, ranker=FurnishingRanker())  # exact scores for the mechanics
 
 
 def brute_cost(planner, start, nodes):

@@ -37,7 +37,7 @@ HOUSEKEEP_ROOMS: dict[str, str] = {
 }
 PROCTHOR_ROOMS: dict[str, str] = {"kitchen": "kitchen", "living room": "living room", "bedroom": "bedroom",
                                   "bathroom": "bathroom"}
-WEIGHTS = {"procthor": 1.0, "housekeep": 0.5, "r2v": 1.0}
+WEIGHTS = {"procthor": 1.0, "housekeep": 0.5, "r2v": 1.0, "furnishing": 0.25}
 
 PROVENANCE: dict[str, dict[str, str]] = {
     "procthor": {
@@ -53,6 +53,12 @@ PROVENANCE: dict[str, dict[str, str]] = {
         "citation": "Kant et al., Housekeep: Tidying Virtual Households using Commonsense Reasoning, ECCV 2022",
         "value": "share of 10 annotators who marked a receptacle of the room type a correct place; "
                  "room types mapped onto the vocabulary, largest value per category",
+    },
+    "furnishing": {
+        "title": "IntelliMove's synthetic furnishing table (intellimove.objects.furnish.FURNISHING)",
+        "url": "", "commit": "", "licence": "MIT (this project)", "citation": "docs/furnishing.md",
+        "value": "1 where the hand-made table furnishes rooms of the category with the object; synthetic, "
+                 "low weight; the only source for office, classroom and lab objects",
     },
     "r2v": {
         "title": "R2V vector floor plans (data/floorplan_representation/), 200-plan development sample",
@@ -123,11 +129,22 @@ def fixture_table(maps: Iterable[Any]) -> tuple[dict[str, dict[str, float]], dic
     return table, {k: sum(v.values()) for k, v in sorted(counts.items())}
 
 
+def furnishing_table() -> tuple[dict[str, dict[str, float]], list[str]]:
+    from ..objects.furnish import FURNISHING
+
+    table: dict[str, dict[str, float]] = defaultdict(dict)
+    for cat, items in FURNISHING.items():
+        for item in items:
+            table[normal_form(item.label)][cat] = 1.0
+    return {o: dict(sorted(r.items())) for o, r in sorted(table.items())}, sorted(FURNISHING)
+
+
 def build_priors(data: Path, r2v: list[Any] | None = None) -> dict[str, Any]:
     """The priors document (see :mod:`intellimove.places.priors`) from the shared data folder."""
     disc = data / "discovery"
     maps = r2v if r2v is not None else r2v_maps(data / "floorplans" / "r2v")
     fixtures, n_fix = fixture_table(maps)
+    furn, furn_cats = furnishing_table()
     r2v_cats = sorted({c for row in fixtures.values() for c in row} |
                       {normalise_label(r.label) for m in maps for r in m.rooms.values() if r.label} - {None})
     sources = {
@@ -139,6 +156,8 @@ def build_priors(data: Path, r2v: list[Any] | None = None) -> dict[str, Any]:
                       "objects": housekeep_table(disc / "housekeep_object_room.csv")},
         "r2v": {**PROVENANCE["r2v"], "weight": WEIGHTS["r2v"], "categories": r2v_cats,
                 "plans": len(maps), "instances": n_fix, "objects": fixtures},
+        "furnishing": {**PROVENANCE["furnishing"], "weight": WEIGHTS["furnishing"], "categories": furn_cats,
+                       "objects": furn},
     }
     return {"schema_version": SCHEMA_VERSION,
             "built_by": "python -m intellimove.places.build ../shared/data",

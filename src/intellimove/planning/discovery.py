@@ -3,11 +3,13 @@
 A :class:`RoomRanker` scores the map's rooms for an object label; the planner plans to the
 best room and proposes a visiting order that trades probability against travel cost.
 
-The default, :class:`FurnishingRanker`, knows what the synthetic-furnishing table puts in
-each room category (``intellimove.objects.furnish``): a room's score is the number of such
-objects a room of its category and area would typically hold, normalised over the map.
-It only checks the plumbing on synthetically furnished maps; rankers built from real
-object-room statistics plug in through the same interface.
+The planner's default is :class:`intellimove.places.rankers.PriorsRanker` (object-room
+priors from real data with a lexical fallback; ``intellimove.places`` also has the
+``embedding`` and ``llm`` backends, see ``docs/places.md``). :class:`FurnishingRanker`
+stays available: it knows what the synthetic-furnishing table puts in each room category
+(``intellimove.objects.furnish``), a room's score being the number of such objects a room
+of its category and area would typically hold, normalised over the map -- useful to check
+the plumbing on synthetically furnished maps.
 """
 
 from __future__ import annotations

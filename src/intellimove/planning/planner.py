@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import GoalNotFound, MapValueError, NoPathError
+from ..places.rankers import PriorsRanker
 from ..semantic_map import (
     NodeKind,
     ObjectInstance,
@@ -40,7 +41,7 @@ from ..semantic_map import (
     room_node,
 )
 from .costs import CostModel
-from .discovery import FurnishingRanker, RoomRanker, visiting_order
+from .discovery import RoomRanker, visiting_order
 from .goals import Goal, GoalResolver, ResolvedGoal
 from .metric import cells_to_points, line_of_sight, lines_of_sight, polyline_length, simplify, traced_cells
 from .precompute import PlannerData, Target, precompute
@@ -141,7 +142,7 @@ class SemanticPlanner:
         t0 = time.perf_counter()
         self.smap = smap
         self.data: PlannerData = precompute(smap, robot_radius=robot_radius, opening_spacing=opening_spacing)
-        self.ranker: RoomRanker = ranker or FurnishingRanker()
+        self.ranker: RoomRanker = ranker or PriorsRanker()
         self.resolver = GoalResolver(smap, self.ranker.knows)
         self.closed = {d.id for d in smap.doors.values() if not d.is_open}
         self._anchor_cache: dict[tuple, np.ndarray] = {}
