@@ -52,29 +52,118 @@ def _print_summary(smap, *, title: str) -> None:
 @click.option("--robot-radius", default=0.2, show_default=True, help="Robot radius (m) for graph weights.")
 @click.option("--furnish", is_flag=True, help="Add synthetic furniture (marked synthetic).")
 @click.option("--seed", default=0, show_default=True, help="Seed for the synthetic furniture.")
+@click.option("--categorize/--no-categorize", default=True, show_default=True,
+              help="Give rooms without a known category one from the categoriser.")
+@click.option("--pixels-per-metre", type=float, help="R2V plans: scale to use instead of the estimate.")
 def import_floorplan_cmd(floorplan: Path, output: Path, resolution: float, robot_radius: float,
-                         furnish: bool, seed: int) -> None:
-    """Convert floor-plan XML FLOORPLAN into a bundle (map.yaml, map.pgm, rooms.png, semantic.json)."""
+                         furnish: bool, seed: int, categorize: bool, pixels_per_metre: float | None) -> None:
+    """Convert FLOORPLAN (office/school XML or R2V text, told apart by content) into a bundle
+    (map.yaml, map.pgm, rooms.png, semantic.json)."""
+    from .floorplan import FloorplanRaster
     from .io.bundle import save_bundle
     from .pipeline import import_floorplan
 
     if not (resolution > 0):
         raise IntelliMoveError(f"--resolution must be > 0 metres, got {resolution}")
     t0 = time.perf_counter()
-    smap, raster = import_floorplan(floorplan, resolution=resolution, robot_radius=robot_radius,
-                                    furnished=furnish, seed=seed)
+    smap, report = import_floorplan(floorplan, resolution=resolution, robot_radius=robot_radius,
+                                    furnished=furnish, seed=seed, categorize=categorize,
+                                    pixels_per_metre=pixels_per_metre)
     save_bundle(smap, output)
     dt = time.perf_counter() - t0
     _print_summary(smap, title=f"{floorplan.name} -> {output}/")
-    n_ok = sum(p.connected for p in raster.portals)
-    out.print(f"  portals      : {n_ok}/{len(raster.portals)} connect their rooms in the grid")
-    for p in raster.portals:
-        if not p.connected:
-            names = " - ".join(smap.rooms[r].name if r in smap.rooms else f"room {r}" for r in p.rooms)
-            out.print(f"    not connected: portal {p.portal_id} ({names})")
+    if isinstance(report, FloorplanRaster):
+        n_ok = sum(p.connected for p in report.portals)
+        out.print(f"  portals      : {n_ok}/{len(report.portals)} connect their rooms in the grid")
+        for p in report.portals:
+            if not p.connected:
+                names = " - ".join(smap.rooms[r].name if r in smap.rooms else f"room {r}" for r in p.rooms)
+                out.print(f"    not connected: portal {p.portal_id} ({names})")
+    else:
+        prov = smap.provenance
+        out.print(f"  scale        : {prov['pixels_per_metre']:.1f} px/m ({prov['scale_method']})")
+        out.print(f"  doors        : {report.interior_doors} between rooms, {report.openings} open cuts, "
+                  f"{report.exterior_doors} to the outside (closed), {report.unresolved_doors} unresolved")
+        if report.labels_lost or report.unlabelled_rooms:
+            out.print(f"  labels       : {report.labels_lost} lost, {report.unlabelled_rooms} closed regions "
+                      "without a label")
+    cat = smap.provenance.get("categorisation")
+    if cat is not None:
+        out.print(f"  categorised  : {len(cat['changed'])} room(s) without a known category "
+                  f"({cat['domain']} model)")
     if smap.warnings:
         out.print(f"  warnings     : {len(smap.warnings)} (see `intellimove info {output}`)")
     out.print(f"  done in {dt:.2f} s")
+
+
+@app.command("rank-rooms")
+@click.argument("obj", metavar="OBJECT")
+@click.option("--rooms", required=True, help='Comma-separated room categories, e.g. "kitchen,bathroom,bedroom".')
+@click.option("--ranker", "ranker_name", type=click.Choice(["priors", "embedding", "llm"]), default="priors",
+              show_default=True, help="Discovery backend (embedding needs [embed]; llm needs INTELLIMOVE_LLM_*).")
+@click.option("--json", "as_json", is_flag=True, help='Print [{"room": ..., "score": ...}, ...].')
+def rank_rooms(obj: str, rooms: str, ranker_name: str, as_json: bool) -> None:
+    """Rank ROOMS by how likely they hold OBJECT, best first."""
+    from .categories import normalise_label
+    from .places import make_ranker
+    from .semantic_map import Room
+
+    names = [n.strip() for n in rooms.split(",") if n.strip()]
+    if not names:
+        raise IntelliMoveError("--rooms names no room")
+    if len(set(names)) != len(names):
+        raise IntelliMoveError(f"--rooms names a room twice: {rooms!r}")
+    if not obj.strip():
+        raise IntelliMoveError("OBJECT is empty")
+    room_list = [Room(i + 1, n, normalise_label(n) or n.lower(), (0.0, 0.0), 1.0) for i, n in enumerate(names)]
+    ranker = make_ranker(ranker_name)
+    if not ranker.knows(obj):
+        raise IntelliMoveError(f"the {ranker_name} ranker knows nothing about {obj!r} "
+                               "(no table, synonym or word of it is known; try --ranker embedding)")
+    t0 = time.perf_counter()
+    ranked = ranker.rank(obj, room_list)
+    dt = (time.perf_counter() - t0) * 1000
+    if as_json:
+        out.print_json(json.dumps([{"room": names[r - 1], "score": round(s, 6)} for r, s in ranked]))
+        return
+    table = Table(title=f"where is a {obj}? ({ranker_name}, {dt:.2f} ms)", show_edge=False, pad_edge=False)
+    table.add_column("room")
+    table.add_column("score", justify="right")
+    for r, s in ranked:
+        table.add_row(names[r - 1], f"{s:.3f}")
+    out.print(table)
+    note = getattr(ranker, "last_error", None)
+    if note:
+        err.print(f"intellimove: note: llm failed ({note}); scores are the offline ranker's", markup=False)
+
+
+@app.command()
+@click.argument("bundle", type=PATH)
+@click.option("-o", "--output", type=PATH, help="Bundle to write (default: BUNDLE itself, replaced atomically).")
+@click.option("--all", "all_rooms", is_flag=True, help="Re-score every room, not just those of category 'room'.")
+@click.option("--domain", type=click.Choice(["residential", "office"]),
+              help="Model to use (default: from the bundle's building type).")
+def categorize(bundle: Path, output: Path | None, all_rooms: bool, domain: str | None) -> None:
+    """Fill in (or with --all re-score) the room categories of BUNDLE."""
+    from .io.bundle import load_bundle, save_bundle
+    from .places import categorize_rooms
+
+    smap = load_bundle(bundle)
+    new = categorize_rooms(smap, domain=domain, all_rooms=all_rooms)
+    save_bundle(new, output or bundle)
+    probs = new.provenance["categorisation"]["rooms"]
+    table = Table(title=f"{bundle} ({new.provenance['categorisation']['domain']} model)", show_edge=False,
+                  pad_edge=False)
+    for col in ("id", "name", "was", "category", "p", "next best"):
+        table.add_column(col, justify="right" if col in ("id", "p") else "left")
+    for rid, r in new.rooms.items():
+        ps = list(probs[str(rid)].items())
+        runner = f"{ps[1][0]} {ps[1][1]:.2f}" if len(ps) > 1 else ""
+        table.add_row(str(rid), r.name, smap.rooms[rid].category, r.category,
+                      f"{probs[str(rid)].get(r.category, 0.0):.2f}", runner)
+    out.print(table)
+    changed = new.provenance["categorisation"]["changed"]
+    out.print(f"{len(changed)} room(s) changed category; wrote {output or bundle}/")
 
 
 @app.command()

@@ -148,8 +148,10 @@ class CategoriserModel:
             total += min(n, _MAX_SAME_LABEL) * self.object_llr(label, fallback)
         return total
 
-    def predict_proba(self, feats: Mapping[int, RoomFeatures], fallback=None) -> dict[int, np.ndarray]:
-        """``room id -> probability per class`` (order of :attr:`classes`)."""
+    def predict_proba(self, feats: Mapping[int, RoomFeatures], fallback=None, *,
+                      neighbours: bool = True) -> dict[int, np.ndarray]:
+        """``room id -> probability per class`` (order of :attr:`classes`); with
+        ``neighbours=False`` the first pass alone (for ablations)."""
         ids = list(feats)
         if not ids:
             return {}
@@ -157,6 +159,8 @@ class CategoriserModel:
         obj = np.stack([self._obj(feats[i], fallback) for i in ids])
         p1 = _softmax(_logits(self.theta1, geo, obj, None))
         index = {r: k for k, r in enumerate(ids)}
+        if not neighbours:
+            return {r: p1[k] for r, k in index.items()}
         neigh = _neighbour_term(ids, feats, index, p1, self.adjacency)
         p2 = _softmax(_logits(self.theta2, geo, obj, neigh))
         return {r: p2[k] for r, k in index.items()}

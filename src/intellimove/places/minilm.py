@@ -148,8 +148,19 @@ class MiniLMEncoder:
         return x
 
     def encode(self, texts: Sequence[str], *, batch_size: int = 64) -> np.ndarray:
-        """Unit-length sentence vectors ``(len(texts), hidden)`` (float32) for ``texts``."""
-        texts = list(texts)
+        """Unit-length sentence vectors ``(len(texts), hidden)`` (float32) for ``texts``.
+
+        BLAS runs on one thread here (when ``threadpoolctl`` is installed): the matrices of
+        a short phrase are small, and several threads on a shared 2-core machine made one
+        phrase 8-20x slower in our measurements."""
+        try:
+            from threadpoolctl import threadpool_limits
+        except ImportError:
+            return self._encode(list(texts), batch_size)
+        with threadpool_limits(1):
+            return self._encode(list(texts), batch_size)
+
+    def _encode(self, texts: list[str], batch_size: int) -> np.ndarray:
         out = np.zeros((len(texts), self.hidden), np.float32)
         # batch phrases of similar length together: padding costs time, not accuracy
         encs = self.tokenizer.encode_batch(texts)

@@ -135,12 +135,13 @@ class EmbeddingRanker:
     name = "embedding"
 
     def __init__(self, tables: PriorTables | None = None, *, k: int = 20, tau: float = 0.1,
-                 beta: float = 0.05, encoder=None) -> None:
+                 beta: float = 0.05, encoder=None, cache_queries: bool = True) -> None:
         from .minilm import load_encoder
 
         self.tables = tables or shipped_tables()
         self.encoder = encoder or load_encoder()
         self.k, self.tau, self.beta = k, tau, beta
+        self.cache_queries = cache_queries
         self.keys = sorted(self.tables.labels())
         self.key_vectors = _vectors(self.encoder, self.keys)
         self.categories = [c for c in self.tables.categories]
@@ -149,14 +150,15 @@ class EmbeddingRanker:
         self._cache: dict[str, dict[str, float]] = {}
 
     def category_scores(self, label: str) -> dict[str, float]:
-        hit = self._cache.get(label)
+        hit = self._cache.get(label) if self.cache_queries else None
         if hit is not None:
             return hit
         key = normal_form(label)
         if self.tables.knows(key):
             out = self.tables.plausibility(key)
         else:
-            q = _vectors(self.encoder, [" ".join(words(label)) or label])[0]
+            text = " ".join(words(label)) or label
+            q = _vectors(self.encoder, [text])[0] if self.cache_queries else self.encoder.encode([text])[0]
             sims = self.key_vectors @ q
             top = np.argsort(-sims)[: self.k]
             w = np.exp((sims[top] - sims[top].max()) / self.tau)
@@ -167,7 +169,8 @@ class EmbeddingRanker:
                       for c, s in zip(self.categories, cs, strict=True)}
             top_logit = max(logits.values())
             out = {c: math.exp(v - top_logit) for c, v in logits.items()}
-        self._cache[label] = out
+        if self.cache_queries:
+            self._cache[label] = out
         return out
 
     def knows(self, label: str) -> bool:
