@@ -167,7 +167,7 @@ def read_r2v(path: str | os.PathLike, *, pixels_per_metre: float | None = None) 
         parts = raw.rstrip("\r\n").split("\t")
         while parts and parts[-1] == "":
             parts.pop()
-        if len(parts) == 6:  # one real file drops the last field of an icon row
+        if len(parts) == 6 and parts[4].strip() in ROOM_LABELS | ICONS:  # a real file drops an icon's b
             warnings.append(f"line {n}: 6 fields, the variant b is missing; taken as 1")
             parts.append("1")
         if len(parts) != 7:

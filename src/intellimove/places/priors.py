@@ -12,8 +12,11 @@
   instances found in rooms of the category, divided by the largest share.
 
 Each source says which categories it covers. The plausibility of an object in a category
-is the weighted mean over the sources that know the object and cover the category
-(:meth:`PriorTables.plausibility`); it is a number in [0, 1], not a probability.
+is the weighted mean over the sources that know the object and cover the category, with a
+pseudo-source of weight :data:`SHRINK` that says 0 (:meth:`PriorTables.plausibility`): a
+category only one weak source speaks for -- Housekeep's crowd votes saturate, e.g. a toaster
+gets 10/10 in the home office and in the kitchen -- then counts less than one that several
+sources agree on. It is a number in [0, 1], not a probability.
 """
 
 from __future__ import annotations
@@ -29,6 +32,8 @@ from ..errors import MapFormatError
 from .lexicon import normal_form
 
 SCHEMA_VERSION = 1
+#: Weight of the base-rate pseudo-source in :meth:`PriorTables.plausibility`.
+SHRINK = 0.25
 
 
 @dataclass(frozen=True)
@@ -47,6 +52,7 @@ class PriorTables:
     """The sources, merged on demand. Keys are :func:`~.lexicon.normal_form` labels."""
 
     sources: tuple[Source, ...]
+    shrink: float = SHRINK
 
     @property
     def categories(self) -> tuple[str, ...]:
@@ -73,18 +79,18 @@ class PriorTables:
             for c in s.categories:
                 num[c] = num.get(c, 0.0) + s.weight * float(row.get(c, 0.0))
                 den[c] = den.get(c, 0.0) + s.weight
-        return {c: num[c] / den[c] for c in num if den[c] > 0}
+        return {c: num[c] / (den[c] + self.shrink) for c in num if den[c] > 0}
 
     def without(self, keys: Iterable[str]) -> PriorTables:
         """The same tables with ``keys`` removed from every source (leave-one-object-out)."""
         drop = {normal_form(k) for k in keys} | set(keys)
         return PriorTables(tuple(Source(s.name, s.categories, s.weight,
                                         {o: r for o, r in s.objects.items() if o not in drop}, s.info)
-                                 for s in self.sources))
+                                 for s in self.sources), self.shrink)
 
     def only(self, names: Iterable[str]) -> PriorTables:
         keep = set(names)
-        return PriorTables(tuple(s for s in self.sources if s.name in keep))
+        return PriorTables(tuple(s for s in self.sources if s.name in keep), self.shrink)
 
 
 def tables_from_document(doc: Mapping[str, Any], where: str = "priors") -> PriorTables:

@@ -1,0 +1,56 @@
+import pytest
+
+from intellimove.errors import IntelliMoveError
+from intellimove.places.priors import PriorTables, Source
+from intellimove.places.rankers import FLOOR, UNCOVERED, PriorsRanker, make_ranker, scores_for_rooms
+from intellimove.planning import RoomRanker, SemanticPlanner
+from intellimove.semantic_map import Room
+
+ROOMS = [Room(i + 1, f"{c} 1", c, (0.0, 0.0), 10.0) for i, c in enumerate(("kitchen", "bathroom", "bedroom"))]
+
+
+def tables() -> PriorTables:
+    return PriorTables((Source("t", ("kitchen", "bathroom", "bedroom"), 1.0, {
+        "mug": {"kitchen": 1.0, "bedroom": 0.5},
+        "soap dish": {"bathroom": 1.0},
+        "pillow": {"bedroom": 1.0},
+    }),))
+
+
+def test_scores_for_rooms_exact():
+    got = scores_for_rooms({"kitchen": 1.0, "bedroom": 0.5}, ROOMS)
+    z = (1.0 + FLOOR) + (0.5 + FLOOR) + (UNCOVERED + FLOOR)
+    assert got == [(1, pytest.approx((1.0 + FLOOR) / z)), (3, pytest.approx((0.5 + FLOOR) / z)),
+                   (2, pytest.approx((UNCOVERED + FLOOR) / z))]
+    assert sum(s for _, s in got) == pytest.approx(1.0)
+    unknown = Room(9, "room 1", "room", (0.0, 0.0), 5.0)  # unknown category: the mean plausibility
+    assert dict(scores_for_rooms({"kitchen": 1.0, "bedroom": 0.5}, [*ROOMS, unknown]))[9] > 0
+
+
+def test_known_label_and_lexical_fallbacks():
+    r = PriorsRanker(tables())
+    assert isinstance(r, RoomRanker)
+    assert r.rank("mugs", ROOMS)[0][0] == 1
+    assert r.category_scores("coffee mug") == pytest.approx(r.tables.plausibility("mug"))  # its head
+    assert r.tables.plausibility("mug") == pytest.approx({"kitchen": 0.8, "bathroom": 0.0, "bedroom": 0.4})  # /1.25
+    assert r.rank("soap bar", ROOMS)[0][0] == 2  # shares a word with "soap dish"
+    assert r.rank("bedroom lamp", ROOMS)[0][0] == 3  # names a category
+    assert not r.knows("xyzzy") and r.knows("Pillows")
+    assert [w for w, *_ in r.evidence("coffee mug")] == [0.8]
+
+
+def test_make_ranker_and_the_planner_default():
+    assert make_ranker("priors").name == "priors"
+    with pytest.raises(IntelliMoveError, match="unknown ranker 'magic'"):
+        make_ranker("magic")
+
+
+def test_default_planner_ranker_uses_the_real_priors():
+    from intellimove.pipeline import example_office_path, import_floorplan
+
+    smap, _ = import_floorplan(example_office_path())
+    planner = SemanticPlanner(smap)
+    assert planner.ranker.name == "priors"
+    plan = planner.plan(smap.rooms[1].anchor, "toaster")
+    assert plan.mode == "discovery" and plan.ranked_rooms[0].category == "kitchen"
+    assert planner.plan(smap.rooms[1].anchor, "toilet brush").ranked_rooms[0].category == "bathroom"
