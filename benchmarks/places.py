@@ -77,6 +77,10 @@ def discovery(backend: str, tables, procthor, housekeep) -> dict:
     for obj, w in procthor.items():
         ranker = make(backend, tables.without([obj]))
         unknown += not ranker.knows(obj)
+        if getattr(ranker, "vectors", None) is not None:  # time a cold query: no cached vector
+            ranker.vectors.forget(obj)
+        if hasattr(ranker, "_cache"):
+            ranker._cache.pop(obj, None)
         t0 = time.perf_counter()
         ranked = ranker.rank(obj, rooms4)
         times.append(time.perf_counter() - t0)

@@ -95,7 +95,8 @@ def test_plan_command(demo, tmp_path):
 def test_plan_errors(tiny_floor, tmp_path):
     bundle = tmp_path / "b"
     assert run("import-floorplan", tiny_floor, "-o", bundle, "--furnish").returncode == 0
-    assert_one_line_error(run("plan", bundle, "--from-xy", "1", "4", "--to", "stapler"), "stapler",
+    # a real but unseen object ("stapler") is a discovery goal for the priors ranker; no word is not
+    assert_one_line_error(run("plan", bundle, "--from-xy", "1", "4", "--to", "monitr"), "monitr",
                           "closest known")
     assert_one_line_error(run("plan", bundle, "--from-xy", "-5", "-5", "--to", "kitchen"), "outside the map")
     assert_one_line_error(run("plan", bundle, "--from-xy", "1", "4", "--to", "kitchen 1"), "cannot be reached")

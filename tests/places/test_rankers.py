@@ -1,8 +1,10 @@
+import numpy as np
 import pytest
 
 from intellimove.errors import IntelliMoveError
 from intellimove.places.priors import PriorTables, Source
 from intellimove.places.rankers import FLOOR, UNCOVERED, PriorsRanker, make_ranker, scores_for_rooms
+from intellimove.places.static_vectors import StaticVectors
 from intellimove.planning import RoomRanker, SemanticPlanner
 from intellimove.semantic_map import Room
 
@@ -28,7 +30,7 @@ def test_scores_for_rooms_exact():
 
 
 def test_known_label_and_lexical_fallbacks():
-    r = PriorsRanker(tables())
+    r = PriorsRanker(tables(), vectors=None)
     assert isinstance(r, RoomRanker)
     assert r.rank("mugs", ROOMS)[0][0] == 1
     assert r.category_scores("coffee mug") == pytest.approx(r.tables.plausibility("mug"))  # its head
@@ -37,6 +39,20 @@ def test_known_label_and_lexical_fallbacks():
     assert r.rank("bedroom lamp", ROOMS)[0][0] == 3  # names a category
     assert not r.knows("xyzzy") and r.knows("Pillows")
     assert [w for w, *_ in r.evidence("coffee mug")] == [0.8]
+
+
+def test_word_vectors_fallback_exact():
+    # 2-d token vectors: "cup" points like "mug", "towel" like "soap"; "xq" splits into 3 pieces
+    toks = np.array(["mug", "cup", "soap", "dish", "pillow", "towel", "kitchen", "bathroom", "bedroom",
+                     "x", "##q", "##z"])
+    vecs = np.array([[100, 0], [90, 10], [0, 100], [0, 100], [-100, 0], [10, 90], [100, 0], [0, 100],
+                     [-100, 0], [1, 1], [1, -1], [-1, 1]], np.int8)
+    sv = StaticVectors(toks, vecs, np.full(len(toks), 0.01, np.float32))
+    assert sv.pieces("xqz") == ["x", "##q", "##z"] and not sv.is_word("xqz") and sv.is_word("cup")
+    r = PriorsRanker(tables(), vectors=sv, k=1, beta=0.0)
+    assert [e[1] for e in r.evidence("cup")] == ["word vectors"]
+    assert r.rank("cup", ROOMS)[0][0] == 1 and r.rank("towel", ROOMS)[0][0] == 2
+    assert not r.knows("xqz")
 
 
 def test_make_ranker_and_the_planner_default():

@@ -172,11 +172,67 @@ def _write_json(doc: dict[str, Any], path: Path) -> None:
         f.write(json.dumps(doc, indent=1) + "\n")
 
 
+VECTOR_DIMS = 128
+
+
+def distill_static_vectors(dims: int = VECTOR_DIMS) -> dict[str, Any]:
+    """Static token vectors from the MiniLM model (needs the ``[embed]`` extra).
+
+    Each WordPiece token of letters/digits (and each ``##`` continuation piece) is encoded
+    alone as ``[CLS] token [SEP]`` by the full model and mean-pooled, as sentence-transformers
+    pools (the Model2Vec recipe); the unit vectors are centred, projected on their first
+    ``dims`` principal axes and stored as int8 with one float scale per token.
+    """
+    import re
+
+    import numpy as np
+
+    from .minilm import default_model_dir, load_encoder
+
+    enc = load_encoder()
+    vocab = (default_model_dir() / "vocab.txt").read_text(encoding="utf-8").split("\n")
+    keep = [i for i, t in enumerate(vocab) if re.fullmatch(r"(##)?[a-z0-9]+", t)]
+    cls_id, sep_id = vocab.index("[CLS]"), vocab.index("[SEP]")
+    vecs = np.zeros((len(keep), enc.hidden), np.float32)
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover - part of [embed]
+        import contextlib
+
+        def threadpool_limits(_n):
+            return contextlib.nullcontext()
+    with threadpool_limits(1):
+        for s in range(0, len(keep), 256):
+            idx = keep[s:s + 256]
+            ids = np.array([[cls_id, i, sep_id] for i in idx], np.int64)
+            h = enc._forward(ids, np.ones(ids.shape, np.float32)).mean(axis=1)
+            vecs[s:s + 256] = h / np.linalg.norm(h, axis=1, keepdims=True)
+    centred = vecs - vecs.mean(axis=0)
+    _, sv, vt = np.linalg.svd(centred, full_matrices=False)
+    proj = centred @ vt[:dims].T
+    scale = np.abs(proj).max(axis=1) / 127.0
+    q = np.round(proj / scale[:, None]).astype(np.int8)
+    return {"tokens": np.array([vocab[i] for i in keep]), "vectors": q, "scales": scale.astype(np.float32),
+            "explained": float((sv[:dims] ** 2).sum() / (sv ** 2).sum())}
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m intellimove.places.build", description=__doc__.split("\n")[0])
     ap.add_argument("data", type=Path, help="the shared data folder (holds discovery/ and floorplans/)")
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "data", help="output folder")
+    ap.add_argument("--vectors", action="store_true",
+                    help="also distil the static token vectors (needs the [embed] extra; minutes of CPU)")
     args = ap.parse_args(argv)
+    if args.vectors:
+        import numpy as np
+
+        from ..io.atomic import atomic_file
+
+        v = distill_static_vectors()
+        with atomic_file(args.out / "static_vectors.npz") as f:
+            np.savez_compressed(f, tokens=v["tokens"], vectors=v["vectors"], scales=v["scales"])
+        print(f"wrote {args.out / 'static_vectors.npz'} ({len(v['tokens'])} tokens, "
+              f"{v['explained']:.1%} of the variance kept)")
     from .categorise import build_categoriser_document
 
     maps = r2v_maps(args.data / "floorplans" / "r2v")

@@ -8,7 +8,8 @@ label (:meth:`category_scores`); turning that into room scores is shared
 
 * :class:`PriorsRanker` (``priors``, the default): the shipped tables, then a lexical
   fallback for labels no table holds -- synonyms, the head of a compound (``"coffee mug"`` ->
-  ``"mug"``), table labels sharing a word, words that name a category (``"bathroom mirror"``);
+  ``"mug"``), table labels sharing a word, words that name a category (``"bathroom mirror"``),
+  and static word vectors distilled from MiniLM (shipped, no extra);
 * :class:`EmbeddingRanker` (``embedding``, extra ``[embed]``): the tables for labels they hold,
   else the MiniLM sentence embedding of the label against every table label (similarity-
   weighted nearest neighbours) and against the category names;
@@ -64,13 +65,54 @@ def _mean_rows(rows: Sequence[tuple[float, Mapping[str, float]]]) -> dict[str, f
     return {c: num[c] / den[c] for c in num if den[c] > 0}
 
 
+def neighbour_scores(q: np.ndarray, key_vectors: np.ndarray, rows: Sequence[Mapping[str, float]],
+                     categories: Sequence[str], cat_vectors: np.ndarray, *, k: int, tau: float,
+                     beta: float) -> dict[str, float]:
+    """Category scores for a query vector ``q`` (unit length): the ``k`` table labels most
+    similar to it vote with weights ``exp((s - s_max) / tau)`` for their plausibilities
+    (weighted mean per category); the category names add ``beta * (sim - max) / 0.05`` to
+    the log of that mean (+0.05). Scores are relative, the best is 1."""
+    sims = key_vectors @ q
+    top = np.argsort(-sims)[:k]
+    w = np.exp((sims[top] - sims[top].max()) / tau)
+    knn = _mean_rows([(float(wi), rows[i]) for wi, i in zip(w, top, strict=True)])
+    cs = cat_vectors @ q
+    cmax = float(cs.max())
+    logits = {c: math.log(knn.get(c, UNCOVERED) + 0.05) + beta * (float(v) - cmax) / 0.05
+              for c, v in zip(categories, cs, strict=True)}
+    top_logit = max(logits.values())
+    return {c: math.exp(v - top_logit) for c, v in logits.items()}
+
+
 class PriorsRanker:
-    """The shipped priors tables with a lexical fallback (see module docstring)."""
+    """The shipped priors tables with a lexical fallback (see module docstring).
+
+    The last step of the fallback, for a label no table, head or word matches, is the
+    static word vectors (:mod:`.static_vectors`): the same nearest-neighbour vote as
+    :class:`EmbeddingRanker`, on vectors that cost microseconds. They count only when every
+    word of the label looks like a word (at most two WordPiece tokens), so a string of
+    letters that is no word stays unknown.
+    """
 
     name = "priors"
 
-    def __init__(self, tables: PriorTables | None = None) -> None:
+    def __init__(self, tables: PriorTables | None = None, *, vectors="shipped", k: int = 20, tau: float = 0.1,
+                 beta: float = 0.05) -> None:
+        from .static_vectors import shipped_vectors
+
         self.tables = tables or shipped_tables()
+        self.vectors = shipped_vectors() if vectors == "shipped" else vectors
+        self.k, self.tau, self.beta = k, tau, beta
+        self._keys: list[str] = []
+        if self.vectors is not None:
+            embedded = [(key, self.vectors.embed(key)) for key in sorted(self.tables.labels())]
+            embedded = [(key, v) for key, v in embedded if v is not None]
+            self._keys = [key for key, _ in embedded]
+            self._key_vectors = np.stack([v for _, v in embedded]) if embedded else np.zeros((0, self.vectors.dims))
+            self._rows = [self.tables.plausibility(key) for key in self._keys]
+            cats = [(c, self.vectors.embed(c)) for c in self.tables.categories]
+            self._cats = [c for c, v in cats if v is not None]
+            self._cat_vectors = np.stack([v for c, v in cats if v is not None])
         self._coverage = {c: {c: 1.0} for c in self.tables.categories}
         self._by_word: dict[str, list[str]] = {}
         for key in self.tables.labels():
@@ -107,6 +149,13 @@ class PriorsRanker:
         for cat in VOCABULARY:
             if cat != "room" and (f" {cat} " in f" {phrase} " or f" {cat} " in f" {key} "):
                 out.append((1.0, f"category {cat}", {cat: 1.0}))
+        if self._keys:
+            ws = words(label)
+            q = self.vectors.embed(label) if ws and all(self.vectors.is_word(w) for w in ws) else None
+            if q is not None:
+                scores = neighbour_scores(q, self._key_vectors, self._rows, self._cats, self._cat_vectors,
+                                          k=self.k, tau=self.tau, beta=self.beta)
+                out.append((0.5 if out else 1.0, "word vectors", scores))
         return out
 
     def category_scores(self, label: str) -> dict[str, float]:
@@ -159,16 +208,8 @@ class EmbeddingRanker:
         else:
             text = " ".join(words(label)) or label
             q = _vectors(self.encoder, [text])[0] if self.cache_queries else self.encoder.encode([text])[0]
-            sims = self.key_vectors @ q
-            top = np.argsort(-sims)[: self.k]
-            w = np.exp((sims[top] - sims[top].max()) / self.tau)
-            knn = _mean_rows([(float(wi), self._rows[i]) for wi, i in zip(w, top, strict=True)])
-            cs = self.cat_vectors @ q
-            cmax = float(cs.max())
-            logits = {c: math.log(knn.get(c, UNCOVERED) + 0.05) + self.beta * (float(s) - cmax) / 0.05
-                      for c, s in zip(self.categories, cs, strict=True)}
-            top_logit = max(logits.values())
-            out = {c: math.exp(v - top_logit) for c, v in logits.items()}
+            out = neighbour_scores(q, self.key_vectors, self._rows, self.categories, self.cat_vectors,
+                                   k=self.k, tau=self.tau, beta=self.beta)
         if self.cache_queries:
             self._cache[label] = out
         return out
