@@ -11,9 +11,11 @@ multinomial (conditional) logit,
 * **objects** -- ``alpha * sum_o LLR(o, c)``: the log likelihood ratio of category c given
   each object label, from the object counts of the training rooms (smoothed), or for a
   label no training room held, from the shipped priors (:class:`~.rankers.PriorsRanker`);
-* **neighbours** -- ``gamma * mean_n sum_c' P1(c' | n) A[c', c]``, where ``P1`` is the
-  first-pass (no-neighbour) probability of each room joined by a door or opening and
-  ``A[c', c] = log P(neighbour c' | c) / P(neighbour c')`` is learned from the training maps.
+* **neighbours** -- ``gamma * mean_n sum_c' P1(c' | n) A[c', c]`` added to the first-pass
+  logits, where ``P1`` is the first-pass (no-neighbour) probability of each room joined by a
+  door or opening and ``A[c', c] = log P(neighbour c' | c) / P(neighbour c')`` is learned
+  from the training maps; only ``gamma`` is fitted in this second pass, so neighbours adjust
+  the first pass rather than re-weigh it.
 
 Models are fitted per *domain* (``residential`` from the R2V plans, ``office`` from the
 office/school floors) by L-BFGS on the cross-entropy with an L2 penalty, and shipped in
@@ -260,6 +262,19 @@ def _fit(geo: np.ndarray, obj: np.ndarray, neigh: np.ndarray | None, y: np.ndarr
     return theta
 
 
+def _fit_gamma(z1: np.ndarray, neigh: np.ndarray, y: np.ndarray) -> float:
+    """The neighbour weight gamma >= 0 that minimises the cross-entropy of
+    ``softmax(z1 + gamma * neigh)`` with the first-pass logits ``z1`` held fixed."""
+    onehot = np.eye(z1.shape[1])[y]
+
+    def loss(g: float) -> float:
+        z = z1 + g * neigh
+        z = z - z.max(axis=1, keepdims=True)
+        return -float((onehot * (z - np.log(np.exp(z).sum(axis=1, keepdims=True)))).sum()) / len(y)
+
+    return float(optimize.minimize_scalar(loss, bounds=(0.0, 5.0), method="bounded").x)
+
+
 def train_categoriser(maps: Sequence[tuple[SemanticMap, Mapping[int, str]]], *, domain: str,
                       fallback=None, l2: float = 1e-3, pseudo: float = 1.0) -> CategoriserModel:
     """Fit a model on ``(map, {room id: true category})`` pairs (rooms left out of the mapping
@@ -316,7 +331,7 @@ def train_categoriser(maps: Sequence[tuple[SemanticMap, Mapping[int, str]]], *, 
         nt = _neighbour_term(ids, fm, index, p1, model.adjacency)
         for r in lab:
             neigh_rows.append(nt[index[r]])
-    model.theta2 = _fit(geo, obj, np.stack(neigh_rows), y, len(classes), l2, uses_objects)
+    model.theta2 = np.append(model.theta1, _fit_gamma(_logits(model.theta1, geo, obj, None), np.stack(neigh_rows), y))
     model.info = {"rooms": len(truth), "maps": len(maps), "classes": {c: int((y == i).sum())
                                                                        for i, c in enumerate(classes)}}
     return model
