@@ -166,6 +166,13 @@ def categorisation(data: Path, folds: int) -> None:
     maps = r2v_maps(data / "floorplans" / "r2v")
     print(f"\n## Categorisation, R2V: {len(maps)} plans, {folds}-fold cross-validation by plan "
           f"(loaded in {time.perf_counter() - t0:.1f} s)")
+    prov = [m.provenance for m in maps]
+    n_labels = sum(len(labelled_rooms_r2v(m)) for m in maps)
+    print(f"import: {n_labels} labelled rooms + {sum(p['unlabelled_rooms'] for p in prov)} unlabelled regions, "
+          f"{sum(p['labels_lost'] for p in prov)} labels lost; doors: "
+          + ", ".join(f"{sum(p['doors'][k] for p in prov)} {k}" for k in ("interior", "openings",
+                                                                         "exterior_closed", "unresolved"))
+          + f"; scale median {statistics.median(p['pixels_per_metre'] for p in prov):.0f} px/m")
     top10 = [c for c, _ in Counter(r.label for m in maps for r in m.rooms.values() if r.label).most_common(10)]
     print(f"{'labels':12s} {'fixture rooms':>14s} {'no fixture':>11s} {'top-10 labels':>14s} "
           f"{'no neighbours':>14s} {'ms/plan':>8s}")
