@@ -4,21 +4,26 @@
   category) for each room from its objects, geometry and neighbours;
 * :func:`make_ranker` -- discovery rankers ``priors`` (default), ``embedding``, ``llm``;
 * :func:`shipped_tables` -- the object-room priors built from real data, with provenance.
+
+Names are imported on first use, so ``import intellimove.places.rankers`` does not pull in
+the categoriser's scipy/OpenCV imports.
 """
 
-from .categorise import categorise, categorize_rooms, room_features, train_categoriser
-from .priors import PriorTables, shipped_tables
-from .rankers import RANKER_NAMES, EmbeddingRanker, PriorsRanker, make_ranker
+from __future__ import annotations
 
-__all__ = [
-    "RANKER_NAMES",
-    "EmbeddingRanker",
-    "PriorTables",
-    "PriorsRanker",
-    "categorise",
-    "categorize_rooms",
-    "make_ranker",
-    "room_features",
-    "shipped_tables",
-    "train_categoriser",
-]
+import importlib
+from typing import Any
+
+_EXPORTS = {
+    "categorise": "categorise", "categorize_rooms": "categorise", "room_features": "categorise",
+    "train_categoriser": "categorise", "PriorTables": "priors", "shipped_tables": "priors",
+    "RANKER_NAMES": "rankers", "EmbeddingRanker": "rankers", "PriorsRanker": "rankers", "make_ranker": "rankers",
+}
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'intellimove.places' has no attribute {name!r}")
+    return getattr(importlib.import_module(f".{module}", __name__), name)
