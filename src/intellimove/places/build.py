@@ -58,7 +58,8 @@ PROVENANCE: dict[str, dict[str, str]] = {
         "title": "IntelliMove's synthetic furnishing table (intellimove.objects.furnish.FURNISHING)",
         "url": "", "commit": "", "licence": "MIT (this project)", "citation": "docs/furnishing.md",
         "value": "1 where the hand-made table furnishes rooms of the category with the object; synthetic, "
-                 "low weight; the only source for office, classroom and lab objects",
+                 "low weight, a fallback: it speaks only for categories no real source that knows the object "
+                 "covers (the only source for office, classroom and lab furniture)",
     },
     "r2v": {
         "title": "R2V vector floor plans (data/floorplan_representation/), 200-plan development sample",
@@ -156,8 +157,8 @@ def build_priors(data: Path, r2v: list[Any] | None = None) -> dict[str, Any]:
                       "objects": housekeep_table(disc / "housekeep_object_room.csv")},
         "r2v": {**PROVENANCE["r2v"], "weight": WEIGHTS["r2v"], "categories": r2v_cats,
                 "plans": len(maps), "instances": n_fix, "objects": fixtures},
-        "furnishing": {**PROVENANCE["furnishing"], "weight": WEIGHTS["furnishing"], "categories": furn_cats,
-                       "objects": furn},
+        "furnishing": {**PROVENANCE["furnishing"], "weight": WEIGHTS["furnishing"], "fallback": True,
+                       "categories": furn_cats, "objects": furn},
     }
     return {"schema_version": SCHEMA_VERSION,
             "built_by": "python -m intellimove.places.build ../shared/data",

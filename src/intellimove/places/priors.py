@@ -11,12 +11,13 @@
 * **r2v** -- fixtures of the R2V floor plans (MIT): plausibility = share of the fixture's
   instances found in rooms of the category, divided by the largest share.
 
-Each source says which categories it covers. The plausibility of an object in a category
-is the weighted mean over the sources that know the object and cover the category, with a
-pseudo-source of weight :data:`SHRINK` that says 0 (:meth:`PriorTables.plausibility`): a
-category only one weak source speaks for -- Housekeep's crowd votes saturate, e.g. a toaster
-gets 10/10 in the home office and in the kitchen -- then counts less than one that several
-sources agree on. It is a number in [0, 1], not a probability.
+Each source says which categories it covers; a *fallback* source (the synthetic furnishing
+table) speaks for an object only in categories no real source that knows the object covers.
+The plausibility of an object in a category is the weighted mean over the sources that know
+the object and cover the category, with a pseudo-source of weight :data:`SHRINK` that says 0
+(:meth:`PriorTables.plausibility`): a category only one weak source speaks for (Housekeep's
+crowd votes saturate: a toaster gets 10/10 in the home office and in the kitchen) then counts
+less than one that several sources agree on. It is a number in [0, 1], not a probability.
 """
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ class Source:
     weight: float
     objects: Mapping[str, Mapping[str, float]]
     info: Mapping[str, Any] = field(default_factory=dict)
+    fallback: bool = False  # speaks only for categories no other source that knows the object covers
 
 
 @dataclass(frozen=True)
@@ -72,11 +74,14 @@ class PriorTables:
         ``key`` covers; empty when no source knows it."""
         num: dict[str, float] = {}
         den: dict[str, float] = {}
+        covered = {c for s in self.sources if not s.fallback and key in s.objects for c in s.categories}
         for s in self.sources:
             row = s.objects.get(key)
             if row is None:
                 continue
             for c in s.categories:
+                if s.fallback and c in covered:
+                    continue
                 num[c] = num.get(c, 0.0) + s.weight * float(row.get(c, 0.0))
                 den[c] = den.get(c, 0.0) + s.weight
         return {c: num[c] / (den[c] + self.shrink) for c in num if den[c] > 0}
@@ -85,7 +90,8 @@ class PriorTables:
         """The same tables with ``keys`` removed from every source (leave-one-object-out)."""
         drop = {normal_form(k) for k in keys} | set(keys)
         return PriorTables(tuple(Source(s.name, s.categories, s.weight,
-                                        {o: r for o, r in s.objects.items() if o not in drop}, s.info)
+                                        {o: r for o, r in s.objects.items() if o not in drop}, s.info,
+                                        s.fallback)
                                  for s in self.sources), self.shrink)
 
     def only(self, names: Iterable[str]) -> PriorTables:
@@ -110,8 +116,8 @@ def tables_from_document(doc: Mapping[str, Any], where: str = "priors") -> Prior
                 if c not in cats or not 0.0 <= v <= 1.0:
                     raise MapFormatError(f"{where}: source {name!r} object {o!r}: {c}={v} (expected a "
                                          f"category of the source and a value in [0, 1])")
-        info = {k: v for k, v in s.items() if k not in ("categories", "weight", "objects")}
-        sources.append(Source(name, cats, weight, objects, info))
+        info = {k: v for k, v in s.items() if k not in ("categories", "weight", "objects", "fallback")}
+        sources.append(Source(name, cats, weight, objects, info, bool(s.get("fallback", False))))
     if not sources:
         raise MapFormatError(f"{where}: no sources")
     return PriorTables(tuple(sources))
