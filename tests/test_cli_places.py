@@ -53,6 +53,12 @@ def test_import_r2v_render_plan_categorize(tmp_path):
     proc = run("plan", bundle, "--from", "bedroom 1", "--to", "toilet", "--json")
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout)["semantic_path"][-1] == "object:toilet#1"
+    proc = run("plan", bundle, "--from", "bedroom 1", "--to", "toothbrush", "--json")  # not in the map
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    assert doc["mode"] == "discovery" and doc["ranked_rooms"][0]["category"] == "bathroom"
+    assert_one_line_error(run("plan", bundle, "--from", "bedroom 1", "--to", "toothbrush", "--ranker", "furnishing"),
+                          "toothbrush")
     proc = run("categorize", bundle, "--all", "-o", tmp_path / "again")
     assert proc.returncode == 0, proc.stderr
     doc = json.loads((tmp_path / "again" / "semantic.json").read_text())

@@ -269,17 +269,25 @@ def _print_plan(smap, plan, *, indent: str = "  ") -> None:
 @click.option("--robot-radius", type=float, help="Robot radius in metres (default: the bundle's).")
 @click.option("--json", "as_json", is_flag=True, help="Print the plan as JSON.")
 @click.option("--render", "picture", type=PATH, help="Also draw the plan over the map to this PNG.")
+@click.option("--ranker", "ranker_name", type=click.Choice(["priors", "embedding", "llm", "furnishing"]),
+              default="priors", show_default=True, help="Discovery ranker for objects the map lacks.")
 def plan(bundle: Path, start: str | None, start_xy: tuple[float, float] | None, goal: str, avoid: tuple[str, ...],
          forbid: tuple[str, ...], closed: tuple[int, ...], cost: str, robot_radius: float | None, as_json: bool,
-         picture: Path | None) -> None:
+         picture: Path | None, ranker_name: str) -> None:
     """Plan in BUNDLE from a start to a goal: semantic path and collision-free metric path."""
     from .io.bundle import load_bundle
-    from .planning import SemanticPlanner
+    from .planning import FurnishingRanker, SemanticPlanner
 
     if (start is None) == (not start_xy):
         raise click.UsageError("give exactly one of --from and --from-xy")
     smap = load_bundle(bundle)
-    planner = SemanticPlanner(smap, robot_radius=robot_radius)
+    if ranker_name == "furnishing":
+        ranker = FurnishingRanker()
+    else:
+        from .places import make_ranker
+
+        ranker = make_ranker(ranker_name)
+    planner = SemanticPlanner(smap, robot_radius=robot_radius, ranker=ranker)
     costs = planner.cost_model(cost, avoid=avoid, forbid=forbid, closed_doors=closed)
     result = planner.plan(tuple(start_xy) if start_xy else start, goal, costs=costs)
     if picture:
