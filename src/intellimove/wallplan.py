@@ -34,9 +34,13 @@ import numpy as np
 from scipy import ndimage
 
 from .categories import normalise_label
+from .errors import MapFormatError
 from .grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from .io.floorplan_r2v import R2VPlan
 from .semantic_map import Door, DoorKind, ObjectInstance, Room, SemanticMap
+
+#: Largest grid :func:`rasterise_wallplan` makes (a dwelling at 0.05 m needs well under 1 M cells).
+MAX_CELLS = 25_000_000
 
 
 @dataclass(frozen=True)
@@ -66,6 +70,11 @@ class _Frame:
         self.pad = math.ceil(margin / resolution)
         self.w = math.ceil((max(xs) - self.minx) / self.ppm / resolution) + 2 * self.pad + 1
         self.h = math.ceil((max(ys) - self.miny) / self.ppm / resolution) + 2 * self.pad + 1
+        if self.w * self.h > MAX_CELLS:
+            raise MapFormatError(
+                f"{plan.source}: the plan spans {(max(xs) - self.minx) / self.ppm:.0f} m x "
+                f"{(max(ys) - self.miny) / self.ppm:.0f} m at {self.ppm:.3g} px/m ({self.w} x {self.h} cells at "
+                f"{resolution} m): more than {MAX_CELLS:,} cells; check the scale or the resolution")
 
     def cell(self, x: float, y: float) -> tuple[float, float]:
         """Plan pixel -> continuous (col, row)."""

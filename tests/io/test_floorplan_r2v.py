@@ -107,6 +107,12 @@ def test_other_bad_files(tmp_path):
     assert any("6 fields" in w for w in plan.warnings)
 
 
+def test_absurd_scale_is_an_error_not_a_huge_grid(tmp_path):
+    plan = read_r2v(write(tmp_path, TINY), pixels_per_metre=0.001)
+    with pytest.raises(MapFormatError, match="check the scale"):
+        rasterise_wallplan(plan)
+
+
 def test_format_detection(tmp_path, tiny_floor):
     r2v = write(tmp_path, TINY, "plan.dat")
     assert looks_like_r2v(r2v) and floorplan_format(r2v) == "r2v"
