@@ -9,7 +9,8 @@ correct when the best room has the object's largest weight (ties: any room with 
 when one of the two best does. On Housekeep, the same leave-one-out ranking over one room of
 each category Housekeep covers; "plausible@1" is the share of annotators (of 10) who called
 the chosen room a correct place, and "≥5/10" how often at least half did. Time = one rank()
-call for an unseen label (embedding: the label is encoded afresh each time).
+call for an unseen label, three cold calls per object (no cached vector or answer; embedding:
+the label is encoded afresh each time); median and 95th percentile over all calls.
 
 (b) Categorisation, k-fold cross-validated by plan (trained on the other folds): the R2V
 rooms from fixtures + geometry + neighbours (vocabulary categories and the R2V labels), and
@@ -77,13 +78,14 @@ def discovery(backend: str, tables, procthor, housekeep) -> dict:
     for obj, w in procthor.items():
         ranker = make(backend, tables.without([obj]))
         unknown += not ranker.knows(obj)
-        if getattr(ranker, "vectors", None) is not None:  # time a cold query: no cached vector
-            ranker.vectors.forget(obj)
-        if hasattr(ranker, "_cache"):
-            ranker._cache.pop(obj, None)
-        t0 = time.perf_counter()
-        ranked = ranker.rank(obj, rooms4)
-        times.append(time.perf_counter() - t0)
+        for _ in range(3):  # three cold queries: no cached vector or answer for the label
+            if getattr(ranker, "vectors", None) is not None:
+                ranker.vectors.forget(obj)
+            if hasattr(ranker, "_cache"):
+                ranker._cache.pop(obj, None)
+            t0 = time.perf_counter()
+            ranked = ranker.rank(obj, rooms4)
+            times.append(time.perf_counter() - t0)
         best = {r.id for r in rooms4 if w.get(r.category, 0) == max(w.values())}
         t1 += ranked[0][0] in best
         t2 += bool(best & {ranked[0][0], ranked[1][0]})
@@ -98,7 +100,7 @@ def discovery(backend: str, tables, procthor, housekeep) -> dict:
     n = len(procthor)
     return {"n": n, "top1": t1 / n, "top2": t2 / n, "unknown": unknown, "hk_n": len(housekeep),
             "plaus": float(np.mean(plaus)), "half": half / len(housekeep),
-            "ms": 1000 * statistics.mean(times), "p95": 1000 * float(np.percentile(times, 95))}
+            "ms": 1000 * statistics.median(times), "p95": 1000 * float(np.percentile(times, 95))}
 
 
 def name_similarity_baseline(procthor) -> tuple[float, float]:
@@ -226,7 +228,7 @@ def main() -> int:
     print(f"## Discovery, leave-one-object-out: ProcTHOR {len(procthor)} objects x 4 rooms, "
           f"Housekeep {len(housekeep)} objects x {len(set(HOUSEKEEP_ROOMS.values()))} categories")
     print(f"{'backend':12s} {'top-1':>7s} {'top-2':>7s} {'unknown':>8s} {'HK plaus@1':>11s} {'HK >=5/10':>10s} "
-          f"{'ms/query':>9s} {'p95 ms':>7s}")
+          f"{'median ms':>9s} {'p95 ms':>7s}")
     for backend in args.backends.split(","):
         if backend == "llm" and not (os.environ.get("INTELLIMOVE_LLM_BASE_URL") and
                                      os.environ.get("INTELLIMOVE_LLM_MODEL")):
