@@ -8,7 +8,9 @@ It reads ``discovery/procthor_object_room.csv``, ``discovery/housekeep_object_ro
 the R2V plans in ``floorplans/r2v/`` and the office/school floors in
 ``floorplans/offices/``, and writes ``src/intellimove/places/data/priors.json`` and
 ``categoriser.json`` atomically (the package's own copies; pass ``--out`` to write
-elsewhere). The same inputs always give the same files.
+elsewhere). The same inputs give the same ``priors.json`` byte for byte; the fitted weights in
+``categoriser.json`` agree to about 1e-4 between runs (multi-threaded BLAS sums in a varying
+order). ``--vectors`` also distils ``static_vectors.npz`` (needs the ``[embed]`` extra).
 """
 
 from __future__ import annotations
