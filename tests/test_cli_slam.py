@@ -90,5 +90,5 @@ def test_build_runs_the_whole_pipeline_from_a_recording(log, tmp_path):
     assert "slam         :" in proc.stdout and "rooms" in proc.stdout
     info = json.loads(run("info", bundle, "--json").stdout)
     assert info["rooms"] >= 1 and info["provenance"]["slam"]["scans"] > 0
-    proc = run("plan", bundle, "--from", "room 1", "--to", "room:1", "--json")
+    proc = run("plan", bundle, "--from", "room:1", "--to", "room:1", "--json")
     assert proc.returncode == 0, proc.stderr

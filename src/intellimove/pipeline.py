@@ -88,11 +88,18 @@ def build_from_grid(
     robot_radius: float = DEFAULT_ROBOT_RADIUS,
     params: dict[str, float] | None = None,
     provenance: dict | None = None,
+    categorize: bool = True,
 ) -> SemanticMap:
     """Occupancy grid -> rooms and doors (``method``, see ``intellimove.rooms``) -> semantic
-    map with its graph, weighted for a robot of ``robot_radius`` metres."""
+    map with its graph, weighted for a robot of ``robot_radius`` metres. ``categorize`` gives
+    the rooms categories from their geometry and neighbours
+    (:func:`intellimove.places.categorize_rooms`); otherwise they stay ``room``."""
     segmentation = segment_rooms(grid, method, **(params or {}))
     smap = room_layer(grid, segmentation, robot_radius=robot_radius, provenance=provenance)
+    if categorize:
+        from .places.categorise import categorize_rooms
+
+        smap = categorize_rooms(smap)
     return build_graph(smap, robot_radius=robot_radius)
 
 
@@ -102,11 +109,12 @@ def build_from_map(
     method: str = DEFAULT_METHOD,
     robot_radius: float = DEFAULT_ROBOT_RADIUS,
     params: dict[str, float] | None = None,
+    categorize: bool = True,
 ) -> SemanticMap:
     """A map_server ``map.yaml`` (any SLAM's output) -> semantic map with rooms, doors and graph."""
     grid = load_map(path)
     return build_from_grid(grid, method=method, robot_radius=robot_radius, params=params,
-                           provenance={"source": str(path)})
+                           provenance={"source": str(path)}, categorize=categorize)
 
 
 def example_office_path() -> Path:
