@@ -476,22 +476,43 @@ class SemanticPlanner:
             cached = self._cand_cache[key] = (mask, [s for s in specs if isinstance(s, int)])
         return cached
 
+    def _portal_costs(self, st: _Start, costs: CostModel, routing) -> tuple[np.ndarray, np.ndarray]:
+        """Cost from the start to every portal, and the start room's portal each leaves by."""
+        data = self.data
+        rf_s = data.fields[st.room]
+        f_s = self._factor(costs, st.room, leaving=True)
+        pidx = np.array([i for i in rf_s.portal_rows if data.portals[i].door not in costs.closed_doors],
+                        dtype=np.int64)
+        n_portals = len(data.portals)
+        if not (len(pidx) and n_portals):
+            return np.full(n_portals, np.inf), np.full(n_portals, -1)
+        rows = np.array([rf_s.portal_rows[i] for i in pidx], dtype=np.int64)
+        m = f_s * st.dist[rows][:, None] + routing.dist[pidx, :]
+        arg = np.argmin(m, axis=0)
+        return m[arg, np.arange(n_portals)], pidx[arg]
+
+    def _target_costs(self, st: _Start, nodes: Sequence[str], costs: CostModel, routing) -> np.ndarray:
+        """Cost from the start to each target node (field routes; ``inf`` if unreachable)."""
+        table = self._table
+        d_p, _ = self._portal_costs(st, costs, routing)
+        cols = np.array([table.column[n] for n in nodes], dtype=np.int64)
+        out = np.full(len(table.targets), np.inf)
+        sel = np.flatnonzero(np.isin(table.col, cols))
+        if len(sel):
+            f = np.array([self._factor(costs, int(r)) for r in table.rooms[table.col[sel]]])
+            val = np.where(np.isfinite(f), table.val[sel] * np.where(np.isfinite(f), f, 1.0), np.inf)
+            np.minimum.at(out, table.col[sel], d_p[table.portal[sel]] + val)
+        room = table.by_room.get(st.room)
+        if room is not None:
+            direct = self._factor(costs, st.room, leaving=True) * (st.dist[:, None] + room.via).min(axis=0)
+            np.minimum.at(out, room.cols, direct)
+        return out[cols]
+
     def _best(self, st: _Start, specs: Sequence[Any], costs: CostModel, routing) -> _Route | None:
         data = self.data
         rf_s = data.fields[st.room]
         f_s = self._factor(costs, st.room, leaving=True)
-        closed = {p.index for p in data.portals if p.door in costs.closed_doors}
-        pidx = np.array([i for i in rf_s.portal_rows if i not in closed], dtype=np.int64)
-        n_portals = len(data.portals)
-        if len(pidx) and n_portals:
-            rows = np.array([rf_s.portal_rows[i] for i in pidx], dtype=np.int64)
-            m = f_s * st.dist[rows][:, None] + routing.dist[pidx, :]
-            arg = np.argmin(m, axis=0)
-            d_p = m[arg, np.arange(n_portals)]
-            from_p = pidx[arg]
-        else:
-            d_p = np.full(n_portals, np.inf)
-            from_p = np.full(n_portals, -1)
+        d_p, from_p = self._portal_costs(st, costs, routing)
         best: _Route | None = None
 
         def offer(route: _Route) -> None:
@@ -667,10 +688,8 @@ class SemanticPlanner:
         rooms, between = self._anchor_costs(costs, routing)
         index = {r: i for i, r in enumerate(rooms)}
         scored = {r.room: r.score for r in ranked if r.score > 0 and r.room in index}
-        start_cost = {}
-        for r in scored:
-            route = self._best(st, [self.data.targets[room_node(r)]], costs, routing)
-            start_cost[r] = route.cost if route else math.inf
+        start_cost = dict(zip(scored, self._target_costs(st, [room_node(r) for r in scored], costs, routing).tolist(),
+                              strict=True))
         pairs = {(a, b): float(between[index[a], index[b]]) for a in scored for b in scored if a != b}
         return visiting_order(scored, start_cost, pairs)
 
