@@ -11,8 +11,10 @@ seed 0, robot radius 0.2 m, 0.05 m cells):
   ``NoPathError`` when it cannot). Valid = starts at the start, ends within the goal's reach,
   never crosses a lethal cell of the inflated costmap (checked every centimetre).
 * ``--queries`` discovery queries: all instances of a random label are removed from the map
-  before planning; success = the top-ranked room held one of them. With synthetic furniture
-  and the furnishing-table ranker this only checks the plumbing.
+  before planning; success = the top-ranked room held one of them. The furniture is synthetic,
+  placed by the furnishing table: with the furnishing-table ranker this only checks the
+  plumbing; with the default priors ranker (real object-room statistics) it measures how well
+  real-world priors agree with that table.
 * In the same run, the plain optimal grid search (``_baseline.GridBaseline``: one Dijkstra
   over every walkable cell, same move model) for every known-target query: its time, and the
   ratio of our plan's cost to its optimum (same 8-connected metric). All plans of a map run
@@ -44,7 +46,7 @@ from _baseline import GridBaseline
 from intellimove.errors import NoPathError
 from intellimove.graph import object_reach
 from intellimove.pipeline import example_office_path, import_floorplan
-from intellimove.planning import SemanticPlanner
+from intellimove.planning import FurnishingRanker, SemanticPlanner
 from intellimove.semantic_map import parse_node
 
 
@@ -147,8 +149,10 @@ def run_map(name: str, path: Path, queries: int, seed: int) -> dict:
         elif plan is not None:
             wrong_unreachable += 1
 
-    hits = n_disc = 0
+    hits = {"priors": 0, "furnishing": 0}
+    n_disc = 0
     disc_ms = []
+    rankers = {"priors": planner.ranker, "furnishing": FurnishingRanker()}
     labels = sorted({o.label for o in smap.objects.values()})
     for _ in range(queries):
         label = rng.choice(labels)
@@ -160,13 +164,18 @@ def run_map(name: str, path: Path, queries: int, seed: int) -> dict:
                 hidden.append(smap.objects[parse_node(n)[1]])
                 planner.remove_object(hidden[-1].id)
             resolved = planner.resolve(label)
-        try:
-            plan = planner.plan(start_point(), label)
-            n_disc += 1
-            hits += int(int(parse_node(plan.target)[1]) in {o.room for o in hidden})
-            disc_ms.append(plan.timing_ms["total"])
-        except NoPathError:
-            n_disc += 1
+        start = start_point()
+        n_disc += 1
+        for name, ranker in rankers.items():
+            planner.ranker = ranker
+            try:
+                plan = planner.plan(start, label)
+            except NoPathError:
+                continue
+            hits[name] += int(int(parse_node(plan.target)[1]) in {o.room for o in hidden})
+            if name == "priors":
+                disc_ms.append(plan.timing_ms["total_cpu"])
+        planner.ranker = rankers["priors"]
         for o in hidden:
             planner.add_object(o)
 
@@ -194,7 +203,7 @@ def main() -> int:
     maps += [(p.stem, p) for p in floors[: args.floors]]
     head = (f"{'map':34s} {'rooms':>5s} {'build s':>7s} {'known ok':>9s} {'sem ms med/p99':>15s} "
             f"{'plan ms med/p99/max':>20s} {'grid ms med':>11s} {'x faster':>8s} {'len ratio med/p99':>17s} "
-            f"{'disc top1':>9s}")
+            f"{'disc top1 priors / table':>24s}")
     print(head)
     rows = []
     for name, path in maps:
@@ -206,7 +215,8 @@ def main() -> int:
               f"{statistics.median(r['full']):6.3f}/{pct(r['full'], 99):6.3f}/{max(r['full']):6.3f} "
               f"{statistics.median(r['base']):11.1f} {speed:8.0f} "
               f"{statistics.median(r['ratios']):8.4f}/{pct(r['ratios'], 99):7.4f} "
-              f"{r['disc_hits']:4d}/{r['disc_n']:<4d}", flush=True)
+              f"{r['disc_hits']['priors']:4d}/{r['disc_n']:<4d} {r['disc_hits']['furnishing']:4d}/{r['disc_n']:<4d}",
+              flush=True)
     allf = [v for r in rows for v in r["full"]]
     alls = [v for r in rows for v in r["sem"]]
     allb = [v for r in rows for v in r["base"]]
@@ -232,10 +242,14 @@ def main() -> int:
           f"max {max(allr):.4f}")
     builds = [r["build_s"] for r in rows]
     print(f"build: median {statistics.median(builds):.2f} s, max {max(builds):.2f} s")
-    dh = sum(r["disc_hits"] for r in rows)
     dn = sum(r["disc_n"] for r in rows)
-    print(f"discovery (synthetic furniture, furnishing-table ranker: plumbing check): top-ranked room held the "
-          f"object in {dh}/{dn} ({100.0 * dh / max(dn, 1):.1f} %)")
+    dm = [v for r in rows for v in r["disc_ms"]]
+    for name, what in (("priors", "the default priors ranker (real object-room data)"),
+                       ("furnishing", "the furnishing-table ranker (plumbing check)")):
+        dh = sum(r["disc_hits"][name] for r in rows)
+        print(f"discovery with {what}: top-ranked room held the hidden object in {dh}/{dn} "
+              f"({100.0 * dh / max(dn, 1):.1f} %)")
+    print(f"discovery plan (CPU, priors): median {statistics.median(dm):.3f} ms, p99 {pct(dm, 99):.3f} ms")
     return 0
 
 

@@ -158,6 +158,21 @@ def test_moving_adding_and_removing_objects(planner):
     assert planner.plan(start, "plant").target == "object:plant#1"
 
 
+def test_many_object_updates_plan_like_a_fresh_planner(planner):
+    """The planner patches its target tables in place; after many moves (enough to compact
+    them) its plans must equal those of a planner built from scratch on the same map."""
+    rng = np.random.default_rng(3)
+    planner.plan((1.5, 3.0), "desk")  # build the tables before updating
+    for _ in range(150):
+        planner.move_object("desk#2", float(rng.uniform(0.5, 3.0)), float(rng.uniform(0.5, 3.0)))
+        planner.move_object("desk#1", float(rng.uniform(7.5, 10.5)), float(rng.uniform(0.5, 3.0)))
+    fresh = SemanticPlanner(planner.smap.with_objects(list(planner.smap.objects.values())))
+    for start in [(1.5, 3.0), (10.0, 3.0), (5.5, 0.8)]:
+        for goal in ["desk", "desk#1", "object:desk#2", "sink"]:
+            a, b = planner.plan(start, goal), fresh.plan(start, goal)
+            assert a.target == b.target and a.cost == pytest.approx(b.cost, abs=1e-9)
+
+
 def test_discovery_ranks_rooms_and_plans_to_the_best(planner):
     plan = planner.plan((1.5, 3.0), "find a refrigerator")
     assert plan.mode == "discovery" and plan.target == "room:2"

@@ -134,6 +134,26 @@ class _Tables:
     col: np.ndarray
     by_room: dict[int, _RoomTable]
 
+    def add(self, target: Target, data: PlannerData) -> None:
+        """Append a target: one new column, its portal entries, its room's table."""
+        c = len(self.targets)
+        self.targets.append(target)
+        self.column[target.node] = c
+        self.rooms = np.append(self.rooms, target.room)
+        rows = data.fields[target.room].portal_rows
+        self.portal = np.concatenate([self.portal, np.fromiter(rows, dtype=np.int64, count=len(rows))])
+        self.val = np.concatenate([self.val, target.via[list(rows.values())] if rows else np.zeros(0)])
+        self.col = np.concatenate([self.col, np.full(len(rows), c, np.int64)])
+        self.by_room[target.room] = _room_table(self.targets, np.flatnonzero(self.rooms == target.room))
+
+
+def _room_table(targets: list[Target], cols: np.ndarray) -> _RoomTable:
+    ts = [targets[i] for i in cols]
+    return _RoomTable(
+        cols, np.stack([t.via for t in ts], axis=1),
+        np.concatenate([t.points[t.sample] for t in ts]), np.concatenate([t.offsets[t.sample] for t in ts]),
+        np.repeat(np.arange(len(ts)), [len(t.sample) for t in ts]), np.concatenate([t.sample for t in ts]))
+
 
 def _tables(data: PlannerData) -> _Tables:
     targets = list(data.targets.values())
@@ -144,14 +164,7 @@ def _tables(data: PlannerData) -> _Tables:
         val.append(t.via[list(rows.values())] if rows else np.zeros(0))
         col.append(np.full(len(rows), c, np.int64))
     rooms = np.array([t.room for t in targets], dtype=np.int64)
-    by_room = {}
-    for room in np.unique(rooms):
-        cols = np.flatnonzero(rooms == room)
-        ts = [targets[i] for i in cols]
-        by_room[int(room)] = _RoomTable(
-            cols, np.stack([t.via for t in ts], axis=1),
-            np.concatenate([t.points[t.sample] for t in ts]), np.concatenate([t.offsets[t.sample] for t in ts]),
-            np.repeat(np.arange(len(ts)), [len(t.sample) for t in ts]), np.concatenate([t.sample for t in ts]))
+    by_room = {int(room): _room_table(targets, np.flatnonzero(rooms == room)) for room in np.unique(rooms)}
     def cat(parts: list[np.ndarray], dtype: type) -> np.ndarray:
         return np.concatenate(parts) if parts else np.zeros(0, dtype)
 
@@ -328,11 +341,12 @@ class SemanticPlanner:
         if obj.room is None:
             obj = replace(obj, room=self._room_near(obj.x, obj.y))
         self.smap.objects[obj.id] = obj
-        self.data.targets.pop(object_node(obj.id), None)
-        self._forget_objects()
+        self._drop_target(object_node(obj.id))
         target = self.data.target_for_object(obj)
         if target is not None:
             self.data.targets[target.node] = target
+            if self._all is not None:
+                self._all.add(target, self.data)
         self.resolver.refresh()
         self.smap.invalidate_graph()
         return obj
@@ -345,14 +359,19 @@ class SemanticPlanner:
 
     def remove_object(self, object_id: str) -> None:
         self.smap.object(object_id)
-        self._forget_objects()
         del self.smap.objects[object_id]
-        self.data.targets.pop(object_node(object_id), None)
+        self._drop_target(object_node(object_id))
         self.resolver.refresh()
         self.smap.invalidate_graph()
 
-    def _forget_objects(self) -> None:
-        self._all = None
+    def _drop_target(self, node: str) -> None:
+        """Forget a target (the tables keep its column, which no goal can name any more, until
+        stale columns outnumber live ones)."""
+        self.data.targets.pop(node, None)
+        if self._all is not None:
+            self._all.column.pop(node, None)
+            if len(self._all.targets) > 2 * len(self._all.column) + 64:
+                self._all = None
         self._cand_cache.clear()
         self._resolve_cache.clear()
 
