@@ -96,6 +96,83 @@ def import_floorplan_cmd(floorplan: Path, output: Path, resolution: float, robot
     out.print(f"  done in {dt:.2f} s")
 
 
+def _read_labels(path: Path | None) -> dict[int, str] | None:
+    """``--labels FILE``: a JSON object ``{"5": "chair", ...}`` (semantic label id -> name)."""
+    if path is None:
+        return None
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise IntelliMoveError(f"{path}: --labels file does not exist") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise IntelliMoveError(f"{path}: --labels is not valid JSON ({e})") from e
+    if not isinstance(doc, dict) or not all(isinstance(v, str) and v.strip() for v in doc.values()):
+        raise IntelliMoveError(f'{path}: --labels must be a JSON object of label names, e.g. {{"5": "chair"}}')
+    try:
+        return {int(k): v for k, v in doc.items()}
+    except ValueError:
+        raise IntelliMoveError(f"{path}: --labels keys must be integer label ids") from None
+
+
+@app.command("import-dsg")
+@click.argument("graph", type=PATH)
+@click.option("-o", "--output", type=PATH, required=True, help="Bundle directory to write.")
+@click.option("--resolution", default=0.05, show_default=True, help="Cell size in metres.")
+@click.option("--robot-radius", default=0.2, show_default=True, help="Robot radius (m) for graph weights.")
+@click.option("--slice-height", default=0.5, show_default=True,
+              help="Height (m) above the floor at which the places' free-space spheres are cut.")
+@click.option("--floor-z", type=float, default=None, help="Floor height (m) in the graph's frame [default: estimated].")
+@click.option("--labels", "labels_path", type=PATH, default=None,
+              help='JSON {"<semantic_label>": "name"} for object labels the graph has no names for.')
+@click.option("--categorize/--no-categorize", default=True, show_default=True,
+              help="Give rooms without a known category one from the categoriser.")
+def import_dsg_cmd(graph: Path, output: Path, resolution: float, robot_radius: float, slice_height: float,
+                   floor_z: float | None, labels_path: Path | None, categorize: bool) -> None:
+    """Convert a Hydra / Spark-DSG scene graph (JSON; .sparkdsg/.bson with the 'dsg' extra) into a bundle."""
+    from .io.bundle import save_bundle
+    from .pipeline import import_dsg
+
+    if not (resolution > 0):
+        raise IntelliMoveError(f"--resolution must be > 0 metres, got {resolution}")
+    if not (slice_height > 0):
+        raise IntelliMoveError(f"--slice-height must be > 0 metres, got {slice_height}")
+    t0 = time.perf_counter()
+    smap, report = import_dsg(graph, resolution=resolution, robot_radius=robot_radius, slice_height=slice_height,
+                              floor_z=floor_z, labels=_read_labels(labels_path), categorize=categorize)
+    save_bundle(smap, output)
+    _print_summary(smap, title=f"{graph.name} -> {output}/")
+    out.print(f"  places       : {report.places_used}/{report.places_total} reach the slice at z = "
+              f"{report.slice_z:.2f} m (floor {report.floor_z:.2f} m); place edges split by the raster: "
+              f"{report.disconnected_edges}")
+    out.print(f"  rooms from   : {'the graph' if report.rooms_from == 'graph' else 'segmenting the metric layer'}")
+    if smap.warnings:
+        out.print(f"  warnings     : {len(smap.warnings)} (see `intellimove info {output}`)")
+    out.print(f"  done in {time.perf_counter() - t0:.2f} s")
+
+
+@app.command("export-dsg")
+@click.argument("bundle", type=PATH)
+@click.option("-o", "--output", type=PATH, required=True, help="Spark-DSG JSON file to write.")
+def export_dsg_cmd(bundle: Path, output: Path) -> None:
+    """Write BUNDLE as a Spark-DSG scene graph (JSON, the encoding spark_dsg 1.1 saves)."""
+    from .io.bundle import load_bundle
+    from .io.dsg import write_dsg_json
+    from .scenegraph import map_to_dsg
+
+    if output.suffix.lower() != ".json":
+        raise IntelliMoveError(f"{output}: the output must be a .json file (Spark-DSG's JSON encoding)")
+    smap = load_bundle(bundle)
+    doc = map_to_dsg(smap)
+    write_dsg_json(doc, output)
+    layers: dict[int, int] = {}
+    for n in doc["nodes"]:
+        layers[n["layer"]] = layers.get(n["layer"], 0) + 1
+    doors = sum(1 for n in doc["nodes"] if n["attributes"]["name"].startswith("door:"))
+    out.print(f"[bold]{bundle} -> {output}[/bold]")
+    out.print(f"  nodes        : {len(doc['nodes'])} ({layers.get(4, 0)} rooms, {layers.get(3, 0)} places of "
+              f"which {doors} doors, {layers.get(2, 0)} objects); {len(doc['edges'])} edges")
+
+
 @app.command("rank-rooms")
 @click.argument("obj", metavar="OBJECT")
 @click.option("--rooms", required=True, help='Comma-separated room categories, e.g. "kitchen,bathroom,bedroom".')

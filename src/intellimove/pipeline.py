@@ -81,6 +81,36 @@ def import_floorplan(
     return build_graph(smap), report
 
 
+def import_dsg(
+    path: str | os.PathLike,
+    *,
+    resolution: float = DEFAULT_RESOLUTION,
+    robot_radius: float = DEFAULT_ROBOT_RADIUS,
+    slice_height: float | None = None,
+    floor_z: float | None = None,
+    labels: dict[int, str] | None = None,
+    categorize: bool = True,
+):
+    """Spark-DSG scene graph (Hydra; ``.json``, or ``.sparkdsg``/``.bson`` with the ``dsg``
+    extra) -> semantic map with graph; also returns the :class:`~intellimove.scenegraph.DsgImport`
+    report. Places become the metric layer cut at ``slice_height`` metres above the floor
+    (``floor_z``, estimated when ``None``); see :mod:`intellimove.scenegraph`."""
+    from .io.dsg import read_dsg
+    from .scenegraph import DEFAULT_SLICE_HEIGHT, dsg_to_map
+
+    report = dsg_to_map(read_dsg(path), resolution=resolution,
+                        slice_height=DEFAULT_SLICE_HEIGHT if slice_height is None else slice_height,
+                        floor_z=floor_z, labels=labels, robot_radius=robot_radius)
+    smap = report.map
+    if categorize and any(r.category == "room" for r in smap.rooms.values()):
+        from .places.categorise import categorize_rooms
+
+        smap = categorize_rooms(smap)
+    smap = build_graph(replace(smap, robot_radius=robot_radius))
+    report.map = smap
+    return smap, report
+
+
 def build_from_grid(
     grid: OccupancyGrid,
     *,

@@ -1,0 +1,266 @@
+"""Spark-DSG (Hydra) scene graphs on disk: JSON read directly, binaries through ``spark_dsg``.
+
+Spark-DSG (MIT-SPARK, BSD) serialises a ``DynamicSceneGraph`` as JSON with ``nodes`` (``id``,
+``layer``, optional ``partition``, ``attributes``) and ``edges`` (``source``, ``target``,
+``info.weight``). Two encodings exist and both are read:
+
+* v1.0 ("outdated" to spark_dsg 1.1): top-level ``layer_ids``; bounding boxes as ``min`` /
+  ``max``; colours as ``[r, g, b]``;
+* v1.1 (``SPARK_DSG_header``): ``layer_keys`` / ``layer_names``; bounding boxes as
+  ``dimensions`` + ``world_P_center`` + ``world_R_center``; label spaces in
+  ``metadata.labelspaces["_l<layer>p<partition>"]`` as ``[[id, name], ...]``.
+
+Node ids are 64-bit ``NodeSymbol`` values: ``ord(prefix) << 56 | index`` (``O`` object, ``p``
+place, ``R`` room, ``B`` building, ``a`` agent), shown as ``O(12)``. Positions are metres in
+the graph's world frame (x, y horizontal, z up), which becomes the map frame.
+
+``.sparkdsg`` and ``.bson`` files need the ``dsg`` extra: they are loaded with
+``spark_dsg.DynamicSceneGraph.load`` and re-serialised to JSON in memory, so one parser reads
+every format. :func:`write_dsg_json` writes the v1.1 encoding atomically.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..errors import MapFormatError, MissingExtraError
+from .atomic import atomic_file
+
+#: Spark-DSG's fixed layer ids (``spark_dsg.DsgLayers``).
+OBJECTS_LAYER, PLACES_LAYER, ROOMS_LAYER, BUILDINGS_LAYER = 2, 3, 4, 5
+#: The encoding :func:`write_dsg_json` writes (what spark_dsg 1.1.3 itself saves).
+WRITE_VERSION = (1, 1, 3)
+BINARY_SUFFIXES = (".sparkdsg", ".bson")
+
+
+def node_symbol(value: int) -> str:
+    """``"O(12)"`` for the NodeSymbol of prefix ``O`` and index 12 (the plain number when the
+    top byte is not a printable character)."""
+    prefix = (value >> 56) & 0xFF
+    if 33 <= prefix < 127:
+        return f"{chr(prefix)}({value & ((1 << 56) - 1)})"
+    return str(value)
+
+
+def symbol_value(prefix: str, index: int) -> int:
+    """The NodeSymbol value of ``prefix`` (one character) and ``index``."""
+    return (ord(prefix) << 56) | index
+
+
+@dataclass(frozen=True)
+class DsgNode:
+    """One node: its NodeSymbol ``id``, ``layer`` (and ``partition``), the raw
+    ``attributes`` and ``index`` in the file's node list (for messages)."""
+
+    id: int
+    layer: int
+    partition: int
+    attributes: dict[str, Any]
+    index: int
+
+    @property
+    def symbol(self) -> str:
+        return node_symbol(self.id)
+
+    @property
+    def type(self) -> str:
+        t = self.attributes.get("type")
+        return t if isinstance(t, str) else ""
+
+
+@dataclass(frozen=True)
+class DsgEdge:
+    source: int
+    target: int
+    weight: float
+    index: int
+
+
+@dataclass(frozen=True, eq=False)
+class DsgGraph:
+    """A parsed scene graph. ``labelspaces[(layer, partition)]`` maps label ids to names;
+    ``metadata`` is the graph's free-form metadata; ``version`` the encoding read."""
+
+    nodes: dict[int, DsgNode]
+    edges: tuple[DsgEdge, ...]
+    labelspaces: dict[tuple[int, int], dict[int, str]] = field(default_factory=dict)
+    metadata: dict[str, Any] = field(default_factory=dict)
+    version: str = ""
+    source: str = ""
+
+    def layer(self, layer: int) -> list[DsgNode]:
+        return [n for n in self.nodes.values() if n.layer == layer]
+
+
+def _int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def read_dsg(path: str | os.PathLike) -> DsgGraph:
+    """Read a Spark-DSG scene graph: ``.json`` directly, ``.sparkdsg`` / ``.bson`` through
+    the ``spark_dsg`` package (the ``dsg`` extra). Raises :class:`MapFormatError` naming the
+    file and the node, edge or field at fault."""
+    path = Path(path)
+    if not path.is_file():
+        raise MapFormatError(f"{path}: scene graph file does not exist")
+    if path.suffix.lower() in BINARY_SUFFIXES:
+        return parse_dsg_json(_binary_to_json(path), str(path))
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as err:
+        raise MapFormatError(f"{path}: not a JSON scene graph (not UTF-8 text; binary graphs need the "
+                             f".sparkdsg or .bson suffix)") from err
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as err:
+        hint = " (truncated file?)" if err.pos >= len(text.rstrip()) - 1 else ""
+        raise MapFormatError(f"{path}: not valid JSON{hint}: {err}") from err
+    return parse_dsg_json(doc, str(path))
+
+
+def _binary_to_json(path: Path) -> Any:
+    sdsg = import_spark_dsg(f"reading {path.suffix} scene graphs")
+    try:
+        graph = sdsg.DynamicSceneGraph.load(str(path))
+    except Exception as err:  # spark_dsg raises plain RuntimeErrors on bad files
+        raise MapFormatError(f"{path}: spark_dsg cannot read it ({err})") from err
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "graph.json"
+        graph.save(str(out), include_mesh=False)
+        return json.loads(out.read_text(encoding="utf-8"))
+
+
+def import_spark_dsg(what: str):
+    """The ``spark_dsg`` module, or :class:`MissingExtraError` saying which extra to install."""
+    try:
+        import spark_dsg
+    except ImportError as err:
+        raise MissingExtraError(f"{what} needs the 'dsg' extra: pip install 'intellimove[dsg]'") from err
+    return spark_dsg
+
+
+def parse_dsg_json(doc: Any, where: str = "<graph>") -> DsgGraph:
+    """A :class:`DsgGraph` from a decoded Spark-DSG JSON document (either encoding)."""
+    if not isinstance(doc, dict):
+        raise MapFormatError(f"{where}: expected a JSON object with 'nodes' and 'edges', got {type(doc).__name__}")
+    for key in ("nodes", "edges"):
+        if not isinstance(doc.get(key), list):
+            raise MapFormatError(f"{where}: '{key}': expected a list; not a Spark-DSG scene graph")
+    header = doc.get("SPARK_DSG_header")
+    version = "1.0"
+    if isinstance(header, dict) and isinstance(header.get("version"), dict):
+        v = header["version"]
+        version = f"{v.get('major', '?')}.{v.get('minor', '?')}.{v.get('patch', '?')}"
+    nodes: dict[int, DsgNode] = {}
+    for i, n in enumerate(doc["nodes"]):
+        if not isinstance(n, dict):
+            raise MapFormatError(f"{where}: nodes[{i}]: expected an object")
+        nid, layer, attrs = n.get("id"), n.get("layer"), n.get("attributes")
+        if not _int(nid) or nid < 0:
+            raise MapFormatError(f"{where}: nodes[{i}].id: expected a non-negative integer, got {nid!r}")
+        if not _int(layer):
+            raise MapFormatError(f"{where}: nodes[{i}] ({node_symbol(nid)}).layer: expected an integer, got {layer!r}")
+        if not isinstance(attrs, dict):
+            raise MapFormatError(f"{where}: nodes[{i}] ({node_symbol(nid)}).attributes: expected an object")
+        if nid in nodes:
+            raise MapFormatError(f"{where}: nodes[{i}]: id {nid} ({node_symbol(nid)}) collides with "
+                                 f"nodes[{nodes[nid].index}]; node ids must be unique")
+        part = n.get("partition", n.get("prefix", 0))
+        nodes[nid] = DsgNode(nid, layer, part if _int(part) else 0, attrs, i)
+    edges = []
+    for i, e in enumerate(doc["edges"]):
+        if not isinstance(e, dict):
+            raise MapFormatError(f"{where}: edges[{i}]: expected an object")
+        s, t = e.get("source"), e.get("target")
+        for name, v in (("source", s), ("target", t)):
+            if not _int(v):
+                raise MapFormatError(f"{where}: edges[{i}].{name}: expected a node id, got {v!r}")
+            if v not in nodes:
+                raise MapFormatError(f"{where}: edges[{i}].{name}: {v} ({node_symbol(v)}) names no node")
+        info = e.get("info") if isinstance(e.get("info"), dict) else {}
+        w = info.get("weight", 1.0)
+        edges.append(DsgEdge(s, t, float(w) if isinstance(w, int | float) and math.isfinite(w) else 1.0, i))
+    metadata = doc.get("metadata") if isinstance(doc.get("metadata"), dict) else {}
+    return DsgGraph(nodes, tuple(edges), _labelspaces(metadata, where), metadata, version, where)
+
+
+def _labelspaces(metadata: dict, where: str) -> dict[tuple[int, int], dict[int, str]]:
+    out: dict[tuple[int, int], dict[int, str]] = {}
+    spaces = metadata.get("labelspaces")
+    if not isinstance(spaces, dict):
+        return out
+    for key, value in spaces.items():
+        layer, sep, part = str(key).removeprefix("_l").partition("p")
+        if not (sep and layer.isdigit() and part.isdigit()):
+            continue
+        pairs = value.items() if isinstance(value, dict) else value if isinstance(value, list) else []
+        table: dict[int, str] = {}
+        for pair in pairs:
+            if isinstance(pair, list | tuple) and len(pair) == 2:
+                k, name = pair
+                try:
+                    table[int(k)] = str(name)
+                except (TypeError, ValueError):
+                    raise MapFormatError(f"{where}: metadata.labelspaces.{key}: label id {k!r} is not an "
+                                         "integer") from None
+        out[(int(layer), int(part))] = table
+    return out
+
+
+# --- attribute access ----------------------------------------------------------------
+def vector(attrs: dict, key: str, n: int = 3) -> tuple[float, ...] | None:
+    """``attrs[key]`` as ``n`` finite floats, or ``None`` when absent or malformed."""
+    v = attrs.get(key)
+    if (isinstance(v, list) and len(v) == n
+            and all(isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) for x in v)):
+        return tuple(float(x) for x in v)
+    return None
+
+
+def yaw_of(q: Any) -> float:
+    """Yaw (radians) of a ``{"w", "x", "y", "z"}`` quaternion; 0 when malformed."""
+    if not isinstance(q, dict):
+        return 0.0
+    try:
+        w, x, y, z = (float(q[k]) for k in "wxyz")
+    except (KeyError, TypeError, ValueError):
+        return 0.0
+    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return yaw if math.isfinite(yaw) else 0.0
+
+
+def box_of(attrs: dict) -> tuple[tuple[float, float, float], tuple[float, float, float], float] | None:
+    """``(centre, dimensions, yaw)`` of a node's bounding box (metres), either encoding;
+    ``None`` when the box is missing or ``INVALID``."""
+    box = attrs.get("bounding_box")
+    if not isinstance(box, dict) or box.get("type") in (None, "INVALID"):
+        return None
+    yaw = yaw_of(box.get("world_R_center"))
+    dims, center = vector(box, "dimensions"), vector(box, "world_P_center")
+    if dims is not None and center is not None:
+        return center, dims, yaw
+    lo, hi = vector(box, "min"), vector(box, "max")
+    if lo is not None and hi is not None:
+        return (tuple((a + b) / 2 for a, b in zip(lo, hi, strict=True)),
+                tuple(abs(b - a) for a, b in zip(lo, hi, strict=True)), yaw)
+    return None
+
+
+# --- writing -------------------------------------------------------------------------
+def write_dsg_json(doc: dict[str, Any], path: str | os.PathLike) -> Path:
+    """Write a Spark-DSG JSON document (see :func:`intellimove.scenegraph.map_to_dsg`) to
+    ``path`` atomically: a temporary file renamed into place."""
+    path = Path(path)
+    if path.is_dir():
+        raise MapFormatError(f"{path}: is a directory; expected a .json file to write")
+    if not path.parent.is_dir():
+        raise MapFormatError(f"{path}: folder {path.parent} does not exist")
+    with atomic_file(path, "w") as handle:
+        json.dump(doc, handle, allow_nan=False, separators=(",", ":"))
+    return path

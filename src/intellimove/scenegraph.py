@@ -1,0 +1,603 @@
+"""Hydra / Spark-DSG scene graphs <-> semantic maps.
+
+:func:`dsg_to_map` turns a :class:`~intellimove.io.dsg.DsgGraph` into the three layers:
+
+* **Metric layer.** Hydra's places are free-space spheres: ``position`` (m) and ``distance``,
+  the distance to the nearest obstacle. The floor is at ``floor_z`` (given, the graph's
+  ``metadata.intellimove.floor_z``, or the 10th percentile of ``z - distance`` over the places:
+  places that rest on the floor have ``z - distance`` = floor height). The horizontal plane
+  ``floor_z + slice_height`` cuts each sphere that reaches it in a free disk of radius
+  ``sqrt(distance² - (z - slice)²)``; each place–place edge between two such places adds a
+  free capsule (the segment, with the smaller of the two disk radii, at least one cell). Those
+  cells are free, a one-cell ring around them is occupied (the spheres touch obstacles), and
+  every other cell is unknown. The report counts the place edges whose two ends ended up in
+  different connected pieces (0 by construction, checked).
+* **Rooms.** A place's room is its parent room node (room–place edge); a place with none takes
+  the room of the nearest place along place–place edges that has one. Free cells take the room
+  of the disk covering them (the smaller disk where two overlap), other free cells the room of
+  the nearest disk. A graph with no room nodes (or none reached by any place) falls back to
+  segmenting the metric layer (``intellimove.rooms``, ``constriction``), with a warning.
+  Room names come from the room layer's label space, else an informative ``name`` attribute;
+  categories from :func:`~intellimove.categories.normalise_label` (``room`` when unknown).
+* **Doors.** A place named ``door:N`` (what :func:`map_to_dsg` writes) is that door. Other
+  place–place edges whose two places lie in different rooms are grouped per room pair and
+  chained within 1 m; each group is one door at its widest crossing (width = twice the smaller
+  disk radius there, yaw across the edge).
+* **Objects.** Label = the object layer's label space entry for ``semantic_label`` (or an
+  override table), else an informative ``name``, else ``label <id>`` with a warning. Position
+  = ``position`` (or the bounding-box centre); size and yaw from the bounding box. The room is
+  the room of its parent place, else the room under it.
+
+:func:`map_to_dsg` writes a map as a Spark-DSG v1.1 JSON document: rooms (layer 4), places
+sampled on a 0.3 m lattice of each room's free cells with their clearance as ``distance``
+(layer 3, at ``slice_height`` above a floor at z = 0), one place per door named
+``door:N`` joined to places on both sides, objects (layer 2) under the nearest place of their
+room, and label spaces for objects and room categories. IntelliMove's own fields (door width,
+object size, room category) ride in each node's ``metadata.intellimove`` so a round trip keeps
+them; other tools ignore them.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter, deque
+from dataclasses import dataclass, field
+from typing import Any
+
+import cv2
+import numpy as np
+from scipy import ndimage
+
+from .categories import VOCABULARY, normalise_label
+from .errors import MapFormatError
+from .grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+from .io.dsg import (
+    OBJECTS_LAYER,
+    PLACES_LAYER,
+    ROOMS_LAYER,
+    WRITE_VERSION,
+    DsgGraph,
+    DsgNode,
+    box_of,
+    symbol_value,
+    vector,
+)
+from .semantic_map import Door, ObjectInstance, Room, SemanticMap
+
+#: Default height (m) above the floor of the plane that cuts the places' spheres.
+DEFAULT_SLICE_HEIGHT = 0.5
+#: Place–place edges across two rooms within this distance (m) of each other are one door.
+DOOR_CHAIN = 1.0
+#: Lattice spacing (m) of the places :func:`map_to_dsg` writes.
+PLACE_SPACING = 0.3
+
+
+@dataclass
+class DsgImport:
+    """What :func:`dsg_to_map` built and what it noticed."""
+
+    map: SemanticMap
+    floor_z: float
+    slice_z: float
+    places_used: int
+    places_total: int
+    disconnected_edges: int
+    rooms_from: str  # "graph" or "segmentation"
+    warnings: list[str] = field(default_factory=list)
+
+
+def _is_generic_name(name: Any) -> bool:
+    """Hydra's default names (``O(3)``, ``R(0)``) say nothing."""
+    return not isinstance(name, str) or not name.strip() or (len(name) >= 4 and name[1] == "(" and name[-1] == ")")
+
+
+def _meta(node: DsgNode) -> dict:
+    m = node.attributes.get("metadata")
+    m = m.get("intellimove") if isinstance(m, dict) else None
+    return m if isinstance(m, dict) else {}
+
+
+def _kind(node: DsgNode) -> str:
+    t = node.type
+    if t.startswith("Object"):
+        return "object"
+    if t.startswith("Place"):
+        return "place"
+    if t.startswith("Room"):
+        return "room"
+    if t.startswith("Agent"):
+        return "agent"
+    if not t:  # no type: Spark-DSG's fixed layers
+        return {OBJECTS_LAYER: "object", PLACES_LAYER: "place", ROOMS_LAYER: "room"}.get(node.layer, "other")
+    return "other"
+
+
+def dsg_to_map(
+    graph: DsgGraph,
+    *,
+    resolution: float = 0.05,
+    slice_height: float = DEFAULT_SLICE_HEIGHT,
+    floor_z: float | None = None,
+    labels: dict[int, str] | None = None,
+    robot_radius: float = 0.2,
+) -> DsgImport:
+    """The layers of ``graph`` (see the module docstring): a map without graph edges.
+
+    ``resolution`` is the cell size (m), ``slice_height`` the height (m) above the floor of
+    the cutting plane, ``floor_z`` the floor's z (m, estimated when ``None``), ``labels`` an
+    object label table ``{semantic_label: name}`` used before the graph's own label space.
+    """
+    where = graph.source
+    kinds = {nid: _kind(n) for nid, n in graph.nodes.items()}
+    places = [n for n in graph.nodes.values() if kinds[n.id] == "place"]
+    if not places:
+        raise MapFormatError(f"{where}: the graph has no places (layer {PLACES_LAYER}): there is no free-space "
+                             "information to draw the metric layer from")
+    pos, dist = [], []
+    for p in places:
+        xyz, d = vector(p.attributes, "position"), p.attributes.get("distance")
+        if xyz is None:
+            raise MapFormatError(f"{where}: nodes[{p.index}] (place {p.symbol}): attributes.position: expected "
+                                 "[x, y, z] in metres")
+        if isinstance(d, bool) or not isinstance(d, int | float) or not math.isfinite(d) or d < 0:
+            raise MapFormatError(f"{where}: nodes[{p.index}] (place {p.symbol}): attributes.distance: expected "
+                                 f"a finite number >= 0 (metres to the nearest obstacle), got {d!r}")
+        pos.append(xyz)
+        dist.append(float(d))
+    P, D = np.array(pos), np.array(dist)
+    warnings: list[str] = []
+    if floor_z is None:
+        meta = graph.metadata.get("intellimove") if isinstance(graph.metadata.get("intellimove"), dict) else {}
+        fz = meta.get("floor_z")
+        floor_z = float(fz) if isinstance(fz, int | float) and math.isfinite(fz) else float(
+            np.percentile(P[:, 2] - D, 10))
+    slice_z = floor_z + slice_height
+    r2 = D**2 - (P[:, 2] - slice_z) ** 2
+    on = r2 > 0
+    if not on.any():
+        raise MapFormatError(f"{where}: no place reaches the plane z = {slice_z:.2f} m (floor {floor_z:.2f} m + "
+                             f"{slice_height} m); choose another --slice-height or --floor-z")
+    R = np.sqrt(np.maximum(r2, 0.0))
+    index = {p.id: i for i, p in enumerate(places)}
+    pp_edges = [(index[e.source], index[e.target]) for e in graph.edges
+                if e.source in index and e.target in index and e.source != e.target]
+
+    # --- metric layer
+    lo = (P[on, :2] - R[on, None]).min(axis=0) - 0.5
+    hi = (P[on, :2] + R[on, None]).max(axis=0) + 0.5
+    w, h = math.ceil((hi[0] - lo[0]) / resolution), math.ceil((hi[1] - lo[1]) / resolution)
+    origin = (float(lo[0]), float(lo[1]), 0.0)
+
+    def cell_f(xy: np.ndarray) -> np.ndarray:  # map frame (m) -> continuous (col, row)
+        return np.stack([(xy[..., 0] - lo[0]) / resolution - 0.5,
+                         h - 1 - ((xy[..., 1] - lo[1]) / resolution - 0.5)], axis=-1)
+
+    S = 16  # sub-pixel shift for OpenCV drawing
+    C = np.round(cell_f(P[:, :2]) * S).astype(np.int64)
+    free = np.zeros((h, w), np.uint8)
+    for i in np.flatnonzero(on):
+        cv2.circle(free, (int(C[i, 0]), int(C[i, 1])), max(1, round(R[i] / resolution * S)), 1, -1, cv2.LINE_8, 4)
+    live = [(a, b) for a, b in pp_edges if on[a] and on[b]]
+    for a, b in live:
+        thick = max(1, round(2 * min(R[a], R[b]) / resolution))
+        pa, pb = C[a] / S, C[b] / S
+        cv2.line(free, (round(pa[0]), round(pa[1])), (round(pb[0]), round(pb[1])), 1, thick, cv2.LINE_8)
+    free_b = free.astype(bool)
+    occ = np.full((h, w), UNKNOWN, np.int8)
+    occ[cv2.dilate(free, np.ones((3, 3), np.uint8)).astype(bool)] = OCCUPIED
+    occ[free_b] = FREE
+    grid = OccupancyGrid(occ, resolution, origin)
+    _, comp = cv2.connectedComponents(free, connectivity=8)
+    rc = np.clip(np.round(C / S).astype(np.int64), 0, [w - 1, h - 1])
+    disconnected = sum(int(comp[rc[a, 1], rc[a, 0]] != comp[rc[b, 1], rc[b, 0]]) for a, b in live)
+
+    # --- rooms of places
+    room_nodes = sorted((n for n in graph.nodes.values() if kinds[n.id] == "room"), key=lambda n: n.id)
+    room_of_node = {n.id: k + 1 for k, n in enumerate(room_nodes)}
+    place_room = np.zeros(len(places), np.int64)
+    for e in graph.edges:
+        for a, b in ((e.source, e.target), (e.target, e.source)):
+            if a in room_of_node and b in index:
+                if place_room[index[b]] and place_room[index[b]] != room_of_node[a]:
+                    warnings.append(f"place {places[index[b]].symbol} has two rooms; kept the first")
+                    continue
+                place_room[index[b]] = room_of_node[a]
+    neighbours: dict[int, list[int]] = {}
+    for a, b in pp_edges:
+        neighbours.setdefault(a, []).append(b)
+        neighbours.setdefault(b, []).append(a)
+    queue = deque(int(i) for i in np.flatnonzero(place_room))
+    while queue:  # rooms spread to room-less places along place edges (nearest by hops)
+        i = queue.popleft()
+        for j in neighbours.get(i, []):
+            if not place_room[j]:
+                place_room[j] = place_room[i]
+                queue.append(j)
+
+    label_space = {k: v for (layer, _), t in graph.labelspaces.items() if layer == ROOMS_LAYER for k, v in t.items()}
+    if not room_nodes or not place_room[on].any():
+        return _segmented_rooms(graph, grid, places, P, D, on, R, index, warnings, floor_z, slice_z, robot_radius,
+                                labels, disconnected, len(live))
+
+    seeds = np.zeros((h, w), np.uint16)
+    for i in sorted(np.flatnonzero(on & (place_room > 0)), key=lambda i: -R[i]):  # smaller disks win overlaps
+        cv2.circle(seeds, (int(C[i, 0]), int(C[i, 1])), max(1, round(R[i] / resolution * S)),
+                   int(place_room[i]), -1, cv2.LINE_8, 4)
+    seeds[~free_b] = 0
+    if seeds.any():
+        _, (ir, ic) = ndimage.distance_transform_edt(seeds == 0, return_indices=True)
+        room_labels = np.where(free_b, seeds[ir, ic], 0).astype(np.uint16)
+    else:
+        room_labels = seeds
+    rooms: dict[int, Room] = {}
+    counters: Counter[str] = Counter()
+    present = set(np.unique(room_labels).tolist()) - {0}
+    for node in room_nodes:
+        rid = room_of_node[node.id]
+        if rid not in present:
+            warnings.append(f"room {node.symbol}: none of its places reaches the floor slice; dropped")
+            continue
+        meta = _meta(node)
+        label = meta.get("label") if isinstance(meta.get("label"), str) else None
+        sem = node.attributes.get("semantic_label")
+        if label is None and isinstance(sem, int) and sem in label_space:
+            label = label_space[sem]
+        if label is None and not _is_generic_name(node.attributes.get("name")):
+            label = node.attributes["name"]
+        category = meta.get("category") if meta.get("category") in VOCABULARY else None
+        category = category or (normalise_label(label) if label else None) or "room"
+        counters[category] += 1
+        name = meta.get("name") if isinstance(meta.get("name"), str) and meta.get("name") else \
+            f"{category} {counters[category]}"
+        anchor, area = _anchor_area(grid, room_labels, rid)
+        rooms[rid] = Room(rid, name, category, anchor, area, label=label or "", source_id=node.symbol)
+    room_labels[~np.isin(room_labels, list(rooms))] = 0
+
+    # --- doors
+    doors = _doors(graph, places, P, R, on, place_room, pp_edges, rooms, grid, room_labels, warnings)
+    smap = SemanticMap(grid, room_labels, rooms, doors, robot_radius=robot_radius)
+    objects = _objects(graph, kinds, index, place_room, smap, labels, warnings)
+    smap = SemanticMap(grid, room_labels, rooms, doors, objects, robot_radius=robot_radius,
+                       provenance=_provenance(graph, floor_z, slice_z, int(on.sum()), len(places), disconnected,
+                                              len(live), "graph", resolution),
+                       warnings=warnings)
+    return DsgImport(smap, floor_z, slice_z, int(on.sum()), len(places), disconnected, "graph", warnings)
+
+
+def _provenance(graph: DsgGraph, floor_z: float, slice_z: float, used: int, total: int, disconnected: int,
+                edges: int, rooms_from: str, resolution: float) -> dict:
+    return {"source": graph.source, "importer": "spark-dsg", "encoding": graph.version, "resolution": resolution,
+            "floor_z": round(floor_z, 4), "slice_z": round(slice_z, 4), "places": {"total": total, "used": used},
+            "place_edges": {"on_slice": edges, "disconnected": disconnected}, "rooms_from": rooms_from}
+
+
+def _anchor_area(grid: OccupancyGrid, labels: np.ndarray, rid: int) -> tuple[tuple[float, float], float]:
+    rows, cols = np.nonzero(labels == rid)
+    r0, c0 = rows.min(), cols.min()
+    inside = np.zeros((rows.max() - r0 + 3, cols.max() - c0 + 3), np.uint8)
+    inside[rows - r0 + 1, cols - c0 + 1] = 1
+    d = cv2.distanceTransform(inside, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    r, c = np.unravel_index(int(np.argmax(d)), d.shape)
+    x, y = grid.cell_to_world(r - 1 + r0, c - 1 + c0)
+    return (round(float(x), 4), round(float(y), 4)), round(len(rows) * grid.resolution**2, 3)
+
+
+def _segmented_rooms(graph, grid, places, P, D, on, R, index, warnings, floor_z, slice_z, robot_radius, labels,
+                     disconnected, n_edges) -> DsgImport:
+    from .rooms import room_layer, segment_rooms
+
+    warnings.append("graph: no room node holds a place on the floor slice; rooms were segmented from the "
+                    "metric layer (constriction)")
+    seg = segment_rooms(grid)
+    if seg.n_rooms == 0:
+        raise MapFormatError(f"{graph.source}: no rooms in the graph and none found in the free space of its "
+                             "places")
+    base = room_layer(grid, seg, robot_radius=robot_radius)
+    kinds = {nid: _kind(n) for nid, n in graph.nodes.items()}
+    place_room = np.zeros(len(places), np.int64)
+    for i in range(len(places)):
+        place_room[i] = base.room_at(float(P[i, 0]), float(P[i, 1])) or 0
+    objects = _objects(graph, kinds, index, place_room, base, labels, warnings)
+    prov = {**_provenance(graph, floor_z, slice_z, int(on.sum()), len(places), disconnected, n_edges,
+                          "segmentation", grid.resolution), "method": seg.method}
+    smap = SemanticMap(grid, base.room_labels, base.rooms, base.doors, objects, robot_radius=robot_radius,
+                       provenance=prov, warnings=warnings)
+    return DsgImport(smap, floor_z, slice_z, int(on.sum()), len(places), disconnected, "segmentation", warnings)
+
+
+def _doors(graph, places, P, R, on, place_room, pp_edges, rooms, grid, room_labels, warnings) -> dict[int, Door]:
+    doors: dict[int, Door] = {}
+    used: set[int] = set()
+    neighbours: dict[int, set[int]] = {}
+    for a, b in pp_edges:
+        neighbours.setdefault(a, set()).add(b)
+        neighbours.setdefault(b, set()).add(a)
+    for i, p in enumerate(places):  # explicit door places (what map_to_dsg writes)
+        name = p.attributes.get("name")
+        if not (isinstance(name, str) and name.startswith("door:")):
+            continue
+        used.add(i)
+        meta = _meta(p)
+        sides = sorted({int(place_room[j]) for j in neighbours.get(i, ()) if place_room[j] in rooms}
+                       | ({int(place_room[i])} if place_room[i] in rooms else set()))
+        if len(sides) != 2:
+            warnings.append(f"place {p.symbol} ({name}) joins {len(sides)} room(s), not 2; no door made")
+            continue
+        width = meta.get("width")
+        width = float(width) if isinstance(width, int | float) and width > 0 else max(2 * float(R[i]), grid.resolution)
+        yaw = float(meta.get("yaw", 0.0)) if isinstance(meta.get("yaw", 0.0), int | float) else 0.0
+        key = name.removeprefix("door:")
+        did = int(key) if key.isdigit() and int(key) not in doors else len(doors) + 1
+        while did in doors:
+            did += 1
+        doors[did] = Door(did, (sides[0], sides[1]), (float(P[i, 0]), float(P[i, 1])), width, yaw,
+                          meta.get("kind", "door") if meta.get("kind") in ("door", "opening") else "door",
+                          bool(meta.get("open", True)), p.symbol)
+    crossings: dict[tuple[int, int], list[tuple[int, int]]] = {}
+    for a, b in pp_edges:
+        ra, rb = int(place_room[a]), int(place_room[b])
+        if a in used or b in used or ra == rb or ra not in rooms or rb not in rooms or not (on[a] and on[b]):
+            continue
+        crossings.setdefault((min(ra, rb), max(ra, rb)), []).append((a, b))
+    for pair, edges in sorted(crossings.items()):
+        mids = np.array([(P[a, :2] + P[b, :2]) / 2 for a, b in edges])
+        group = _chains(mids, DOOR_CHAIN)
+        for g in sorted(set(group)):
+            members = [k for k in range(len(edges)) if group[k] == g]
+            k = max(members, key=lambda m: min(R[edges[m][0]], R[edges[m][1]]))
+            a, b = edges[k]
+            d = P[b, :2] - P[a, :2]
+            yaw = math.atan2(d[1], d[0]) + math.pi / 2
+            yaw = math.atan2(math.sin(yaw), math.cos(yaw))
+            if yaw <= -math.pi / 2 or yaw > math.pi / 2:
+                yaw -= math.copysign(math.pi, yaw)
+            did = len(doors) + 1
+            while did in doors:
+                did += 1
+            width = max(2 * float(min(R[a], R[b])), 2 * grid.resolution)
+            center = _snap(grid, room_labels, mids[k], pair)
+            doors[did] = Door(did, pair, center, round(width, 4), round(yaw, 6),
+                              source_id=f"{places[a].symbol}-{places[b].symbol}")
+    return doors
+
+
+def _snap(grid: OccupancyGrid, labels: np.ndarray, xy: np.ndarray, pair: tuple[int, int]) -> tuple[float, float]:
+    """The centre of the free cell of either room nearest map point ``xy`` (m)."""
+    rows, cols = np.nonzero(np.isin(labels, pair))
+    x, y = grid.cell_to_world(rows, cols)
+    k = int(np.argmin((x - xy[0]) ** 2 + (y - xy[1]) ** 2))
+    return round(float(x[k]), 4), round(float(y[k]), 4)
+
+
+def _chains(points: np.ndarray, gap: float) -> list[int]:
+    """Single-linkage groups of ``points`` (m) closer than ``gap``: a group id per point."""
+    group = list(range(len(points)))
+
+    def find(i: int) -> int:
+        while group[i] != i:
+            group[i] = group[group[i]]
+            i = group[i]
+        return i
+
+    for i in range(len(points)):
+        for j in range(i + 1, len(points)):
+            if math.dist(points[i], points[j]) < gap:
+                group[find(i)] = find(j)
+    return [find(i) for i in range(len(points))]
+
+
+def _objects(graph: DsgGraph, kinds: dict[int, str], index: dict[int, int], place_room: np.ndarray,
+             smap: SemanticMap, labels: dict[int, str] | None, warnings: list[str]) -> list[ObjectInstance]:
+    parent: dict[int, int] = {}
+    for e in graph.edges:
+        for a, b in ((e.source, e.target), (e.target, e.source)):
+            if a in index and kinds.get(b) == "object" and place_room[index[a]] in smap.rooms:
+                parent.setdefault(b, int(place_room[index[a]]))
+    counters: Counter[str] = Counter()
+    out = []
+    unknown: dict[int, list[str]] = {}
+    for node in sorted((n for n in graph.nodes.values() if kinds[n.id] == "object"), key=lambda n: n.index):
+        attrs = node.attributes
+        meta = _meta(node)
+        box = box_of(attrs)
+        xyz = vector(attrs, "position")
+        if xyz is None:
+            if box is None:
+                raise MapFormatError(f"{graph.source}: nodes[{node.index}] (object {node.symbol}): no position "
+                                     "(attributes.position missing or not [x, y, z], and no valid bounding_box)")
+            xyz = box[0]
+            warnings.append(f"object {node.symbol}: no position; used its bounding-box centre")
+        sem = attrs.get("semantic_label")
+        space = graph.labelspaces.get((node.layer, node.partition), {})
+        label = meta.get("label") if isinstance(meta.get("label"), str) and meta.get("label") else None
+        if label is None and labels and isinstance(sem, int) and sem in labels:
+            label = labels[sem]
+        if label is None and isinstance(sem, int) and sem in space:
+            label = space[sem]
+        if label is None and not _is_generic_name(attrs.get("name")):
+            label = attrs["name"].strip()
+        if label is None:
+            label = f"label {sem}" if isinstance(sem, int) else "object"
+            unknown.setdefault(sem if isinstance(sem, int) else -1, []).append(node.symbol)
+        label = label.replace("_", " ").strip().lower() or "object"
+        size = meta.get("size")
+        if isinstance(size, list) and len(size) == 3 and all(isinstance(v, int | float) for v in size):
+            size = tuple(float(v) for v in size)
+        elif box is not None:
+            size = tuple(round(v, 4) for v in box[1])
+        else:
+            size = (0.0, 0.0, 0.0)
+        yaw = meta.get("yaw") if isinstance(meta.get("yaw"), int | float) else (box[2] if box else 0.0)
+        room = parent.get(node.id) or smap.room_at(xyz[0], xyz[1])
+        counters[label] += 1
+        out.append(ObjectInstance(f"{label.replace(' ', '_')}#{counters[label]}", label, round(xyz[0], 4),
+                                  round(xyz[1], 4), float(yaw), size, 1.0, room, "detected"))
+    for sem, nodes in sorted(unknown.items()):
+        warnings.append(f"objects {', '.join(nodes)}: semantic_label {sem} is not in the graph's label space; "
+                        f"labelled 'label {sem}' (give names with --labels)")
+    return out
+
+
+# --- export ------------------------------------------------------------------------------
+def _quat(yaw: float) -> dict[str, float]:
+    return {"w": math.cos(yaw / 2), "x": 0.0, "y": 0.0, "z": math.sin(yaw / 2)}
+
+
+def _box(center: tuple[float, float, float] | None, dims: tuple[float, float, float] | None,
+         yaw: float = 0.0) -> dict:
+    if center is None or dims is None or not all(v > 0 for v in dims):
+        return {"dimensions": [0.0, 0.0, 0.0], "type": "INVALID", "world_P_center": [0.0, 0.0, 0.0],
+                "world_R_center": _quat(0.0)}
+    return {"dimensions": [float(v) for v in dims], "type": "OBB" if yaw else "AABB",
+            "world_P_center": [float(v) for v in center], "world_R_center": _quat(yaw)}
+
+
+def _color(rgb: tuple[int, int, int]) -> dict[str, int]:
+    return {"a": 255, "b": rgb[2], "g": rgb[1], "r": rgb[0]}
+
+
+def _common(name: str, position: tuple[float, float, float], label: int, meta: dict, kind: str, box: dict,
+            rgb: tuple[int, int, int] = (0, 0, 0)) -> dict:
+    return {"bounding_box": box, "color": _color(rgb), "is_active": False, "is_predicted": False,
+            "last_update_time_ns": 0, "metadata": {"intellimove": meta}, "name": name,
+            "position": [float(v) for v in position],
+            "semantic_feature": {"cols": 0, "data": None, "rows": 0}, "semantic_label": label, "type": kind}
+
+
+def _place(name: str, position: tuple[float, float, float], distance: float, meta: dict) -> dict:
+    a = _common(name, position, 0, meta, "PlaceNodeAttributes", _box(None, None))
+    a.update({"active_frontier": False, "anti_frontier": False, "deformation_connections": [],
+              "distance": float(distance), "frontier_scale": [0.0, 0.0, 0.0], "mesh_vertex_labels": [],
+              "need_cleanup": False, "num_basis_points": 0, "num_frontier_voxels": 0,
+              "orientation": _quat(0.0), "pcl_mesh_connections": [], "real_place": True,
+              "voxblox_mesh_connections": []})
+    return a
+
+
+def map_to_dsg(smap: SemanticMap, *, slice_height: float = DEFAULT_SLICE_HEIGHT,
+               spacing: float = PLACE_SPACING) -> dict[str, Any]:
+    """``smap`` as a Spark-DSG v1.1 JSON document (see the module docstring).
+
+    Places sit at z = ``slice_height`` above a floor at z = 0 (``metadata.intellimove.floor_z``),
+    so :func:`dsg_to_map` with the same slice height cuts them at their full radius.
+    """
+    g = smap.grid
+    res = g.resolution
+    free = g.free
+    clear = cv2.distanceTransform(np.pad(free, 1).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)[1:-1, 1:-1]
+    clear = clear * res - res / 2  # centre of the cell to the edge of the nearest non-free cell
+    step = max(1, round(spacing / res))
+    nodes: list[dict] = []
+    edges: list[tuple[int, int]] = []
+    obj_labels = sorted({o.label for o in smap.objects.values()})
+    obj_label_id = {lab: k for k, lab in enumerate(obj_labels)}
+    cats = [c for c in VOCABULARY]
+    for c in sorted({r.category for r in smap.rooms.values()} - set(cats)):
+        cats.append(c)
+    cat_id = {c: k for k, c in enumerate(cats)}
+
+    def node(symbol: int, layer: int, attrs: dict) -> int:
+        nodes.append({"attributes": attrs, "id": symbol, "layer": layer, "partition": 0})
+        return symbol
+
+    place_index = 0
+    room_places: dict[int, list[tuple[int, float, float]]] = {}
+    lattice: dict[tuple[int, int], int] = {}
+    for r in smap.rooms.values():
+        z = slice_height
+        rows, cols = np.nonzero(smap.room_labels == r.id)
+        xs, ys = g.cell_to_world(rows, cols)
+        box = _box((float(xs.mean()), float(ys.mean()), 0.0),
+                   (float(np.ptp(xs)) + res, float(np.ptp(ys)) + res, 0.0)) if len(rows) else _box(None, None)
+        meta = {"id": r.id, "name": r.name, "category": r.category, "label": r.label, "area": r.area}
+        node(symbol_value("R", r.id), ROOMS_LAYER, _common(r.name, (*r.anchor, z), cat_id[r.category], meta,
+                                                           "RoomNodeAttributes", box) |
+             {"semantic_class_probabilities": {}})
+        keep = (rows % step == 0) & (cols % step == 0) & free[rows, cols] & (clear[rows, cols] >= res)
+        for row, col, x, y in zip(rows[keep], cols[keep], xs[keep], ys[keep], strict=True):
+            place_index += 1
+            sym = node(symbol_value("p", place_index), PLACES_LAYER,
+                       _place("", (float(x), float(y), z), float(clear[row, col]), {}))
+            lattice[(int(row), int(col))] = sym
+            room_places.setdefault(r.id, []).append((sym, float(x), float(y)))
+            edges.append((symbol_value("R", r.id), sym))
+    room_at = smap.room_labels
+    for (row, col), sym in lattice.items():  # 8-neighbours of one room along free cells
+        for dr, dc in ((0, step), (step, 0), (step, step), (step, -step)):
+            other = lattice.get((row + dr, col + dc))
+            if other is None or room_at[row, col] != room_at[row + dr, col + dc]:
+                continue
+            n = step + 1
+            rr = np.linspace(row, row + dr, n).round().astype(int)
+            cc = np.linspace(col, col + dc, n).round().astype(int)
+            if free[rr, cc].all():
+                edges.append((sym, other))
+    for d in smap.doors.values():
+        place_index += 1
+        row, col = (int(v) for v in g.world_to_cell(*d.center))
+        inside = g.in_bounds(row, col) and free[row, col]
+        radius = min(d.width / 2, float(clear[row, col])) if inside else d.width / 2
+        meta = {"id": d.id, "width": d.width, "yaw": d.yaw, "kind": d.kind.value, "open": d.is_open,
+                "rooms": list(d.rooms)}
+        sym = node(symbol_value("p", place_index), PLACES_LAYER,
+                   _place(f"door:{d.id}", (d.center[0], d.center[1], slice_height), max(radius, res), meta))
+        edges.append((symbol_value("R", d.rooms[0]), sym))
+        for rid in d.rooms:  # the nearest places of each side that the door sees along free cells
+            cand = sorted(room_places.get(rid, []), key=lambda t: math.dist((t[1], t[2]), d.center))
+            joined = 0
+            for other, x, y in cand[:12]:
+                if math.dist((x, y), d.center) > 1.5 or joined >= 2:
+                    break
+                if _free_segment(g, free, d.center, (x, y)):
+                    edges.append((sym, other))
+                    joined += 1
+    for o in smap.objects.values():
+        z = o.size[2] / 2 if o.size[2] > 0 else 0.0
+        dims = o.size if all(v > 0 for v in o.size) else None
+        meta = {"id": o.id, "label": o.label, "yaw": o.yaw, "size": list(o.size), "room": o.room,
+                "confidence": o.confidence, "source": o.source}
+        place_index += 1
+        sym = node(symbol_value("O", place_index), OBJECTS_LAYER,
+                   _common(o.label, (o.x, o.y, z), obj_label_id[o.label], meta, "ObjectNodeAttributes",
+                           _box((o.x, o.y, z), dims, o.yaw)) |
+                   {"mesh_connections": [], "registered": False, "world_R_object": _quat(o.yaw)})
+        cand = room_places.get(o.room, []) if o.room is not None else []
+        if not cand:
+            cand = [t for ts in room_places.values() for t in ts]
+        if cand:
+            nearest = min(cand, key=lambda t: math.dist((t[1], t[2]), (o.x, o.y)))
+            edges.append((nearest[0], sym))
+    seen: set[tuple[int, int]] = set()
+    edge_docs = []
+    for a, b in edges:
+        key = (min(a, b), max(a, b))
+        if key in seen or a == b:
+            continue
+        seen.add(key)
+        edge_docs.append({"info": {"metadata": {}, "type": "EdgeAttributes", "weight": 1.0, "weighted": False},
+                          "source": a, "target": b})
+    major, minor, patch = WRITE_VERSION
+    keys = [{"layer": layer, "partition": 0} for layer in (2, 3, 4, 5)]
+    return {
+        "SPARK_DSG_header": {"project_name": "main", "version": {"major": major, "minor": minor, "patch": patch}},
+        "directed": False,
+        "edges": edge_docs,
+        "layer_keys": keys,
+        "layer_names": {"AGENTS": {"layer": 2, "partition": 0}, "BUILDINGS": {"layer": 5, "partition": 0},
+                        "OBJECTS": {"layer": 2, "partition": 0}, "PLACES": {"layer": 3, "partition": 0},
+                        "ROOMS": {"layer": 4, "partition": 0}},
+        "metadata": {"labelspaces": {f"_l{OBJECTS_LAYER}p0": [[k, lab] for lab, k in obj_label_id.items()],
+                                     f"_l{ROOMS_LAYER}p0": [[k, c] for c, k in cat_id.items()]},
+                     "intellimove": {"floor_z": 0.0, "slice_height": slice_height, "resolution": res,
+                                     "robot_radius": smap.robot_radius}},
+        "multigraph": False,
+        "nodes": nodes,
+    }
+
+
+def _free_segment(grid: OccupancyGrid, free: np.ndarray, a: tuple[float, float], b: tuple[float, float]) -> bool:
+    n = max(2, math.ceil(math.dist(a, b) / (grid.resolution / 2)) + 1)
+    t = np.linspace(0.0, 1.0, n)
+    rows, cols = grid.world_to_cell(a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]))
+    ok = grid.in_bounds(rows, cols)
+    return bool(ok.all() and free[rows, cols].all())
