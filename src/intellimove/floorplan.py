@@ -34,22 +34,26 @@ from .semantic_map import Door, DoorKind, Room, SemanticMap
 
 @dataclass(frozen=True)
 class PlanSpace:
-    """A space of a floor plan: its polygon in the map frame (metres, y up)."""
+    """A space of a floor plan: its polygon in the map frame (metres, y up). ``category``,
+    when given, is used instead of the category normalised from ``label``."""
 
     id: str
     label: str
     polygon: tuple[tuple[float, float], ...]
     kind: str = ""
+    category: str | None = None
 
 
 @dataclass(frozen=True)
 class PlanPortal:
-    """A passage between two spaces; ``point`` (map frame, m) is ``None`` when unknown."""
+    """A passage between two spaces; ``point`` (map frame, m) is ``None`` when unknown;
+    ``width`` (m), when given, replaces the rasteriser's ``door_width`` for this portal."""
 
     id: str
     spaces: tuple[str, str]
     point: tuple[float, float] | None
     implicit: bool = False
+    width: float | None = None
 
 
 @dataclass(frozen=True)
@@ -196,7 +200,7 @@ def rasterise_floorplan(
 
     categories: dict[int, str] = {}
     for i, s in enumerate(spaces):
-        cat = normalise_label(s.label)
+        cat = s.category or normalise_label(s.label)
         if cat is None:
             if i + 1 in present:
                 warnings.append(f"space {s.id}: unknown label {s.label!r}, category 'room'")
@@ -205,8 +209,10 @@ def rasterise_floorplan(
     space_index = {s.id: i + 1 for i, s in enumerate(spaces)}
     boxes = ndimage.find_objects(lab.astype(np.int32))
 
-    gaps: list[tuple[PlanPortal, int, int, np.ndarray, str, bool]] = []
+    gaps: list[tuple[PlanPortal, int, int, np.ndarray, str, bool, float]] = []
+    nominal = door_width
     for portal in plan.portals:
+        door_width = portal.width or nominal
         a, b = space_index[portal.spaces[0]], space_index[portal.spaces[1]]
         if a not in present or b not in present:
             warnings.append(f"portal {portal.id}: joins a space with no cells, skipped")
@@ -221,11 +227,11 @@ def rasterise_floorplan(
                 cells = np.concatenate([cells, bridge]) if len(cells) else bridge
                 method = "bridge"
                 connected = _connects(cv, a, b, cells, door_width)
-        gaps.append((portal, a, b, cells, method if len(cells) else "none", connected))
+        gaps.append((portal, a, b, cells, method if len(cells) else "none", connected, door_width))
 
     doors: dict[int, Door] = {}
     reports: list[PortalReport] = []
-    for portal, a, b, cells, method, connected in gaps:
+    for portal, a, b, cells, method, connected, door_width in gaps:
         door_id = None
         if len(cells):
             door = _door_from_cells(cv, len(doors) + 1, a, b, cells, door_width,
@@ -256,7 +262,7 @@ def rasterise_floorplan(
         "building_type": plan.building_type,
         "metres_per_source_unit": plan.metres_per_source_unit,
         "resolution": resolution,
-        "door_width": door_width,
+        "door_width": nominal,
         "portals": {"total": len(reports), "connected": sum(r.connected for r in reports),
                     "methods": dict(methods)},
     }

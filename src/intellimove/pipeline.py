@@ -12,12 +12,14 @@ from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 
+from .errors import MapValueError
 from .floorplan import FloorplanRaster, rasterise_floorplan
 from .graph import build_graph
 from .grid import OccupancyGrid
 from .io.floorplan_r2v import looks_like_r2v, read_r2v
 from .io.floorplan_xml import read_floorplan_xml
 from .io.mapserver import load_map
+from .io.mp3d_house import looks_like_house, read_house
 from .io.recording import read_recording
 from .mapping.occupancy import OccupancyConfig, integrate_scans
 from .mapping.pose_graph import EdgeKind
@@ -25,7 +27,7 @@ from .mapping.slam import SlamConfig, SlamStats, run_slam
 from .objects.furnish import furnish
 from .recording import Recording, Trajectory
 from .rooms import DEFAULT_METHOD, room_layer, segment_rooms
-from .semantic_map import SemanticMap
+from .semantic_map import ObjectInstance, SemanticMap
 from .wallplan import WallplanReport, rasterise_wallplan
 
 DEFAULT_RESOLUTION = 0.05
@@ -33,9 +35,12 @@ DEFAULT_ROBOT_RADIUS = 0.2
 
 
 def floorplan_format(path: str | os.PathLike) -> str:
-    """``"r2v"`` or ``"xml"``: R2V when the content has R2V rows (or the suffix is ``.txt``
+    """``"house"``, ``"r2v"`` or ``"xml"``: a Matterport3D house for the ``.house`` suffix or
+    an ``ASCII 1.x`` first line; R2V when the content has R2V rows (or the suffix is ``.txt``
     and the content is not XML), else the office/school XML."""
     p = Path(path)
+    if looks_like_house(p):
+        return "house"
     if looks_like_r2v(p):
         return "r2v"
     if p.suffix.lower() == ".txt" and p.is_file():
@@ -55,8 +60,8 @@ def import_floorplan(
     categorize: bool = True,
     pixels_per_metre: float | None = None,
 ) -> tuple[SemanticMap, FloorplanRaster | WallplanReport]:
-    """Floor plan (office/school XML or R2V text, told apart by content) -> semantic map with
-    graph; also returns the rasterisation report.
+    """Floor plan (office/school XML, R2V text or Matterport3D ``.house``, told apart by
+    content) -> semantic map with graph; also returns the rasterisation report.
 
     ``furnished`` adds synthetic furniture (``source="synthetic"``) placed with ``seed``.
     ``categorize`` gives rooms without a known category (``room``) one from
@@ -64,7 +69,12 @@ def import_floorplan(
     estimated for R2V plans.
     """
     report: FloorplanRaster | WallplanReport
-    if floorplan_format(path) == "r2v":
+    fmt = floorplan_format(path)
+    if fmt == "house":
+        if furnished:
+            raise MapValueError(f"{path}: a Matterport3D house has its real objects; --furnish is for floor plans")
+        return import_house(path, resolution=resolution, robot_radius=robot_radius, categorize=categorize)
+    if fmt == "r2v":
         smap, report = rasterise_wallplan(read_r2v(path, pixels_per_metre=pixels_per_metre),
                                           resolution=resolution)
     else:
@@ -77,6 +87,45 @@ def import_floorplan(
     if furnished:
         smap = smap.with_objects(furnish(smap, seed=seed))
         smap.provenance = {**smap.provenance, "furniture": {"synthetic": True, "seed": seed}}
+    smap = replace(smap, robot_radius=robot_radius)
+    return build_graph(smap), report
+
+
+def import_house(
+    path: str | os.PathLike,
+    *,
+    resolution: float = DEFAULT_RESOLUTION,
+    robot_radius: float = DEFAULT_ROBOT_RADIUS,
+    level: int | None = None,
+    categorize: bool = True,
+) -> tuple[SemanticMap, FloorplanRaster]:
+    """Matterport3D ``.house`` -> semantic map with graph (see ``docs/interop.md``).
+
+    Regions become rooms (category from the region code), their floor polygons the free space
+    (drawn as floor-plan spaces: boundaries are walls), portals (or, when the file has none,
+    door objects between two regions) doors of their own width, and the other non-structural
+    objects the object layer (``source="annotated"``), in the room of their region.
+    """
+    house = read_house(path, level=level)
+    report = rasterise_floorplan(house.plan, resolution=resolution)
+    smap = report.map
+    room_of = {r.source_id: r.id for r in smap.rooms.values()}
+    counters: dict[str, int] = {}
+    objects = []
+    for o in house.objects:
+        room = room_of.get(f"region {o.region}")
+        if room is None:
+            room = smap.room_at(o.x, o.y)
+        counters[o.label] = counters.get(o.label, 0) + 1
+        objects.append(ObjectInstance(f"{o.label.replace(' ', '_')}#{counters[o.label]}", o.label, round(o.x, 4),
+                                      round(o.y, 4), o.yaw, o.size, 1.0, room, "annotated"))
+    smap = smap.with_objects(objects)
+    smap.provenance = {**smap.provenance, "importer": "mp3d-house", "level": house.level, "levels": house.levels,
+                       "doors_from": house.portal_source, "objects_skipped": house.skipped}
+    if categorize and any(r.category == "room" for r in smap.rooms.values()):
+        from .places.categorise import categorize_rooms
+
+        smap = categorize_rooms(smap)
     smap = replace(smap, robot_radius=robot_radius)
     return build_graph(smap), report
 
