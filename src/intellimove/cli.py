@@ -348,15 +348,19 @@ def _print_plan(smap, plan, *, indent: str = "  ") -> None:
 @click.option("--render", "picture", type=PATH, help="Also draw the plan over the map to this PNG.")
 @click.option("--ranker", "ranker_name", type=click.Choice(["priors", "embedding", "llm", "furnishing"]),
               default="priors", show_default=True, help="Discovery ranker for objects the map lacks.")
+@click.option("--ros-bag", "ros_bag", type=PATH, help="Also write map, plan, rooms, doors and objects as a ROS 2 bag "
+              "folder (needs the 'ros' extra).")
 def plan(bundle: Path, start: str | None, start_xy: tuple[float, float] | None, goal: str, avoid: tuple[str, ...],
          forbid: tuple[str, ...], closed: tuple[int, ...], cost: str, robot_radius: float | None, as_json: bool,
-         picture: Path | None, ranker_name: str) -> None:
+         picture: Path | None, ranker_name: str, ros_bag: Path | None) -> None:
     """Plan in BUNDLE from a start to a goal: semantic path and collision-free metric path."""
     from .io.bundle import load_bundle
     from .planning import FurnishingRanker, SemanticPlanner
 
     if (start is None) == (not start_xy):
         raise click.UsageError("give exactly one of --from and --from-xy")
+    if ros_bag is not None and ros_bag.exists():
+        raise IntelliMoveError(f"{ros_bag}: exists; --ros-bag writes a new ROS 2 bag folder")
     smap = load_bundle(bundle)
     if ranker_name == "furnishing":
         ranker = FurnishingRanker()
@@ -371,6 +375,10 @@ def plan(bundle: Path, start: str | None, start_xy: tuple[float, float] | None, 
         from .render import render_map
 
         render_map(smap, picture, title=f"{bundle.name}: {goal}", paths=[(result.waypoints, goal)])
+    if ros_bag is not None:
+        from .io.ros_export import write_ros_bag
+
+        write_ros_bag(smap, ros_bag, waypoints=result.waypoints)
     if as_json:
         out.print_json(json.dumps({**result.to_json(), "build_s": round(planner.build_seconds, 3)}))
         return
@@ -381,6 +389,23 @@ def plan(bundle: Path, start: str | None, start_xy: tuple[float, float] | None, 
                   f"{', '.join(_node_name(smap, f'door:{d}') for d in planner.closed_by_radius)}")
     if picture:
         out.print(f"  picture      : {picture}")
+    if ros_bag is not None:
+        out.print(f"  ROS 2 bag    : {ros_bag} (/map, /plan, /rooms, /doors, /objects)")
+
+
+@app.command("export-ros")
+@click.argument("bundle", type=PATH)
+@click.option("-o", "--output", type=PATH, required=True, help="ROS 2 bag folder to write (must not exist).")
+def export_ros(bundle: Path, output: Path) -> None:
+    """Write BUNDLE as a ROS 2 bag: /map (OccupancyGrid), /rooms, /doors, /objects (MarkerArray)."""
+    from .io.bundle import load_bundle
+    from .io.ros_export import write_ros_bag
+
+    counts = write_ros_bag(load_bundle(bundle), output)
+    smap = load_bundle(bundle)
+    out.print(f"[bold]{bundle} -> {output}/[/bold] (ROS 2 bag, sqlite3)")
+    out.print(f"  topics       : {', '.join(counts)}; {len(smap.rooms)} room, {len(smap.doors)} door and "
+              f"{len(smap.objects)} object markers")
 
 
 @app.command()
