@@ -401,8 +401,8 @@ def export_ros(bundle: Path, output: Path) -> None:
     from .io.bundle import load_bundle
     from .io.ros_export import write_ros_bag
 
-    counts = write_ros_bag(load_bundle(bundle), output)
     smap = load_bundle(bundle)
+    counts = write_ros_bag(smap, output)
     out.print(f"[bold]{bundle} -> {output}/[/bold] (ROS 2 bag, sqlite3)")
     out.print(f"  topics       : {', '.join(counts)}; {len(smap.rooms)} room, {len(smap.doors)} door and "
               f"{len(smap.objects)} object markers")
