@@ -260,8 +260,9 @@ def read_house(path: str | os.PathLike, *, level: int | None = None, infer_openi
         if yaw <= -math.pi / 2 or yaw > math.pi / 2:
             yaw -= math.copysign(math.pi, yaw)
         objects.append(HouseObject(_int(f[1], where, "object index"), raw.replace("#", " ").strip().lower(), mpcat,
-                                   float(c[0]), float(c[1]), float(c[2]), round(yaw, 6),
-                                   (round(2 * r[k_long], 4), round(2 * r[k_short], 4), round(2 * r[up], 4)),
+                                   float(c[0]), float(c[1]), float(c[2]), round(float(yaw), 6),
+                                   (round(2 * float(r[k_long]), 4), round(2 * float(r[k_short]), 4),
+                                    round(2 * float(r[up]), 4)),
                                    region, n))
 
     plan_portals: list[PlanPortal] = []
