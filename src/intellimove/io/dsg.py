@@ -119,7 +119,7 @@ def read_dsg(path: str | os.PathLike) -> DsgGraph:
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as err:
-        hint = " (truncated file?)" if err.pos >= len(text.rstrip()) - 1 else ""
+        hint = " (truncated file?)" if not text.rstrip().endswith("}") else ""
         raise MapFormatError(f"{path}: not valid JSON{hint}: {err}") from err
     return parse_dsg_json(doc, str(path))
 
