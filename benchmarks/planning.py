@@ -3,7 +3,9 @@
     python benchmarks/planning.py [--floors N] [--queries 50] [--seed 0] [--data ../shared/data]
 
 On the bundled example office and every shared office/school floor (synthetic furniture,
-seed 0, robot radius 0.2 m, 0.05 m cells):
+seed 0, robot radius 0.2 m, 0.05 m cells), and on the shared Matterport3D house
+(``scene_graphs/example_mp3d_scene.house``: real rooms and real annotated objects, no synthetic
+furniture; skipped with a note when absent):
 
 * ``--queries`` known-target queries: a random walkable start and a random goal, equally
   often an object label, an object instance, a room name, a room category and ``X in Y``.
@@ -43,7 +45,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _baseline import GridBaseline
-from intellimove.errors import NoPathError
+from intellimove.errors import GoalNotFound, NoPathError
 from intellimove.graph import object_reach
 from intellimove.pipeline import example_office_path, import_floorplan
 from intellimove.planning import FurnishingRanker, SemanticPlanner
@@ -101,8 +103,8 @@ def random_goal(rng: random.Random, smap) -> str:
     return f"{o.label} in {where.name if rng.random() < 0.5 else 'a ' + where.category}"
 
 
-def run_map(name: str, path: Path, queries: int, seed: int) -> dict:
-    smap, _ = import_floorplan(path, furnished=True, seed=0)
+def run_map(name: str, path: Path, queries: int, seed: int, furnished: bool = True) -> dict:
+    smap, _ = import_floorplan(path, furnished=furnished, seed=0)
     planner = SemanticPlanner(smap)
     baseline = GridBaseline(planner.data.costmap, smap.room_labels)
     rng = random.Random(seed)
@@ -153,7 +155,8 @@ def run_map(name: str, path: Path, queries: int, seed: int) -> dict:
     n_disc = 0
     disc_ms = []
     rankers = {"priors": planner.ranker, "furnishing": FurnishingRanker()}
-    labels = sorted({o.label for o in smap.objects.values()})
+    # labels the default ranker knows (all furnishing labels; most of a real house's annotations)
+    labels = sorted({o.label for o in smap.objects.values() if planner.ranker.knows(o.label)})
     for _ in range(queries):
         label = rng.choice(labels)
         # hide everything the label names (then also compounds: "chair" names office chairs next)
@@ -170,7 +173,7 @@ def run_map(name: str, path: Path, queries: int, seed: int) -> dict:
             planner.ranker = ranker
             try:
                 plan = planner.plan(start, label)
-            except NoPathError:
+            except (NoPathError, GoalNotFound):  # GoalNotFound: the table ranker does not know a real label
                 continue
             hits[name] += int(int(parse_node(plan.target)[1]) in {o.room for o in hidden})
             if name == "priors":
@@ -196,18 +199,24 @@ def main() -> int:
     ap.add_argument("--queries", type=int, default=50)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
-    maps = [("example office", example_office_path())]
+    maps = [("example office", example_office_path(), True)]
     floors = sorted((args.data / "floorplans" / "offices").glob("*.xml"))
     if not floors:
         print(f"note: no shared floors under {args.data}; example office only", file=sys.stderr)
-    maps += [(p.stem, p) for p in floors[: args.floors]]
+    maps += [(p.stem, p, True) for p in floors[: args.floors]]
+    house = args.data / "scene_graphs" / "example_mp3d_scene.house"
+    if house.is_file():
+        maps.append(("mp3d house (real objects)", house, False))
+    else:
+        print(f"note: no Matterport3D house at {house}; skipped", file=sys.stderr)
     head = (f"{'map':34s} {'rooms':>5s} {'build s':>7s} {'known ok':>9s} {'sem ms med/p99':>15s} "
             f"{'plan ms med/p99/max':>20s} {'grid ms med':>11s} {'x faster':>8s} {'len ratio med/p99':>17s} "
             f"{'disc top1 priors / table':>24s}")
     print(head)
     rows = []
-    for name, path in maps:
-        r = run_map(name, path, args.queries, args.seed)
+    for name, path, furnished in maps:
+        r = run_map(name, path, args.queries, args.seed, furnished)
+        r["name"], r["real"] = name, not furnished
         rows.append(r)
         speed = statistics.median(r["base"]) / statistics.median(r["full"]) if r["full"] else math.nan
         print(f"{name[:34]:34s} {r['rooms']:5d} {r['build_s']:7.2f} {r['ok']:4d}/{r['reachable']:<4d} "
@@ -250,6 +259,11 @@ def main() -> int:
         print(f"discovery with {what}: top-ranked room held the hidden object in {dh}/{dn} "
               f"({100.0 * dh / max(dn, 1):.1f} %)")
     print(f"discovery plan (CPU, priors): median {statistics.median(dm):.3f} ms, p99 {pct(dm, 99):.3f} ms")
+    for r in (r for r in rows if r["real"]):
+        print(f"{r['name']}: known targets {r['ok']}/{r['reachable']} valid, invalid {r['invalid']}; discovery "
+              f"top-ranked room held the hidden object: priors {r['disc_hits']['priors']}/{r['disc_n']}, "
+              f"furnishing table {r['disc_hits']['furnishing']}/{r['disc_n']} (real objects, not placed by "
+              f"the table)")
     return 0
 
 

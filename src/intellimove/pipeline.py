@@ -27,7 +27,7 @@ from .mapping.slam import SlamConfig, SlamStats, run_slam
 from .objects.furnish import furnish
 from .recording import Recording, Trajectory
 from .rooms import DEFAULT_METHOD, room_layer, segment_rooms
-from .semantic_map import ObjectInstance, SemanticMap
+from .semantic_map import DoorKind, ObjectInstance, SemanticMap
 from .wallplan import WallplanReport, rasterise_wallplan
 
 DEFAULT_RESOLUTION = 0.05
@@ -119,7 +119,10 @@ def import_house(
         counters[o.label] = counters.get(o.label, 0) + 1
         objects.append(ObjectInstance(f"{o.label.replace(' ', '_')}#{counters[o.label]}", o.label, round(o.x, 4),
                                       round(o.y, 4), o.yaw, o.size, 1.0, room, "annotated"))
-    smap = smap.with_objects(objects)
+    # inferred openings have no door leaf: open cuts, crossed anywhere along them
+    doors = {d.id: replace(d, kind=DoorKind.OPENING) if d.source_id.startswith("inferred opening") else d
+             for d in smap.doors.values()}
+    smap = replace(smap, doors=doors).with_objects(objects)
     smap.provenance = {**smap.provenance, "importer": "mp3d-house", "level": house.level, "levels": house.levels,
                        "doors_from": house.portal_source, "objects_skipped": house.skipped}
     if categorize and any(r.category == "room" for r in smap.rooms.values()):
