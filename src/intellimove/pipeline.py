@@ -91,6 +91,17 @@ def import_floorplan(
     return build_graph(smap), report
 
 
+def canonical_object_label(label: str) -> str:
+    """The planner's canonical word for an object label (``tv`` -> ``television``, ``couch``
+    -> ``sofa``; :data:`intellimove.planning.goals.SYNONYMS`), else the label itself."""
+    from .planning.goals import SYNONYMS
+
+    for canonical, others in SYNONYMS.items():
+        if label in others:
+            return canonical
+    return label
+
+
 def import_house(
     path: str | os.PathLike,
     *,
@@ -116,8 +127,9 @@ def import_house(
         room = room_of.get(f"region {o.region}")
         if room is None:
             room = smap.room_at(o.x, o.y)
-        counters[o.label] = counters.get(o.label, 0) + 1
-        objects.append(ObjectInstance(f"{o.label.replace(' ', '_')}#{counters[o.label]}", o.label, round(o.x, 4),
+        label = canonical_object_label(o.label)
+        counters[label] = counters.get(label, 0) + 1
+        objects.append(ObjectInstance(f"{label.replace(' ', '_')}#{counters[label]}", label, round(o.x, 4),
                                       round(o.y, 4), o.yaw, o.size, 1.0, room, "annotated"))
     # inferred openings have no door leaf: open cuts, crossed anywhere along them
     doors = {d.id: replace(d, kind=DoorKind.OPENING) if d.source_id.startswith("inferred opening") else d
@@ -154,6 +166,9 @@ def import_dsg(
                         slice_height=DEFAULT_SLICE_HEIGHT if slice_height is None else slice_height,
                         floor_z=floor_z, labels=labels, robot_radius=robot_radius)
     smap = report.map
+    objects = [replace(o, label=canonical_object_label(o.label)) for o in smap.objects.values()]
+    if any(o.label != smap.objects[o.id].label for o in objects):
+        smap = replace(smap, objects={o.id: o for o in objects})
     if categorize and any(r.category == "room" for r in smap.rooms.values()):
         from .places.categorise import categorize_rooms
 

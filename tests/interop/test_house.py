@@ -32,7 +32,8 @@ def test_the_shared_house(house):
                                        "unlabeled": 1, "doors to the outside or within one region": 2}
     assert sum("inferred an opening" in w for w in smap.warnings) == 3
     labels = {o.label for o in smap.objects.values()}
-    assert {"bed", "oven", "toilet", "sofa chair", "trash can", "tv"} <= labels
+    assert {"bed", "oven", "toilet", "sofa chair", "trash can", "television", "sofa"} <= labels   # tv, couch: synonyms
+    assert not labels & {"tv", "couch"}
     assert not labels & {"wall", "floor", "ceiling", "door", "remove", "unknown"}
     bed = next(o for o in smap.objects.values() if o.label == "bed")
     assert smap.rooms[bed.room].category == "bedroom"
