@@ -20,3 +20,12 @@ def test_furnishing_table_is_documented():
     for category, items in FURNISHING.items():
         for f in items:
             assert f"| {category} | {f.label} |" in text and f.placement in text, (category, f.label)
+
+
+def test_matterport_region_codes_are_documented():
+    from intellimove.io.mp3d_house import REGION_CODES
+
+    rows = [line for line in (DOCS / "interop.md").read_text().splitlines() if line.startswith("  | `")]
+    for code, (_, category) in REGION_CODES.items():
+        row = next((r for r in rows if f"`{code}`" in r), "")
+        assert row.endswith(f"| {category} |") or row.endswith(f"| {category} (then the categoriser) |"), code
