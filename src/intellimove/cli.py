@@ -57,8 +57,8 @@ def _print_summary(smap, *, title: str) -> None:
 @click.option("--pixels-per-metre", type=float, help="R2V plans: scale to use instead of the estimate.")
 def import_floorplan_cmd(floorplan: Path, output: Path, resolution: float, robot_radius: float,
                          furnish: bool, seed: int, categorize: bool, pixels_per_metre: float | None) -> None:
-    """Convert FLOORPLAN (office/school XML or R2V text, told apart by content) into a bundle
-    (map.yaml, map.pgm, rooms.png, semantic.json)."""
+    """Convert FLOORPLAN (office/school XML, R2V text or a Matterport3D .house, told apart by
+    content) into a bundle (map.yaml, map.pgm, rooms.png, semantic.json)."""
     from .floorplan import FloorplanRaster
     from .io.bundle import save_bundle
     from .pipeline import import_floorplan

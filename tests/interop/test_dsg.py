@@ -202,3 +202,14 @@ def test_bad_graphs_name_the_fault(tmp_path):
         read_dsg(path)
     with pytest.raises(MapFormatError, match="scene graph file does not exist"):
         read_dsg(tmp_path / "none.json")
+
+
+def test_binary_graphs_without_the_extra_say_which_to_install(tmp_path, monkeypatch):
+    import sys
+
+    from intellimove.errors import MissingExtraError
+
+    monkeypatch.setitem(sys.modules, "spark_dsg", None)    # import spark_dsg now raises ImportError
+    (tmp_path / "g.sparkdsg").write_bytes(b"\x00")
+    with pytest.raises(MissingExtraError, match=r"needs the 'dsg' extra: pip install 'intellimove\[dsg\]'"):
+        read_dsg(tmp_path / "g.sparkdsg")

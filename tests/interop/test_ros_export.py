@@ -80,3 +80,13 @@ def test_bag_without_plan_and_existing_folder(tiny, tmp_path):
     with pytest.raises(MapFormatError, match="does not exist"):
         write_ros_bag(tiny, tmp_path / "no" / "bag")
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]   # no temporary folder left
+
+
+def test_without_rosbags_the_error_names_the_extra(tiny, tmp_path, monkeypatch):
+    import sys
+
+    from intellimove.errors import MissingExtraError
+
+    monkeypatch.setitem(sys.modules, "rosbags.rosbag2", None)
+    with pytest.raises(MissingExtraError, match=r"writing ROS bags needs the 'ros' extra"):
+        write_ros_bag(tiny, tmp_path / "bag")
