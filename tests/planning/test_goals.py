@@ -59,6 +59,16 @@ def test_unknown_object_known_to_the_ranker_is_discovery(resolver):
     assert r.is_discovery and r.rooms == (4,)
 
 
+def test_a_maps_own_labels_are_matched_through_synonyms(resolver):
+    """A map whose detector says "tv" and "couch" answers both words and their synonyms."""
+    smap = resolver.smap.with_objects([ObjectInstance("tv#1", "tv", 2.0, 1.3, room=1),
+                                       ObjectInstance("couch#1", "Couch", 12.0, 1.0, room=3)])
+    r = GoalResolver(smap)
+    for text, node in [("tv", "object:tv#1"), ("television", "object:tv#1"), ("a sofa", "object:couch#1"),
+                       ("couches", "object:couch#1")]:
+        assert r.resolve(text).nodes == (node,), text
+
+
 @pytest.mark.parametrize(
     ("text", "match"),
     [

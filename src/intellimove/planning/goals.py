@@ -136,14 +136,15 @@ class GoalResolver:
     def refresh(self) -> None:
         """Re-read the map's labels and rooms (after objects were added or removed)."""
         smap = self.smap
-        self.labels: dict[str, list[str]] = {}
+        self.synonym_of = {alt: canon for canon, alts in SYNONYMS.items() for alt in alts}
+        self.labels: dict[str, list[str]] = {}  # by canonical label: a map's "tv" is a "television"
         for o in smap.objects.values():
-            self.labels.setdefault(o.label.lower(), []).append(o.id)
+            label = o.label.lower()
+            self.labels.setdefault(self.synonym_of.get(label, label), []).append(o.id)
         self.room_names = {r.name.lower(): r.id for r in smap.rooms.values()}
         self.by_category: dict[str, list[int]] = {}
         for r in smap.rooms.values():
             self.by_category.setdefault(r.category, []).append(r.id)
-        self.synonym_of = {alt: canon for canon, alts in SYNONYMS.items() for alt in alts}
         self.category_of = {c: c for c in VOCABULARY}
         self.category_of.update({alt: c for c, alts in CATEGORY_SYNONYMS.items() for alt in alts})
 
