@@ -63,6 +63,7 @@ from .io.dsg import (
     vector,
 )
 from .semantic_map import Door, ObjectInstance, Room, SemanticMap
+from .wallplan import MAX_CELLS
 
 #: Default height (m) above the floor of the plane that cuts the places' spheres.
 DEFAULT_SLICE_HEIGHT = 0.5
@@ -166,6 +167,14 @@ def dsg_to_map(
     lo = (P[on, :2] - R[on, None]).min(axis=0) - 0.5
     hi = (P[on, :2] + R[on, None]).max(axis=0) + 0.5
     w, h = math.ceil((hi[0] - lo[0]) / resolution), math.ceil((hi[1] - lo[1]) / resolution)
+    if w * h > MAX_CELLS:  # before allocating: one outlier place would exhaust memory
+        mid = np.median(P[on, :2], axis=0)
+        far = int(np.flatnonzero(on)[np.argmax(np.abs(P[on, :2] - mid).max(axis=1) + R[on])])
+        raise MapFormatError(
+            f"{where}: the places span {hi[0] - lo[0]:.4g} m x {hi[1] - lo[1]:.4g} m ({w} x {h} cells at "
+            f"{resolution} m): more than {MAX_CELLS:,} cells; the place furthest out is nodes[{places[far].index}] "
+            f"(place {places[far].symbol}) at x = {P[far, 0]:.4g} m, y = {P[far, 1]:.4g} m with distance "
+            f"{D[far]:.4g} m; check that place or --resolution")
     origin = (float(lo[0]), float(lo[1]), 0.0)
 
     def cell_f(xy: np.ndarray) -> np.ndarray:  # map frame (m) -> continuous (col, row)
