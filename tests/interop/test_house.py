@@ -58,7 +58,7 @@ def test_house_cannot_be_furnished():
 
 
 TINY = """ASCII 1.1
-H  tiny  -  0 0 8 2 0 2 3 2 1 1  0 0 0 0 0  0 0 0  6 3 3  0 0 0 0 0
+H  tiny  -  0 0 8 2 0 3 3 2 {n_portals} 1  0 0 0 0 0  0 0 0  6 3 3  0 0 0 0 0
 L  0  2  -  3 1.5 0  0 0 0  6 3 3  0 0 0 0 0
 R  0 0  0 0  k  1.5 1.5 0  0 0 0  2.9 3 2.5  2.5  0 0 0 0
 R  1 0  0 0  {code}  4.5 1.5 0  3.05 0 0  6 3 2.5  2.5  0 0 0 0
@@ -82,6 +82,11 @@ O  2 0 0  1.5 0 1  0 0 1  1 0 0  1.2 1.5 0.1  0 0 0 0 0 0 0 0
 PORTAL = "P  0 0 1  -  2.85 1.0 0  3.15 1.9 2.1  0 0 0 0\n"
 
 
+def tiny(code="b", portal=PORTAL):
+    """The tiny house, its H line counting what it holds."""
+    return TINY.format(code=code, portal=portal, n_portals=portal.count("\n"))
+
+
 def write(tmp_path, text, name="tiny.house"):
     path = tmp_path / name
     path.write_text(text)
@@ -89,7 +94,7 @@ def write(tmp_path, text, name="tiny.house"):
 
 
 def test_portal_lines_make_doors_of_their_width(tmp_path):
-    smap, report = import_house(write(tmp_path, TINY.format(code="b", portal=PORTAL)))
+    smap, report = import_house(write(tmp_path, tiny("b", PORTAL)))
     assert [(r.name, r.label) for r in smap.rooms.values()] == [("kitchen 1", "kitchen"), ("bedroom 1", "bedroom")]
     (door,) = smap.doors.values()
     assert door.rooms == (1, 2) and door.width == pytest.approx(0.9, abs=0.06) and report.portals[0].connected
@@ -100,16 +105,16 @@ def test_portal_lines_make_doors_of_their_width(tmp_path):
 
 
 def test_no_portals_no_doors_infers_one_opening(tmp_path):
-    smap, _ = import_house(write(tmp_path, TINY.format(code="b", portal="")))
+    smap, _ = import_house(write(tmp_path, tiny("b", "")))
     (door,) = smap.doors.values()
     assert door.source_id == "inferred opening region 0 - region 1" and door.width == pytest.approx(3.0, abs=0.1)
     assert any("inferred an opening between region 0 and region 1" in w for w in smap.warnings)
-    house = read_house(write(tmp_path, TINY.format(code="b", portal="")), infer_openings=False)
+    house = read_house(write(tmp_path, tiny("b", "")), infer_openings=False)
     assert house.plan.portals == ()
 
 
 def test_unknown_region_code_is_a_room(tmp_path):
-    house = read_house(write(tmp_path, TINY.format(code="Q", portal=PORTAL)))
+    house = read_house(write(tmp_path, tiny("Q", PORTAL)))
     assert house.plan.spaces[1].category == "room"
     assert "region 1: unknown region code 'Q', category 'room'" in house.plan.warnings
 
@@ -117,7 +122,7 @@ def test_unknown_region_code_is_a_room(tmp_path):
 def test_bad_house_files(tmp_path):
     with pytest.raises(MapFormatError, match=r"bad.house:1: expected the 'ASCII 1.1' line"):
         read_house(write(tmp_path, "H x\n", "bad.house"))
-    text = TINY.format(code="b", portal=PORTAL)
+    text = tiny("b", PORTAL)
     cut = text[: text.index("O  1 1 2") + 30]
     with pytest.raises(MapFormatError, match=r"cut.house:21: a O line needs at least 16 fields, got \d+ \(truncated"):
         read_house(write(tmp_path, cut, "cut.house"))
@@ -127,5 +132,12 @@ def test_bad_house_files(tmp_path):
         read_house(write(tmp_path, text.replace("0 0 0  2.9 3 2.5", "0 0 x  2.9 3 2.5"), "num.house"))
     with pytest.raises(MapFormatError, match=r"lev.house: no level 3 \(levels: 0\)"):
         read_house(write(tmp_path, text, "lev.house"), level=3)
+    short = text[: text.index("O  2 0 0")]                   # cut at a line boundary: the H line says so
+    with pytest.raises(MapFormatError, match=r"^\S*short.house: H line declares 3 objects, found 2 \(truncated file\?\)$"):
+        read_house(write(tmp_path, short, "short.house"))
+    with pytest.raises(MapFormatError, match=r"^\S*more.house: H line declares 1 portals, found 2$"):
+        read_house(write(tmp_path, text.replace(PORTAL, PORTAL * 2), "more.house"))
+    with pytest.raises(MapFormatError, match=r"nohead.house: no H \(header\) line"):
+        read_house(write(tmp_path, "\n".join(ln for ln in text.splitlines() if not ln.startswith("H")), "nohead.house"))
     with pytest.raises(MapFormatError, match="house file does not exist"):
         read_house(tmp_path / "none.house")

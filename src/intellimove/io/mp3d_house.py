@@ -3,7 +3,8 @@
 One record per line, fields separated by spaces; the first field says what it is:
 
 * ``H`` header (name, label, then counts: images, panoramas, vertices, surfaces, segments,
-  objects, categories, regions, portals, levels, ...);
+  objects, categories, regions, portals, levels, ...); the V, S, O, C, R, P and L lines must
+  number what it declares, so a file cut at a line boundary is an error;
 * ``L index nregions label px py pz xlo ylo zlo xhi yhi zhi ...`` a level;
 * ``R index level 0 0 label px py pz xlo ylo zlo xhi yhi zhi height ...`` a region (room);
   ``label`` is a one-letter category code (:data:`REGION_CODES`);
@@ -73,7 +74,11 @@ STRUCTURAL: frozenset[str] = frozenset({
 #: Raw category names that mark an annotation as unusable.
 UNUSABLE: frozenset[str] = frozenset({"unknown", "remove", "delete", "void", ""})
 
-_MIN_FIELDS = {"R": 15, "S": 17, "V": 6, "P": 10, "C": 6, "O": 16, "L": 13}
+_MIN_FIELDS = {"H": 13, "R": 15, "S": 17, "V": 6, "P": 11, "C": 6, "O": 16, "L": 13}
+#: Record kinds whose count the H line declares, by field index (images, panoramas and
+#: segments are not read, and files often hold only some of them).
+_DECLARED = {"V": (5, "vertices"), "S": (6, "surfaces"), "O": (8, "objects"), "C": (9, "categories"),
+             "R": (10, "regions"), "P": (11, "portals"), "L": (12, "levels")}
 
 
 @dataclass(frozen=True)
@@ -166,6 +171,8 @@ def read_house(path: str | os.PathLike, *, level: int | None = None, infer_openi
     categories: dict[int, tuple[str, str]] = {}
     raw_objects: list[tuple[list[str], int]] = []
     levels: list[int] = []
+    header: tuple[list[str], int] | None = None
+    found = dict.fromkeys(_DECLARED, 0)
     for n, line in enumerate(lines[1:], start=2):
         f = line.split()
         if not f:
@@ -174,7 +181,11 @@ def read_house(path: str | os.PathLike, *, level: int | None = None, infer_openi
         if kind in _MIN_FIELDS and len(f) < _MIN_FIELDS[kind]:
             raise MapFormatError(f"{where}: a {kind} line needs at least {_MIN_FIELDS[kind]} fields, got {len(f)} "
                                  "(truncated file?)")
-        if kind == "L":
+        if kind in found:
+            found[kind] += 1
+        if kind == "H":
+            header = (f, n)
+        elif kind == "L":
             levels.append(_int(f[1], where, "level index"))
         elif kind == "R":
             idx, lev = _int(f[1], where, "region index"), _int(f[2], where, "region level")
@@ -193,6 +204,7 @@ def read_house(path: str | os.PathLike, *, level: int | None = None, infer_openi
             categories[_int(f[1], where, "category index")] = (f[3], f[5])
         elif kind == "O":
             raw_objects.append((f, n))
+    _check_counts(path, header, found)
     if not regions:
         raise MapFormatError(f"{path}: no R (region) lines: nothing to make rooms of")
     levels = sorted(set(levels) | {lev for lev, *_ in regions.values()})
@@ -311,6 +323,18 @@ def read_house(path: str | os.PathLike, *, level: int | None = None, infer_openi
         raise MapFormatError(f"{path}: level {level} has no regions")
     plan = FloorPlan(path.stem, "RESIDENTIAL", tuple(spaces), tuple(plan_portals), 1.0, str(path), tuple(warnings))
     return HouseFile(plan, tuple(objects), level, len(levels), source, skipped)
+
+
+def _check_counts(path: Path, header: tuple[list[str], int] | None, found: dict[str, int]) -> None:
+    """The H line's declared counts against the lines found: a cut file fails here."""
+    if header is None:
+        raise MapFormatError(f"{path}: no H (header) line: not a complete Matterport .house file")
+    f, n = header
+    for kind, (k, what) in _DECLARED.items():
+        declared = _int(f[k], f"{path}:{n}", f"H line {what} count")
+        if declared != found[kind]:
+            hint = " (truncated file?)" if found[kind] < declared else ""
+            raise MapFormatError(f"{path}: H line declares {declared} {what}, found {found[kind]}{hint}")
 
 
 def _area(poly: list[tuple[float, float]]) -> float:
