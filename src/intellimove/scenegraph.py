@@ -295,7 +295,7 @@ def _segmented_rooms(graph, grid, places, P, D, on, R, index, warnings, floor_z,
                      disconnected, n_edges) -> DsgImport:
     from .rooms import room_layer, segment_rooms
 
-    warnings.append("graph: no room node holds a place on the floor slice; rooms were segmented from the "
+    warnings.append("rooms: no room node holds a place on the floor slice; rooms were segmented from the "
                     "metric layer (constriction)")
     seg = segment_rooms(grid)
     if seg.n_rooms == 0:

@@ -155,10 +155,14 @@ def test_two_rooms_give_one_door_and_named_objects():
     assert report.floor_z == pytest.approx(-0.1) and report.disconnected_edges == 0
 
 
-def test_no_rooms_falls_back_to_segmentation():
+def test_no_rooms_falls_back_to_segmentation(tmp_path):
     report = dsg_to_map(parse_dsg_json(two_rooms(with_rooms=False), "bare.json"))
     assert report.rooms_from == "segmentation" and len(report.map.rooms) >= 1
     assert any("no room node holds a place" in w for w in report.map.warnings)
+    path = write_dsg_json(two_rooms(with_rooms=False), tmp_path / "bare.json")
+    smap, _ = import_dsg(path)      # build_graph keeps the warning (it drops only its own "graph: ")
+    assert "rooms: no room node holds a place on the floor slice; rooms were segmented from the metric layer " \
+           "(constriction)" in smap.warnings
 
 
 def test_object_without_position_uses_its_box_or_fails():
