@@ -62,6 +62,7 @@ from .io.dsg import (
     symbol_value,
     vector,
 )
+from .io.quaternion import yaw_quaternion
 from .semantic_map import Door, ObjectInstance, Room, SemanticMap
 from .wallplan import MAX_CELLS
 
@@ -449,7 +450,7 @@ def _objects(graph: DsgGraph, kinds: dict[int, str], index: dict[int, int], plac
 
 # --- export ------------------------------------------------------------------------------
 def _quat(yaw: float) -> dict[str, float]:
-    return {"w": math.cos(yaw / 2), "x": 0.0, "y": 0.0, "z": math.sin(yaw / 2)}
+    return dict(zip("wxyz", yaw_quaternion(yaw), strict=True))
 
 
 def _box(center: tuple[float, float, float] | None, dims: tuple[float, float, float] | None,

@@ -222,13 +222,15 @@ def test_binary_graphs_without_the_extra_say_which_to_install(tmp_path, monkeypa
 def test_an_outlier_place_is_refused_before_the_grid_is_allocated():
     doc = two_rooms()
     doc["nodes"][3]["attributes"]["position"] = [1e7, 0.0, 0.5]
-    with pytest.raises(MapFormatError, match=r"g.json: the places span 1e\+07 m x 2.183 m \(200000044 x 44 cells at 0.05 m\): "
-                       r"more than 25,000,000 cells; the place furthest out is nodes\[3\] \(place p\(3\)\) at "
+    with pytest.raises(MapFormatError, match=r"g.json: the places span 1e\+07 m x 2.183 m "
+                       r"\(200000044 x 44 cells at 0.05 m\): more than 25,000,000 cells; the place furthest out is "
+                       r"nodes\[3\] \(place p\(3\)\) at "
                        r"x = 1e\+07 m, y = 0 m with distance 0.6 m; check that place or --resolution"):
         dsg_to_map(parse_dsg_json(doc, "g.json"))
     doc = two_rooms()
     doc["nodes"][5]["attributes"]["distance"] = 1e9
-    with pytest.raises(MapFormatError, match=r"the place furthest out is nodes\[5\] \(place p\(5\)\) .* distance 1e\+09 m"):
+    with pytest.raises(MapFormatError,
+                       match=r"the place furthest out is nodes\[5\] \(place p\(5\)\) .* distance 1e\+09 m"):
         dsg_to_map(parse_dsg_json(doc, "g.json"))
     with pytest.raises(MapFormatError, match=r"more than 25,000,000 cells"):
         dsg_to_map(parse_dsg_json(two_rooms(), "g.json"), resolution=0.0005)

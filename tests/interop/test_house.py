@@ -133,7 +133,8 @@ def test_bad_house_files(tmp_path):
     with pytest.raises(MapFormatError, match=r"lev.house: no level 3 \(levels: 0\)"):
         read_house(write(tmp_path, text, "lev.house"), level=3)
     short = text[: text.index("O  2 0 0")]                   # cut at a line boundary: the H line says so
-    with pytest.raises(MapFormatError, match=r"^\S*short.house: H line declares 3 objects, found 2 \(truncated file\?\)$"):
+    with pytest.raises(MapFormatError,
+                       match=r"^\S*short.house: H line declares 3 objects, found 2 \(truncated file\?\)$"):
         read_house(write(tmp_path, short, "short.house"))
     with pytest.raises(MapFormatError, match=r"^\S*more.house: H line declares 1 portals, found 2$"):
         read_house(write(tmp_path, text.replace(PORTAL, PORTAL * 2), "more.house"))

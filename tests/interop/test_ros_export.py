@@ -90,3 +90,24 @@ def test_without_rosbags_the_error_names_the_extra(tiny, tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "rosbags.rosbag2", None)
     with pytest.raises(MissingExtraError, match=r"writing ROS bags needs the 'ros' extra"):
         write_ros_bag(tiny, tmp_path / "bag")
+
+
+def test_bag_metadata_is_version_8_with_latched_map_and_markers(tiny, tmp_path):
+    import time
+
+    import yaml
+
+    before = time.time_ns()
+    write_ros_bag(tiny, tmp_path / "bag", waypoints=np.array([[0.0, 0.0], [1.0, 0.0]]))
+    info = yaml.safe_load((tmp_path / "bag" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["version"] == 8                                  # ROS 2 Humble cannot read 9 (ros2/rosbag2#2013)
+    qos = {t["topic_metadata"]["name"]: t["topic_metadata"]["offered_qos_profiles"]
+           for t in info["topics_with_message_count"]}
+    assert set(qos) == {"/map", "/plan", "/rooms", "/doors", "/objects"}
+    for topic in ("/map", "/rooms", "/doors", "/objects"):
+        assert isinstance(qos[topic], str)                       # v8: a YAML string, not a list
+        (profile,) = yaml.safe_load(qos[topic])
+        assert (profile["durability"], profile["reliability"], profile["history"], profile["depth"]) == (1, 1, 1, 1)
+    assert qos["/plan"] == ""
+    (_, grid), = read_bag(tmp_path / "bag")["/map"]
+    assert before <= grid.header.stamp.sec * 10**9 + grid.header.stamp.nanosec <= time.time_ns()   # default: now

@@ -33,19 +33,23 @@ def atomic_file(path: str | os.PathLike, mode: str = "wb") -> Iterator:
 
 
 @contextlib.contextmanager
-def atomic_directory(path: str | os.PathLike) -> Iterator[Path]:
+def atomic_directory(path: str | os.PathLike, *, fresh: bool = False) -> Iterator[Path]:
     """Yield an empty temporary directory; on success it replaces ``path`` as a whole.
 
     An existing ``path`` is moved aside first and removed only after the new directory is
-    in place, so at every moment either the old or the new directory is complete.
+    in place, so at every moment either the old or the new directory is complete. With
+    ``fresh`` the yielded path does not exist yet and has ``path``'s name (inside a temporary
+    folder next to ``path``): for writers that make their folder themselves and name files
+    after it (rosbag2).
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
+    work = tmp / path.name if fresh else tmp
     try:
-        yield tmp
-        os.chmod(tmp, 0o777 & ~_umask())
-        for child in tmp.rglob("*"):
+        yield work
+        os.chmod(work, 0o777 & ~_umask())
+        for child in work.rglob("*"):
             if child.is_file():
                 os.chmod(child, 0o666 & ~_umask())
         old = None
@@ -53,13 +57,12 @@ def atomic_directory(path: str | os.PathLike) -> Iterator[Path]:
             old = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".old", dir=path.parent))
             os.replace(path, old / path.name)
         try:
-            os.replace(tmp, path)
+            os.replace(work, path)
         except BaseException:
             if old is not None:
                 os.replace(old / path.name, path)
             raise
         if old is not None:
             shutil.rmtree(old, ignore_errors=True)
-    except BaseException:
+    finally:
         shutil.rmtree(tmp, ignore_errors=True)
-        raise

@@ -31,9 +31,10 @@ from typing import Any
 
 from ..errors import MapFormatError, MissingExtraError
 from .atomic import atomic_file
+from .quaternion import quaternion_yaw
 
 #: Spark-DSG's fixed layer ids (``spark_dsg.DsgLayers``).
-OBJECTS_LAYER, PLACES_LAYER, ROOMS_LAYER, BUILDINGS_LAYER = 2, 3, 4, 5
+OBJECTS_LAYER, PLACES_LAYER, ROOMS_LAYER = 2, 3, 4
 #: The encoding :func:`write_dsg_json` writes (what spark_dsg 1.1.3 itself saves).
 WRITE_VERSION = (1, 1, 3)
 BINARY_SUFFIXES = (".sparkdsg", ".bson")
@@ -93,9 +94,6 @@ class DsgGraph:
     metadata: dict[str, Any] = field(default_factory=dict)
     version: str = ""
     source: str = ""
-
-    def layer(self, layer: int) -> list[DsgNode]:
-        return [n for n in self.nodes.values() if n.layer == layer]
 
 
 def _int(v: Any) -> bool:
@@ -231,7 +229,7 @@ def yaw_of(q: Any) -> float:
         w, x, y, z = (float(q[k]) for k in "wxyz")
     except (KeyError, TypeError, ValueError):
         return 0.0
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    yaw = quaternion_yaw(w, x, y, z)
     return yaw if math.isfinite(yaw) else 0.0
 
 

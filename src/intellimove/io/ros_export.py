@@ -1,8 +1,9 @@
 """A semantic map (and a plan) as a ROS 2 bag, through ``rosbags`` (the ``ros`` extra).
 
-:func:`write_ros_bag` writes a ROS 2 bag folder (sqlite3, rosbag2 format version 9, CDR, message
-definitions of ROS 2 Humble) that RViz (``ros2 bag play``) and Foxglove open as-is. Topics, all
-in frame ``map`` (the bundle's map frame, metres), one message each at time ``stamp``:
+:func:`write_ros_bag` writes a ROS 2 bag folder (sqlite3, rosbag2 metadata version 8, which
+ROS 2 Humble and later read; CDR; message definitions of ROS 2 Humble) that RViz
+(``ros2 bag play``) and Foxglove open as-is. Topics, all in frame ``map`` (the bundle's map
+frame, metres), one message each at time ``stamp`` (default: when the bag is written):
 
 =================  ==================================  ============================================
 topic              type                                content
@@ -18,9 +19,14 @@ topic              type                                content
 ``/doors``         ``visualization_msgs/msg/MarkerArray``  per door a ``LINE_LIST`` marker across the
                                                        opening, ``ns = "doors"``, ``id`` = door id
 ``/objects``       ``visualization_msgs/msg/MarkerArray``  per object a ``CUBE`` (centre, yaw, size;
-                                                       0.3 m where unknown), ``ns = "objects"``,
-                                                       ``text`` = the object id
+                                                       0.3 m where unknown) standing on the floor
+                                                       (z = 0: the map has no object heights),
+                                                       ``ns = "objects"``, ``text`` = the object id
 =================  ==================================  ============================================
+
+``/map`` and the three marker topics offer a latched QoS profile (reliable, transient local,
+keep last 1, like ``map_server``), so ``ros2 bag play`` republishes them the way RViz's default
+map display subscribes; ``/plan`` has the default profile.
 
 The bag is written into a temporary folder next to ``path`` and renamed into place, so a
 crash never leaves half a bag.
@@ -30,14 +36,16 @@ from __future__ import annotations
 
 import math
 import os
-import shutil
-import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import MapFormatError, MissingExtraError
+from ..errors import MapFormatError
 from ..semantic_map import SemanticMap
+from .atomic import atomic_directory
+from .quaternion import yaw_quaternion
+from .rosbag import import_rosbags
 
 MAP_TOPIC, PLAN_TOPIC, ROOMS_TOPIC, DOORS_TOPIC, OBJECTS_TOPIC = "/map", "/plan", "/rooms", "/doors", "/objects"
 OCCUPANCY_GRID, PATH, MARKER_ARRAY = "nav_msgs/msg/OccupancyGrid", "nav_msgs/msg/Path", \
@@ -46,13 +54,20 @@ OCCUPANCY_GRID, PATH, MARKER_ARRAY = "nav_msgs/msg/OccupancyGrid", "nav_msgs/msg
 ROOM_COLOR, DOOR_COLOR, OBJECT_COLOR = (1.0, 1.0, 1.0, 1.0), (0.9, 0.35, 0.05, 1.0), (0.2, 0.5, 0.9, 0.8)
 
 
-def _rosbags():
-    try:
-        from rosbags.rosbag2 import Writer
-        from rosbags.typesys import Stores, get_typestore
-    except ImportError as err:
-        raise MissingExtraError("writing ROS bags needs the 'ros' extra: pip install 'intellimove[ros]'") from err
-    return Writer, get_typestore(Stores.ROS2_HUMBLE)
+#: rosbag2 metadata version written: 9 stores ``offered_qos_profiles`` as a YAML list, which
+#: ROS 2 Humble's reader rejects (ros2/rosbag2#2013); 8 keeps the string every release reads.
+BAG_VERSION = 8
+
+
+def _latched_qos(interfaces):
+    """Reliable, transient-local, keep-last-1 (``map_server``'s profile): RViz's default map
+    subscription and a late marker display still get the one message."""
+    never = interfaces.QosTime(sec=0, nsec=0)
+    return interfaces.Qos(history=interfaces.QosHistory.KEEP_LAST, depth=1,
+                          reliability=interfaces.QosReliability.RELIABLE,
+                          durability=interfaces.QosDurability.TRANSIENT_LOCAL, deadline=never, lifespan=never,
+                          liveliness=interfaces.QosLiveliness.AUTOMATIC, liveliness_lease_duration=never,
+                          avoid_ros_namespace_conventions=False)
 
 
 class _Messages:
@@ -70,7 +85,8 @@ class _Messages:
         return self.T["geometry_msgs/msg/Point"](x=float(x), y=float(y), z=float(z))
 
     def pose(self, x: float, y: float, yaw: float, z: float = 0.0):
-        q = self.T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=math.sin(yaw / 2), w=math.cos(yaw / 2))
+        w, qx, qy, qz = yaw_quaternion(yaw)
+        q = self.T["geometry_msgs/msg/Quaternion"](x=qx, y=qy, z=qz, w=w)
         return self.T["geometry_msgs/msg/Pose"](position=self.point(x, y, z), orientation=q)
 
     def occupancy(self, smap: SemanticMap):
@@ -111,18 +127,22 @@ class _Messages:
 
 
 def write_ros_bag(smap: SemanticMap, path: str | os.PathLike, *, waypoints: np.ndarray | None = None,
-                  stamp: float = 0.0, frame: str = "map") -> dict[str, int]:
+                  stamp: float | None = None, frame: str = "map") -> dict[str, int]:
     """Write ``smap`` (and a plan's ``waypoints``, (N, 2) map-frame metres) as a ROS 2 bag
-    folder at ``path`` (see the module docstring). ``stamp`` is the message time (s).
-    Returns the number of messages per topic. An existing folder is never replaced."""
+    folder at ``path`` (see the module docstring). ``stamp`` is the message time (s since the
+    Unix epoch; default: now). Returns the number of messages per topic. An existing folder is
+    never replaced."""
     path = Path(path)
     if path.exists():
         raise MapFormatError(f"{path}: exists; a ROS 2 bag is written to a new folder")
-    Writer, typestore = _rosbags()
-    stamp_ns = round(stamp * 1e9)
+    if not path.parent.is_dir():
+        raise MapFormatError(f"{path}: folder {path.parent} does not exist")
+    rosbags = import_rosbags("writing ROS bags")
+    typestore = rosbags.typesys.get_typestore(rosbags.typesys.Stores.ROS2_HUMBLE)
+    latched = [_latched_qos(rosbags.interfaces)]
+    stamp_ns = time.time_ns() if stamp is None else round(stamp * 1e9)
     m = _Messages(typestore, stamp_ns, frame)
-    T = m.T
-    M = T["visualization_msgs/msg/Marker"]
+    M = m.T["visualization_msgs/msg/Marker"]
     rooms = [m.marker("rooms", r.id, M.TEXT_VIEW_FACING, m.pose(*r.anchor, 0.0, z=0.5), (0.0, 0.0, 0.4),
                       ROOM_COLOR, text=r.name) for r in smap.rooms.values()]
     doors = []
@@ -132,28 +152,21 @@ def write_ros_bag(smap: SemanticMap, path: str | os.PathLike, *, waypoints: np.n
                               points=[m.point(x0, y0, 0.05), m.point(x1, y1, 0.05)],
                               text=f"door:{d.id} {d.kind.value}"))
     objects = []
-    for k, o in enumerate(smap.objects.values(), start=1):
+    for k, o in enumerate(smap.objects.values(), start=1):  # objects rest on the floor (no z in the map)
         size = tuple(v if v > 0 else 0.3 for v in o.size)
         objects.append(m.marker("objects", k, M.CUBE, m.pose(o.x, o.y, o.yaw, z=size[2] / 2), size, OBJECT_COLOR,
                                 text=o.id))
-    messages = [(MAP_TOPIC, OCCUPANCY_GRID, m.occupancy(smap))]
+    messages = [(MAP_TOPIC, OCCUPANCY_GRID, m.occupancy(smap), latched)]
     if waypoints is not None:
-        messages.append((PLAN_TOPIC, PATH, m.path(waypoints)))
-    messages += [(ROOMS_TOPIC, MARKER_ARRAY, m.array(rooms)), (DOORS_TOPIC, MARKER_ARRAY, m.array(doors)),
-                 (OBJECTS_TOPIC, MARKER_ARRAY, m.array(objects))]
+        messages.append((PLAN_TOPIC, PATH, m.path(waypoints), []))
+    messages += [(ROOMS_TOPIC, MARKER_ARRAY, m.array(rooms), latched),
+                 (DOORS_TOPIC, MARKER_ARRAY, m.array(doors), latched),
+                 (OBJECTS_TOPIC, MARKER_ARRAY, m.array(objects), latched)]
     counts: dict[str, int] = {}
-    if not path.parent.is_dir():
-        raise MapFormatError(f"{path}: folder {path.parent} does not exist")
-    # rosbags names the .db3 after its folder, so the bag is made under its own name inside a
-    # temporary folder, then renamed into place
-    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
-    try:
-        with Writer(tmp / path.name, version=9) as writer:
-            for topic, msgtype, msg in messages:
-                conn = writer.add_connection(topic, msgtype, typestore=typestore)
-                writer.write(conn, stamp_ns, typestore.serialize_cdr(msg, msgtype))
-                counts[topic] = counts.get(topic, 0) + 1
-        os.replace(tmp / path.name, path)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+    with atomic_directory(path, fresh=True) as tmp, \
+            rosbags.rosbag2.Writer(tmp, version=BAG_VERSION) as writer:  # names the .db3 after its folder
+        for topic, msgtype, msg, qos in messages:
+            conn = writer.add_connection(topic, msgtype, typestore=typestore, offered_qos_profiles=qos)
+            writer.write(conn, stamp_ns, typestore.serialize_cdr(msg, msgtype))
+            counts[topic] = counts.get(topic, 0) + 1
     return counts

@@ -18,7 +18,6 @@ naming what was expected and what the bag holds.
 
 from __future__ import annotations
 
-import math
 import os
 from collections import deque
 from pathlib import Path
@@ -27,6 +26,7 @@ import numpy as np
 
 from ..errors import MissingExtraError, RecordingFormatError
 from ..recording import LaserScan, OdometryPose, Recording, finish_recording
+from .quaternion import quaternion_yaw
 
 SCAN = "sensor_msgs/msg/LaserScan"
 ODOMETRY = "nav_msgs/msg/Odometry"
@@ -34,19 +34,21 @@ TF = "tf2_msgs/msg/TFMessage"
 BAG_SUFFIXES = (".bag", ".db3", ".mcap")
 
 
-def _rosbags():
+def import_rosbags(what: str):
+    """The ``rosbags`` package with the modules IntelliMove uses (``highlevel``, ``rosbag2``,
+    ``typesys``, ``interfaces``), or :class:`MissingExtraError` saying which extra to install."""
     try:
-        from rosbags.highlevel import AnyReader
-        from rosbags.typesys import Stores, get_typestore
+        import rosbags.highlevel
+        import rosbags.interfaces
+        import rosbags.rosbag2
+        import rosbags.typesys
     except ImportError as err:
-        raise MissingExtraError(
-            "reading ROS bags needs the 'ros' extra: pip install 'intellimove[ros]'"
-        ) from err
-    return AnyReader, Stores, get_typestore
+        raise MissingExtraError(f"{what} needs the 'ros' extra: pip install 'intellimove[ros]'") from err
+    return rosbags
 
 
 def _yaw(q) -> float:
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+    return quaternion_yaw(q.w, q.x, q.y, q.z)
 
 
 def _stamp(header, fallback_ns: int) -> float:
@@ -95,7 +97,9 @@ def read_bag(path: str | os.PathLike, *, scan_topic: str | None = None, odom_top
              odom_frame: str = "odom", base_frame: str | None = None,
              gap_seconds: float | None = None) -> Recording:
     """Read scans and odometry from a ROS 1/ROS 2 bag into a :class:`~intellimove.recording.Recording`."""
-    AnyReader, Stores, get_typestore = _rosbags()
+    rosbags = import_rosbags("reading ROS bags")
+    AnyReader, Stores, get_typestore = rosbags.highlevel.AnyReader, rosbags.typesys.Stores, \
+        rosbags.typesys.get_typestore
     path = Path(path)
     where = str(path)
     if not path.exists():
