@@ -11,6 +11,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .errors import MapValueError
 from .floorplan import FloorplanRaster, rasterise_floorplan
@@ -25,10 +26,14 @@ from .mapping.occupancy import OccupancyConfig, integrate_scans
 from .mapping.pose_graph import EdgeKind
 from .mapping.slam import SlamConfig, SlamStats, run_slam
 from .objects.furnish import furnish
+from .planning.goals import canonical_object_label
 from .recording import Recording, Trajectory
 from .rooms import DEFAULT_METHOD, room_layer, segment_rooms
 from .semantic_map import DoorKind, ObjectInstance, SemanticMap
 from .wallplan import WallplanReport, rasterise_wallplan
+
+if TYPE_CHECKING:
+    from .scenegraph import DsgImport
 
 DEFAULT_RESOLUTION = 0.05
 DEFAULT_ROBOT_RADIUS = 0.2
@@ -80,10 +85,8 @@ def import_floorplan(
     else:
         report = rasterise_floorplan(read_floorplan_xml(path), resolution=resolution)
         smap = report.map
-    if categorize and any(r.category == "room" for r in smap.rooms.values()):
-        from .places.categorise import categorize_rooms
-
-        smap = categorize_rooms(smap)
+    if categorize:
+        smap = _categorize_unknown(smap)
     if furnished:
         smap = smap.with_objects(furnish(smap, seed=seed))
         smap.provenance = {**smap.provenance, "furniture": {"synthetic": True, "seed": seed}}
@@ -91,15 +94,14 @@ def import_floorplan(
     return build_graph(smap), report
 
 
-def canonical_object_label(label: str) -> str:
-    """The planner's canonical word for an object label (``tv`` -> ``television``, ``couch``
-    -> ``sofa``; :data:`intellimove.planning.goals.SYNONYMS`), else the label itself."""
-    from .planning.goals import SYNONYMS
+def _categorize_unknown(smap: SemanticMap) -> SemanticMap:
+    """``smap`` with categories from :func:`intellimove.places.categorize_rooms` when any room
+    is still ``room`` (unknown); unchanged otherwise."""
+    if not any(r.category == "room" for r in smap.rooms.values()):
+        return smap
+    from .places.categorise import categorize_rooms
 
-    for canonical, others in SYNONYMS.items():
-        if label in others:
-            return canonical
-    return label
+    return categorize_rooms(smap)
 
 
 def import_house(
@@ -137,10 +139,8 @@ def import_house(
     smap = replace(smap, doors=doors).with_objects(objects)
     smap.provenance = {**smap.provenance, "importer": "mp3d-house", "level": house.level, "levels": house.levels,
                        "doors_from": house.portal_source, "objects_skipped": house.skipped}
-    if categorize and any(r.category == "room" for r in smap.rooms.values()):
-        from .places.categorise import categorize_rooms
-
-        smap = categorize_rooms(smap)
+    if categorize:
+        smap = _categorize_unknown(smap)
     smap = replace(smap, robot_radius=robot_radius)
     return build_graph(smap), report
 
@@ -154,7 +154,7 @@ def import_dsg(
     floor_z: float | None = None,
     labels: dict[int, str] | None = None,
     categorize: bool = True,
-):
+) -> tuple[SemanticMap, DsgImport]:
     """Spark-DSG scene graph (Hydra; ``.json``, or ``.sparkdsg``/``.bson`` with the ``dsg``
     extra) -> semantic map with graph; also returns the :class:`~intellimove.scenegraph.DsgImport`
     report. Places become the metric layer cut at ``slice_height`` metres above the floor
@@ -166,13 +166,8 @@ def import_dsg(
                         slice_height=DEFAULT_SLICE_HEIGHT if slice_height is None else slice_height,
                         floor_z=floor_z, labels=labels, robot_radius=robot_radius)
     smap = report.map
-    objects = [replace(o, label=canonical_object_label(o.label)) for o in smap.objects.values()]
-    if any(o.label != smap.objects[o.id].label for o in objects):
-        smap = replace(smap, objects={o.id: o for o in objects})
-    if categorize and any(r.category == "room" for r in smap.rooms.values()):
-        from .places.categorise import categorize_rooms
-
-        smap = categorize_rooms(smap)
+    if categorize:
+        smap = _categorize_unknown(smap)
     smap = build_graph(replace(smap, robot_radius=robot_radius))
     report.map = smap
     return smap, report

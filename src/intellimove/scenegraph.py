@@ -59,10 +59,15 @@ from .io.dsg import (
     DsgGraph,
     DsgNode,
     box_of,
+    is_int,
+    number,
     symbol_value,
     vector,
 )
 from .io.quaternion import yaw_quaternion
+from .planning.goals import canonical_object_label
+from .io.quaternion import yaw_quaternion
+from .planning.goals import canonical_object_label
 from .semantic_map import Door, ObjectInstance, Room, SemanticMap
 from .wallplan import MAX_CELLS
 
@@ -250,7 +255,7 @@ def dsg_to_map(
         meta = _meta(node)
         label = meta.get("label") if isinstance(meta.get("label"), str) else None
         sem = node.attributes.get("semantic_label")
-        if label is None and isinstance(sem, int) and sem in label_space:
+        if label is None and is_int(sem) and sem in label_space:
             label = label_space[sem]
         if label is None and not _is_generic_name(node.attributes.get("name")):
             label = node.attributes["name"]
@@ -398,13 +403,16 @@ def _chains(points: np.ndarray, gap: float) -> list[int]:
 
 def _objects(graph: DsgGraph, kinds: dict[int, str], index: dict[int, int], place_room: np.ndarray,
              smap: SemanticMap, labels: dict[int, str] | None, warnings: list[str]) -> list[ObjectInstance]:
+    """The object nodes as objects. Label: ``metadata.intellimove.label``, else ``labels``, the
+    label space or a ``name``, in the planner's canonical word; id, confidence and source from
+    ``metadata.intellimove`` when present (what :func:`map_to_dsg` writes), else
+    ``<label>#<k>``, 1.0 and ``detected``."""
     parent: dict[int, int] = {}
     for e in graph.edges:
         for a, b in ((e.source, e.target), (e.target, e.source)):
             if a in index and kinds.get(b) == "object" and place_room[index[a]] in smap.rooms:
                 parent.setdefault(b, int(place_room[index[a]]))
-    counters: Counter[str] = Counter()
-    out = []
+    found = []
     unknown: dict[int, list[str]] = {}
     for node in sorted((n for n in graph.nodes.values() if kinds[n.id] == "object"), key=lambda n: n.index):
         attrs = node.attributes
@@ -417,35 +425,56 @@ def _objects(graph: DsgGraph, kinds: dict[int, str], index: dict[int, int], plac
                                      "(attributes.position missing or not [x, y, z], and no valid bounding_box)")
             xyz = box[0]
             warnings.append(f"object {node.symbol}: no position; used its bounding-box centre")
-        sem = attrs.get("semantic_label")
+        sem = attrs.get("semantic_label") if is_int(attrs.get("semantic_label")) else None
         space = graph.labelspaces.get((node.layer, node.partition), {})
-        label = meta.get("label") if isinstance(meta.get("label"), str) and meta.get("label") else None
-        if label is None and labels and isinstance(sem, int) and sem in labels:
+        label = _text(meta.get("label"))
+        if label is None and labels and sem in labels:
             label = labels[sem]
-        if label is None and isinstance(sem, int) and sem in space:
+        if label is None and sem in space:
             label = space[sem]
         if label is None and not _is_generic_name(attrs.get("name")):
             label = attrs["name"].strip()
         if label is None:
-            label = f"label {sem}" if isinstance(sem, int) else "object"
-            unknown.setdefault(sem if isinstance(sem, int) else -1, []).append(node.symbol)
-        label = label.replace("_", " ").strip().lower() or "object"
+            label = f"label {sem}" if sem is not None else "object"
+            unknown.setdefault(-1 if sem is None else sem, []).append(node.symbol)
+        label = canonical_object_label(label.replace("_", " ").strip().lower() or "object")
         size = meta.get("size")
-        if isinstance(size, list) and len(size) == 3 and all(isinstance(v, int | float) for v in size):
+        if isinstance(size, list) and len(size) == 3 and all(number(v) is not None for v in size):
             size = tuple(float(v) for v in size)
         elif box is not None:
             size = tuple(round(v, 4) for v in box[1])
         else:
             size = (0.0, 0.0, 0.0)
-        yaw = meta.get("yaw") if isinstance(meta.get("yaw"), int | float) else (box[2] if box else 0.0)
-        room = parent.get(node.id) or smap.room_at(xyz[0], xyz[1])
-        counters[label] += 1
-        out.append(ObjectInstance(f"{label.replace(' ', '_')}#{counters[label]}", label, round(xyz[0], 4),
-                                  round(xyz[1], 4), float(yaw), size, 1.0, room, "detected"))
+        yaw = number(meta.get("yaw"))
+        confidence = number(meta.get("confidence"))
+        found.append((label, _text(meta.get("id")), round(xyz[0], 4), round(xyz[1], 4),
+                      yaw if yaw is not None else (box[2] if box else 0.0), size,
+                      confidence if confidence is not None and 0.0 <= confidence <= 1.0 else 1.0,
+                      parent.get(node.id) or smap.room_at(xyz[0], xyz[1]), _text(meta.get("source")) or "detected"))
+    taken = {oid for _, oid, *_ in found if oid is not None}
+    seen: set[str] = set()
+    counters: Counter[str] = Counter()
+    out = []
+    for label, oid, x, y, yaw, size, confidence, room, source in found:
+        if oid is None or oid in seen:  # ids from the label used: tv -> television#1
+            while oid is None or oid in taken:
+                counters[label] += 1
+                oid = f"{label.replace(' ', '_')}#{counters[label]}"
+            taken.add(oid)
+        seen.add(oid)
+        out.append(ObjectInstance(oid, label, x, y, float(yaw), size, confidence, room, source))
     for sem, nodes in sorted(unknown.items()):
-        warnings.append(f"objects {', '.join(nodes)}: semantic_label {sem} is not in the graph's label space; "
-                        f"labelled 'label {sem}' (give names with --labels)")
+        if sem < 0:
+            warnings.append(f"objects {', '.join(nodes)}: no integer semantic_label and no name; labelled 'object'")
+        else:
+            warnings.append(f"objects {', '.join(nodes)}: semantic_label {sem} is not in the graph's label space; "
+                            f"labelled 'label {sem}' (give names with --labels)")
     return out
+
+
+def _text(v: Any) -> str | None:
+    """``v`` when it is a non-empty string, else ``None``."""
+    return v if isinstance(v, str) and v.strip() else None
 
 
 # --- export ------------------------------------------------------------------------------

@@ -78,6 +78,9 @@ def test_house_round_trip_through_json(tmp_path):
     assert (len(again.rooms), len(again.doors), len(again.objects)) == (10, 9, 120)
     assert [r.name for r in again.rooms.values()] == [r.name for r in smap.rooms.values()]
     assert report.disconnected_edges == 0
+    fields = {o.id: (o.label, o.source, o.confidence, o.room is not None) for o in smap.objects.values()}
+    assert {o.id: (o.label, o.source, o.confidence, o.room is not None) for o in again.objects.values()} == fields
+    assert {o.source for o in again.objects.values()} == {"annotated"} and "television#1" in again.objects
     plan = SemanticPlanner(again).plan("bed", "oven")
     assert plan.to_json()["rooms"][0]["name"] == "bedroom 1"
     assert plan.to_json()["rooms"][-1]["name"] == "kitchen 1"
@@ -234,3 +237,26 @@ def test_an_outlier_place_is_refused_before_the_grid_is_allocated():
         dsg_to_map(parse_dsg_json(doc, "g.json"))
     with pytest.raises(MapFormatError, match=r"more than 25,000,000 cells"):
         dsg_to_map(parse_dsg_json(two_rooms(), "g.json"), resolution=0.0005)
+
+
+def test_object_metadata_survives_and_booleans_are_not_label_ids():
+    doc = two_rooms()
+    cup, bed = doc["nodes"][-2:]
+    cup["attributes"]["metadata"] = {"intellimove": {"id": "mug-7", "source": "annotated", "confidence": 0.4}}
+    bed["attributes"]["semantic_label"] = True             # isinstance(True, int): not label 1
+    doc["nodes"][10]["attributes"]["semantic_label"] = True  # room R(0)
+    doc["metadata"]["labelspaces"]["_l2p0"].append([1, "tv"])
+    smap = dsg_to_map(parse_dsg_json(doc, "g.json")).map
+    mug = smap.objects["mug-7"]
+    assert (mug.label, mug.source, mug.confidence) == ("coffee mug", "annotated", 0.4)
+    assert smap.objects["object#1"].source == "detected"
+    assert "objects O(2): no integer semantic_label and no name; labelled 'object'" in smap.warnings
+    assert smap.rooms[1].label == "" and smap.rooms[2].label == "bedroom"
+
+
+def test_ids_follow_the_canonical_label():
+    doc = two_rooms()
+    doc["metadata"]["labelspaces"]["_l2p0"] = [[7, "tv"], [9, "couch"]]
+    smap = dsg_to_map(parse_dsg_json(doc, "g.json")).map
+    assert sorted((o.id, o.label) for o in smap.objects.values()) == [("sofa#1", "sofa"),
+                                                                       ("television#1", "television")]

@@ -96,8 +96,14 @@ class DsgGraph:
     source: str = ""
 
 
-def _int(v: Any) -> bool:
+def is_int(v: Any) -> bool:
+    """Whether ``v`` is a JSON integer (not a boolean: ``isinstance(True, int)``)."""
     return isinstance(v, int) and not isinstance(v, bool)
+
+
+def number(v: Any) -> float | None:
+    """``v`` as a float when it is a finite JSON number (not a boolean), else ``None``."""
+    return float(v) if isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) else None
 
 
 def read_dsg(path: str | os.PathLike) -> DsgGraph:
@@ -160,9 +166,9 @@ def parse_dsg_json(doc: Any, where: str = "<graph>") -> DsgGraph:
         if not isinstance(n, dict):
             raise MapFormatError(f"{where}: nodes[{i}]: expected an object")
         nid, layer, attrs = n.get("id"), n.get("layer"), n.get("attributes")
-        if not _int(nid) or nid < 0:
+        if not is_int(nid) or nid < 0:
             raise MapFormatError(f"{where}: nodes[{i}].id: expected a non-negative integer, got {nid!r}")
-        if not _int(layer):
+        if not is_int(layer):
             raise MapFormatError(f"{where}: nodes[{i}] ({node_symbol(nid)}).layer: expected an integer, got {layer!r}")
         if not isinstance(attrs, dict):
             raise MapFormatError(f"{where}: nodes[{i}] ({node_symbol(nid)}).attributes: expected an object")
@@ -170,14 +176,14 @@ def parse_dsg_json(doc: Any, where: str = "<graph>") -> DsgGraph:
             raise MapFormatError(f"{where}: nodes[{i}]: id {nid} ({node_symbol(nid)}) collides with "
                                  f"nodes[{nodes[nid].index}]; node ids must be unique")
         part = n.get("partition", n.get("prefix", 0))
-        nodes[nid] = DsgNode(nid, layer, part if _int(part) else 0, attrs, i)
+        nodes[nid] = DsgNode(nid, layer, part if is_int(part) else 0, attrs, i)
     edges = []
     for i, e in enumerate(doc["edges"]):
         if not isinstance(e, dict):
             raise MapFormatError(f"{where}: edges[{i}]: expected an object")
         s, t = e.get("source"), e.get("target")
         for name, v in (("source", s), ("target", t)):
-            if not _int(v):
+            if not is_int(v):
                 raise MapFormatError(f"{where}: edges[{i}].{name}: expected a node id, got {v!r}")
             if v not in nodes:
                 raise MapFormatError(f"{where}: edges[{i}].{name}: {v} ({node_symbol(v)}) names no node")

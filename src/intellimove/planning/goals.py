@@ -18,6 +18,7 @@ Leading verbs and articles ("go to the", "find a") are ignored. Anything else ra
 from __future__ import annotations
 
 import difflib
+import functools
 import re
 from dataclasses import dataclass, field
 
@@ -48,6 +49,20 @@ SYNONYMS: dict[str, tuple[str, ...]] = {
     "armchair": ("easy chair",),
     "conference table": ("meeting table",),
 }
+
+
+
+@functools.cache
+def synonym_table() -> dict[str, str]:
+    """Other word -> canonical label, from :data:`SYNONYMS` (built once; do not mutate)."""
+    return {alt: canon for canon, alts in SYNONYMS.items() for alt in alts}
+
+
+def canonical_object_label(label: str) -> str:
+    """The planner's canonical word for an object label (``tv`` -> ``television``, ``couch``
+    -> ``sofa``; :data:`SYNONYMS`), else the label itself."""
+    return synonym_table().get(label, label)
+
 
 #: Room-category synonyms: category -> other words for it.
 CATEGORY_SYNONYMS: dict[str, tuple[str, ...]] = {
@@ -136,7 +151,7 @@ class GoalResolver:
     def refresh(self) -> None:
         """Re-read the map's labels and rooms (after objects were added or removed)."""
         smap = self.smap
-        self.synonym_of = {alt: canon for canon, alts in SYNONYMS.items() for alt in alts}
+        self.synonym_of = synonym_table()
         self.labels: dict[str, list[str]] = {}  # by canonical label: a map's "tv" is a "television"
         for o in smap.objects.values():
             label = o.label.lower()
