@@ -66,8 +66,6 @@ from .io.dsg import (
 )
 from .io.quaternion import yaw_quaternion
 from .planning.goals import canonical_object_label
-from .io.quaternion import yaw_quaternion
-from .planning.goals import canonical_object_label
 from .semantic_map import Door, ObjectInstance, Room, SemanticMap
 from .wallplan import MAX_CELLS
 
