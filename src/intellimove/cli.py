@@ -7,6 +7,7 @@ exit code 2; nothing here is imported by the library.
 from __future__ import annotations
 
 import json
+import math
 import os
 import sys
 import time
@@ -132,10 +133,12 @@ def import_dsg_cmd(graph: Path, output: Path, resolution: float, robot_radius: f
     from .io.bundle import save_bundle
     from .pipeline import import_dsg
 
-    if not (resolution > 0):
-        raise IntelliMoveError(f"--resolution must be > 0 metres, got {resolution}")
-    if not (slice_height > 0):
-        raise IntelliMoveError(f"--slice-height must be > 0 metres, got {slice_height}")
+    if not (math.isfinite(resolution) and resolution > 0):
+        raise IntelliMoveError(f"--resolution must be a finite number > 0 metres, got {resolution}")
+    if not (math.isfinite(slice_height) and slice_height > 0):
+        raise IntelliMoveError(f"--slice-height must be a finite number > 0 metres, got {slice_height}")
+    if floor_z is not None and not math.isfinite(floor_z):
+        raise IntelliMoveError(f"--floor-z must be a finite height in metres, got {floor_z}")
     t0 = time.perf_counter()
     smap, report = import_dsg(graph, resolution=resolution, robot_radius=robot_radius, slice_height=slice_height,
                               floor_z=floor_z, labels=_read_labels(labels_path), categorize=categorize)
@@ -359,8 +362,14 @@ def plan(bundle: Path, start: str | None, start_xy: tuple[float, float] | None, 
 
     if (start is None) == (not start_xy):
         raise click.UsageError("give exactly one of --from and --from-xy")
-    if ros_bag is not None and ros_bag.exists():
-        raise IntelliMoveError(f"{ros_bag}: exists; --ros-bag writes a new ROS 2 bag folder")
+    if ros_bag is not None:  # before planning: no picture written for a bag that cannot be
+        from .io.rosbag import import_rosbags
+
+        if ros_bag.exists():
+            raise IntelliMoveError(f"{ros_bag}: exists; --ros-bag writes a new ROS 2 bag folder")
+        if not ros_bag.parent.is_dir():
+            raise IntelliMoveError(f"{ros_bag}: folder {ros_bag.parent} does not exist (--ros-bag)")
+        import_rosbags("--ros-bag")
     smap = load_bundle(bundle)
     if ranker_name == "furnishing":
         ranker = FurnishingRanker()

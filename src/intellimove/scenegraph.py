@@ -49,7 +49,7 @@ import numpy as np
 from scipy import ndimage
 
 from .categories import VOCABULARY, normalise_label
-from .errors import MapFormatError
+from .errors import MapFormatError, MapValueError
 from .grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from .io.dsg import (
     OBJECTS_LAYER,
@@ -133,6 +133,10 @@ def dsg_to_map(
     object label table ``{semantic_label: name}`` used before the graph's own label space.
     """
     where = graph.source
+    if not (math.isfinite(resolution) and resolution > 0 and math.isfinite(slice_height)
+            and (floor_z is None or math.isfinite(floor_z))):
+        raise MapValueError(f"resolution must be a finite number > 0, slice_height and floor_z finite (metres); "
+                            f"got {resolution}, {slice_height}, {floor_z}")
     kinds = {nid: _kind(n) for nid, n in graph.nodes.items()}
     places = [n for n in graph.nodes.values() if kinds[n.id] == "place"]
     if not places:

@@ -77,6 +77,21 @@ def test_bad_input_errors(tmp_path):
     (tmp_path / "bag").mkdir()
     r = invoke("plan", tmp_path, "--from-xy", "0", "0", "--to", "x", "--ros-bag", tmp_path / "bag")
     assert "exists; --ros-bag writes a new ROS 2 bag folder" in str(r.exception)
+    r = invoke("plan", tmp_path, "--from-xy", "0", "0", "--to", "x", "--render", tmp_path / "p.png",
+               "--ros-bag", tmp_path / "nodir" / "bag")
+    assert str(r.exception) == f"{tmp_path / 'nodir' / 'bag'}: folder {tmp_path / 'nodir'} does not exist (--ros-bag)"
+    assert not (tmp_path / "p.png").exists()                 # checked before planning and drawing
+    r = invoke("import-dsg", tmp_path / "cut.json", "-o", tmp_path / "out", "--floor-z", "nan")
+    assert str(r.exception) == "--floor-z must be a finite height in metres, got nan"
+    (tmp_path / "x.house").write_text("ASCII 1.1\nH x\n")
+    r = invoke("import-dsg", tmp_path / "x.house", "-o", tmp_path / "out")
+    assert str(r.exception) == (f"{tmp_path / 'x.house'}: not a JSON scene graph (Expecting value: line 1 column 1 "
+                                "(char 0)); expected a .json, .sparkdsg or .bson file (Matterport .house files are "
+                                "floor plans: import-floorplan)")
+    (tmp_path / "extra.json").write_text('{"nodes": [], "edges": []}}')
+    r = invoke("import-dsg", tmp_path / "extra.json", "-o", tmp_path / "out")
+    assert str(r.exception) == f"{tmp_path / 'extra.json'}: not valid JSON: Extra data: line 1 column 27 (char 26)"
+    assert not (tmp_path / "out").exists()
 
 
 def test_error_is_one_line_on_stderr(tmp_path):
@@ -85,3 +100,41 @@ def test_error_is_one_line_on_stderr(tmp_path):
                            str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert proc.stderr.strip().startswith("intellimove: error: ") and len(proc.stderr.strip().splitlines()) == 1
+
+
+def _outlier_graph(tmp_path):
+    from intellimove.io.dsg import symbol_value
+
+    nodes = [{"id": symbol_value("p", k), "layer": 3, "attributes": {"position": [x, 0.0, 0.5], "distance": 0.6}}
+             for k, x in enumerate((0.0, 0.5, 1e7))]
+    path = tmp_path / "far.json"
+    path.write_text(json.dumps({"nodes": nodes, "edges": []}))
+    return path
+
+
+def _cut_house(tmp_path):
+    lines = HOUSE.read_text().splitlines()
+    fifth_object = [k for k, line in enumerate(lines) if line.startswith("O ")][4]
+    path = tmp_path / "cut.house"
+    path.write_text("\n".join(lines[:fifth_object]) + "\n")
+    return path
+
+
+@pytest.mark.parametrize("case", ["outlier place", "cut house"])
+def test_bad_files_give_one_line_and_exit_2(tmp_path, case):
+    if case == "cut house":
+        if not HOUSE.is_file():
+            pytest.skip(f"shared Matterport house not found at {HOUSE}")
+        path = _cut_house(tmp_path)
+        args = ["import-floorplan", str(path)]
+        message = f"{path}: H line declares 187 objects, found 4 (truncated file?)"
+    else:
+        path = _outlier_graph(tmp_path)
+        args = ["import-dsg", str(path)]
+        message = (f"{path}: the places span 1e+07 m x 2.183 m (200000044 x 44 cells at 0.05 m): more than 25,000,000 "
+                   "cells; the place furthest out is nodes[2] (place p(2)) at x = 1e+07 m, y = 0 m with distance "
+                   "0.6 m; check that place or --resolution")
+    proc = subprocess.run([sys.executable, "-m", "intellimove", *args, "-o", str(tmp_path / "out")],
+                          capture_output=True, text=True, timeout=120)
+    assert (proc.returncode, proc.stderr.strip()) == (2, f"intellimove: error: {message}")
+    assert not (tmp_path / "out").exists()

@@ -24,6 +24,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -123,9 +124,22 @@ def read_dsg(path: str | os.PathLike) -> DsgGraph:
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as err:
-        hint = " (truncated file?)" if not text.rstrip().endswith("}") else ""
+        if path.suffix.lower() != ".json":
+            house = " (Matterport .house files are floor plans: import-floorplan)" if text.startswith("ASCII 1.") \
+                else ""
+            raise MapFormatError(f"{path}: not a JSON scene graph ({err}); expected a .json, "
+                                 f"{' or '.join(BINARY_SUFFIXES)} file{house}") from err
+        hint = " (truncated file?)" if _cut_at(text, err) else ""
         raise MapFormatError(f"{path}: not valid JSON{hint}: {err}") from err
     return parse_dsg_json(doc, str(path))
+
+
+def _cut_at(text: str, err: json.JSONDecodeError) -> bool:
+    """Whether the decoding error is the end of the text: nothing after it but the rest of one
+    token (``tru``, ``1.5e``) or an unterminated string."""
+    rest = text[err.pos:].rstrip()
+    unclosed = err.msg.startswith("Unterminated string") and '"' not in text[err.pos + 1:]
+    return unclosed or re.fullmatch(r"[\w.+-]*", rest) is not None
 
 
 def _binary_to_json(path: Path) -> Any:
