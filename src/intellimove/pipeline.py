@@ -136,7 +136,12 @@ def import_house(
     # inferred openings have no door leaf: open cuts, crossed anywhere along them
     doors = {d.id: replace(d, kind=DoorKind.OPENING) if d.source_id.startswith("inferred opening") else d
              for d in smap.doors.values()}
-    smap = replace(smap, doors=doors).with_objects(objects)
+    merged = [f"doors: door:{d.id} ({' - '.join(smap.rooms[r].name for r in d.rooms)}) is {len(ids)} door objects "
+              f"(lines {', '.join(i.removeprefix('door object line ') for i in ids)}) close together between the "
+              "same two rooms, merged (a door and its frame?)"
+              for d in doors.values()
+              if len(ids := d.source_id.split(",")) > 1 and all(i.startswith("door object line ") for i in ids)]
+    smap = replace(smap, doors=doors, warnings=[*smap.warnings, *merged]).with_objects(objects)
     smap.provenance = {**smap.provenance, "importer": "mp3d-house", "level": house.level, "levels": house.levels,
                        "doors_from": house.portal_source, "objects_skipped": house.skipped}
     if categorize:

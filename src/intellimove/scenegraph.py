@@ -32,9 +32,10 @@
 sampled on a 0.3 m lattice of each room's free cells with their clearance as ``distance``
 (layer 3, at ``slice_height`` above a floor at z = 0), one place per door named
 ``door:N`` joined to places on both sides, objects (layer 2) under the nearest place of their
-room, and label spaces for objects and room categories. IntelliMove's own fields (door width,
-object size, room category) ride in each node's ``metadata.intellimove`` so a round trip keeps
-them; other tools ignore them.
+room, and label spaces for objects and room categories. A map keeps no object heights, so
+each object node stands on the floor: centre z = half its height (0 when unknown).
+IntelliMove's own fields (door width, object id/size/source/confidence, room category) ride in
+each node's ``metadata.intellimove`` so a round trip keeps them; other tools ignore them.
 """
 
 from __future__ import annotations

@@ -31,6 +31,8 @@ def test_the_shared_house(house):
     assert prov["objects_skipped"] == {"void": 15, "wall": 10, "ceiling": 10, "floor": 12, "unknown": 10,
                                        "unlabeled": 1, "doors to the outside or within one region": 2}
     assert sum("inferred an opening" in w for w in smap.warnings) == 3
+    assert ("doors: door:4 (living room 1 - lobby 1) is 2 door objects (lines 1828, 1859) close together between "
+            "the same two rooms, merged (a door and its frame?)") in smap.warnings     # 10 portals, 9 doors
     labels = {o.label for o in smap.objects.values()}
     assert {"bed", "oven", "toilet", "sofa chair", "trash can", "television", "sofa"} <= labels   # tv, couch: synonyms
     assert not labels & {"tv", "couch"}
@@ -113,6 +115,12 @@ def test_no_portals_no_doors_infers_one_opening(tmp_path):
     assert house.plan.portals == ()
 
 
+def test_only_floor_surfaces_shape_regions(tmp_path):
+    text = tiny("b", PORTAL).replace("S  1 1  0  F", "S  1 1  0  C")   # region 1's surface is a ceiling
+    house = read_house(write(tmp_path, text))
+    assert "region 1 (bedroom): no floor surface; used its bounding box" in house.plan.warnings
+
+
 def test_unknown_region_code_is_a_room(tmp_path):
     house = read_house(write(tmp_path, tiny("Q", PORTAL)))
     assert house.plan.spaces[1].category == "room"
@@ -138,6 +146,8 @@ def test_bad_house_files(tmp_path):
         read_house(write(tmp_path, short, "short.house"))
     with pytest.raises(MapFormatError, match=r"^\S*more.house: H line declares 1 portals, found 2$"):
         read_house(write(tmp_path, text.replace(PORTAL, PORTAL * 2), "more.house"))
+    with pytest.raises(MapFormatError, match=r"twice.house:5: region 0 is defined twice \(first on line 4\)$"):
+        read_house(write(tmp_path, text.replace("R  1 0  0 0  b", "R  0 0  0 0  b"), "twice.house"))
     with pytest.raises(MapFormatError, match=r"nohead.house: no H \(header\) line"):
         read_house(write(tmp_path, "\n".join(ln for ln in text.splitlines() if not ln.startswith("H")), "nohead.house"))
     with pytest.raises(MapFormatError, match="house file does not exist"):

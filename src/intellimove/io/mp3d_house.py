@@ -83,20 +83,18 @@ _DECLARED = {"V": (5, "vertices"), "S": (6, "surfaces"), "O": (8, "objects"), "C
 
 @dataclass(frozen=True)
 class HouseObject:
-    """An annotated object: ``label`` (the raw category name with ``#`` as spaces),
-    ``mpcat40`` class, map-frame centre ``x, y`` and ``z`` (m), ``yaw`` (rad) of its longer
-    horizontal axis, ``size`` (length, width, height; m), its ``region`` index and file ``line``."""
+    """An annotated object: ``label`` (the raw category name with ``#`` as spaces), map-frame
+    centre ``x, y`` (m), ``yaw`` (rad) of its longer horizontal axis, ``size`` (length, width,
+    height; m) and its ``region`` index. The box's height above the floor is not kept: a
+    semantic map's objects stand on the floor."""
 
     index: int
     label: str
-    mpcat40: str
     x: float
     y: float
-    z: float
     yaw: float
     size: tuple[float, float, float]
     region: int
-    line: int
 
 
 @dataclass(frozen=True, eq=False)
@@ -189,9 +187,11 @@ def read_house(path: str | os.PathLike, *, level: int | None = None, infer_openi
             levels.append(_int(f[1], where, "level index"))
         elif kind == "R":
             idx, lev = _int(f[1], where, "region index"), _int(f[2], where, "region level")
+            if idx in regions:
+                raise MapFormatError(f"{where}: region {idx} is defined twice (first on line {regions[idx][3]})")
             box = _floats(f, 9, 6, where, "region box")
             regions[idx] = (lev, f[5], (box[0], box[1], box[3], box[4]), n)
-        elif kind == "S":
+        elif kind == "S" and f[4] == "F":  # floors only (Matterport labels other surfaces too)
             surfaces[_int(f[1], where, "surface index")] = (_int(f[2], where, "surface region"), n)
         elif kind == "V":
             s = _int(f[2], where, "vertex surface")
@@ -261,8 +261,8 @@ def read_house(path: str | os.PathLike, *, level: int | None = None, infer_openi
             doors.append((c, axes, r, n))
             continue
         if mpcat in STRUCTURAL or raw.lower() in UNUSABLE:
-            skipped[mpcat if mpcat in STRUCTURAL else raw or "no category"] = \
-                skipped.get(mpcat if mpcat in STRUCTURAL else raw or "no category", 0) + 1
+            why = mpcat if mpcat in STRUCTURAL else raw or "no category"
+            skipped[why] = skipped.get(why, 0) + 1
             continue
         up = int(np.argmax(np.abs(axes[:, 2])))
         flat = [k for k in range(3) if k != up]
@@ -271,11 +271,11 @@ def read_house(path: str | os.PathLike, *, level: int | None = None, infer_openi
         yaw = math.atan2(axes[k_long, 1], axes[k_long, 0])
         if yaw <= -math.pi / 2 or yaw > math.pi / 2:
             yaw -= math.copysign(math.pi, yaw)
-        objects.append(HouseObject(_int(f[1], where, "object index"), raw.replace("#", " ").strip().lower(), mpcat,
-                                   float(c[0]), float(c[1]), float(c[2]), round(float(yaw), 6),
+        objects.append(HouseObject(_int(f[1], where, "object index"), raw.replace("#", " ").strip().lower(),
+                                   float(c[0]), float(c[1]), round(float(yaw), 6),
                                    (round(2 * float(r[k_long]), 4), round(2 * float(r[k_short]), 4),
                                     round(2 * float(r[up]), 4)),
-                                   region, n))
+                                   region))
 
     plan_portals: list[PlanPortal] = []
     if portals:
