@@ -67,6 +67,8 @@ from .io.dsg import (
 )
 from .io.quaternion import yaw_quaternion
 from .planning.goals import canonical_object_label
+from .rooms import room_anchor_area
+from .rooms._common import clearance
 from .semantic_map import Door, ObjectInstance, Room, SemanticMap
 from .wallplan import MAX_CELLS
 
@@ -291,13 +293,8 @@ def _provenance(graph: DsgGraph, floor_z: float, slice_z: float, used: int, tota
 
 def _anchor_area(grid: OccupancyGrid, labels: np.ndarray, rid: int) -> tuple[tuple[float, float], float]:
     rows, cols = np.nonzero(labels == rid)
-    r0, c0 = rows.min(), cols.min()
-    inside = np.zeros((rows.max() - r0 + 3, cols.max() - c0 + 3), np.uint8)
-    inside[rows - r0 + 1, cols - c0 + 1] = 1
-    d = cv2.distanceTransform(inside, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-    r, c = np.unravel_index(int(np.argmax(d)), d.shape)
-    x, y = grid.cell_to_world(r - 1 + r0, c - 1 + c0)
-    return (round(float(x), 4), round(float(y), 4)), round(len(rows) * grid.resolution**2, 3)
+    r0, c0 = int(rows.min()), int(cols.min())
+    return room_anchor_area(grid, labels[r0:rows.max() + 1, c0:cols.max() + 1] == rid, (r0, c0))
 
 
 def _segmented_rooms(graph, grid, places, P, D, on, R, index, warnings, floor_z, slice_z, robot_radius, labels,
@@ -526,8 +523,7 @@ def map_to_dsg(smap: SemanticMap, *, slice_height: float = DEFAULT_SLICE_HEIGHT,
     g = smap.grid
     res = g.resolution
     free = g.free
-    clear = cv2.distanceTransform(np.pad(free, 1).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)[1:-1, 1:-1]
-    clear = clear * res - res / 2  # centre of the cell to the edge of the nearest non-free cell
+    clear = clearance(free) * res - res / 2  # centre of the cell to the edge of the nearest non-free cell
     step = max(1, round(spacing / res))
     nodes: list[dict] = []
     edges: list[tuple[int, int]] = []

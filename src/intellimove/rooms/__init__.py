@@ -27,6 +27,7 @@ from ..errors import MapValueError
 from ..grid import OccupancyGrid
 from ..semantic_map import Door, Room, SemanticMap
 from . import constriction, distance, morphological, voronoi
+from ._common import clearance
 from .doors import find_doors
 
 #: Method name -> segmentation function ``(free, resolution, **params) -> int32 labels``.
@@ -140,6 +141,18 @@ def segment_rooms(grid: OccupancyGrid, method: str = DEFAULT_METHOD, **params: f
                             time.perf_counter() - t0)
 
 
+def room_anchor_area(grid: OccupancyGrid, inside: np.ndarray,
+                     offset: tuple[int, int] = (0, 0)) -> tuple[tuple[float, float], float]:
+    """``(anchor, area)`` of a room whose cells are ``inside`` (a boolean window of the grid
+    whose top-left cell is ``offset`` = (row, col)): the anchor is the centre of its cell
+    farthest from the room's border (map frame, m, rounded to 0.1 mm), the area its cells in
+    m² (rounded to 0.001 m²)."""
+    dist = clearance(inside)
+    r, c = np.unravel_index(int(np.argmax(dist)), dist.shape)
+    x, y = grid.cell_to_world(r + offset[0], c + offset[1])
+    return (round(float(x), 4), round(float(y), 4)), round(float(inside.sum()) * grid.resolution**2, 3)
+
+
 def room_layer(grid: OccupancyGrid, seg: RoomSegmentation, *, robot_radius: float = 0.2,
                provenance: dict[str, Any] | None = None) -> SemanticMap:
     """A :class:`SemanticMap` (no objects, no graph edges yet) of ``grid`` and its segmentation.
@@ -149,29 +162,23 @@ def room_layer(grid: OccupancyGrid, seg: RoomSegmentation, *, robot_radius: floa
     of its cell farthest from the room's border (map frame, metres), so the anchor stands
     well inside the room on a free cell. Doors are ``seg.doors``.
     """
-    import cv2
     from scipy import ndimage
 
     if seg.labels.shape != grid.shape:
         raise MapValueError(f"segmentation has shape {seg.labels.shape} but the grid has {grid.shape}")
     labels = seg.labels
-    res = grid.resolution
     rooms: dict[int, Room] = {}
     for rid, box in enumerate(ndimage.find_objects(labels.astype(np.int32)), start=1):
         if box is None:
             continue
-        inside = labels[box] == rid
-        dist = cv2.distanceTransform(np.pad(inside, 1).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-        r, c = np.unravel_index(int(np.argmax(dist)), dist.shape)
-        x, y = grid.cell_to_world(r - 1 + box[0].start, c - 1 + box[1].start)
-        rooms[rid] = Room(id=rid, name=f"room {rid}", category="room",
-                          anchor=(round(float(x), 4), round(float(y), 4)),
-                          area=round(float(inside.sum()) * res * res, 3))
+        anchor, area = room_anchor_area(grid, labels[box] == rid, (box[0].start, box[1].start))
+        rooms[rid] = Room(id=rid, name=f"room {rid}", category="room", anchor=anchor, area=area)
     doors = {d.id: d for d in seg.doors}
     prov = {"importer": "segment_rooms", "method": seg.method, "params": dict(seg.params),
-            "resolution": res, **(provenance or {})}
+            "resolution": grid.resolution, **(provenance or {})}
     return SemanticMap(grid, labels, rooms, doors, robot_radius=robot_radius, provenance=prov)
 
 
-__all__ = ["DEFAULT_METHOD", "METHODS", "RoomSegmentation", "find_doors", "method_parameters", "room_layer",
+__all__ = ["DEFAULT_METHOD", "METHODS", "RoomSegmentation", "find_doors", "method_parameters", "room_anchor_area",
+           "room_layer",
            "segment_rooms"]
