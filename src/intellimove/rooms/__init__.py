@@ -180,5 +180,4 @@ def room_layer(grid: OccupancyGrid, seg: RoomSegmentation, *, robot_radius: floa
 
 
 __all__ = ["DEFAULT_METHOD", "METHODS", "RoomSegmentation", "find_doors", "method_parameters", "room_anchor_area",
-           "room_layer",
-           "segment_rooms"]
+           "room_layer", "segment_rooms"]
