@@ -48,6 +48,9 @@ from typing import Any
 import cv2
 import numpy as np
 from scipy import ndimage
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial.distance import pdist, squareform
 
 from .categories import VOCABULARY, normalise_label
 from .errors import MapFormatError, MapValueError
@@ -357,8 +360,8 @@ def _doors(graph, places, P, R, on, place_room, pp_edges, rooms, grid, room_labe
     for pair, edges in sorted(crossings.items()):
         mids = np.array([(P[a, :2] + P[b, :2]) / 2 for a, b in edges])
         group = _chains(mids, DOOR_CHAIN)
-        for g in sorted(set(group)):
-            members = [k for k in range(len(edges)) if group[k] == g]
+        for g in range(int(group.max()) + 1):
+            members = np.flatnonzero(group == g).tolist()
             k = max(members, key=lambda m: min(R[edges[m][0]], R[edges[m][1]]))
             a, b = edges[k]
             d = P[b, :2] - P[a, :2]
@@ -384,21 +387,11 @@ def _snap(grid: OccupancyGrid, labels: np.ndarray, xy: np.ndarray, pair: tuple[i
     return round(float(x[k]), 4), round(float(y[k]), 4)
 
 
-def _chains(points: np.ndarray, gap: float) -> list[int]:
-    """Single-linkage groups of ``points`` (m) closer than ``gap``: a group id per point."""
-    group = list(range(len(points)))
-
-    def find(i: int) -> int:
-        while group[i] != i:
-            group[i] = group[group[i]]
-            i = group[i]
-        return i
-
-    for i in range(len(points)):
-        for j in range(i + 1, len(points)):
-            if math.dist(points[i], points[j]) < gap:
-                group[find(i)] = find(j)
-    return [find(i) for i in range(len(points))]
+def _chains(points: np.ndarray, gap: float) -> np.ndarray:
+    """Single-linkage groups of ``points`` (m) closer than ``gap``: a group id per point,
+    groups numbered in order of their first point."""
+    close = squareform(pdist(points)) < gap
+    return connected_components(csr_matrix(close), directed=False)[1]
 
 
 def _objects(graph: DsgGraph, kinds: dict[int, str], index: dict[int, int], place_room: np.ndarray,

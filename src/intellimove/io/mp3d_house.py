@@ -29,6 +29,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components
 
 from ..errors import MapFormatError
 from ..floorplan import FloorPlan, PlanPortal, PlanSpace
@@ -378,16 +380,15 @@ def _openings(spaces: list[PlanSpace], portals: list[PlanPortal], warnings: list
     ``warnings``.
     """
     ids = [s.id for s in spaces]
-    part = {sid: sid for sid in ids}
+    at = {sid: k for k, sid in enumerate(ids)}
+    joined = [(at[p.spaces[0]], at[p.spaces[1]]) for p in portals]
 
-    def find(x: str) -> str:
-        while part[x] != x:
-            part[x] = part[part[x]]
-            x = part[x]
-        return x
+    def parts() -> np.ndarray:  # connected part of each region over the portals so far
+        a, b = np.array(joined, dtype=np.int64).reshape(-1, 2).T
+        adjacency = csr_matrix((np.ones(len(a)), (a, b)), shape=(len(ids), len(ids)))
+        return connected_components(adjacency, directed=False)[1]
 
-    for p in portals:
-        part[find(p.spaces[0])] = find(p.spaces[1])
+    part = parts()
     polys = {s.id: np.array(s.polygon, dtype=float) for s in spaces}
     cands = []
     for i, a in enumerate(ids):
@@ -399,9 +400,10 @@ def _openings(spaces: list[PlanSpace], portals: list[PlanPortal], warnings: list
                 cands.append((float(gaps.mean()), length, a, b, mid))
     out = []
     for gap, length, a, b, mid in sorted(cands, key=lambda c: (c[0], -c[1])):
-        if find(a) == find(b):
+        if part[at[a]] == part[at[b]]:
             continue
-        part[find(a)] = find(b)
+        joined.append((at[a], at[b]))
+        part = parts()
         out.append(PlanPortal(f"inferred opening {a} - {b}", (a, b), (float(mid[0]), float(mid[1])), True,
                               round(min(length, 3.0), 3)))
         warnings.append(f"inferred an opening between {a} and {b} ({length:.2f} m of floor edges "
