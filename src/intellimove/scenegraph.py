@@ -97,6 +97,44 @@ class DsgImport:
     warnings: list[str] = field(default_factory=list)
 
 
+@dataclass
+class _Slice:
+    """The graph's places cut by the plane ``z = slice_z`` (graph frame, metres) and the
+    metric layer drawn from them: what rooms, doors and objects are built from."""
+
+    graph: DsgGraph
+    kinds: dict[int, str]  # node id -> "place", "room", "object", "agent" or "other"
+    places: list[DsgNode]
+    index: dict[int, int]  # place node id -> its row in P, D, R, on
+    P: np.ndarray  # (N, 3) place positions (m)
+    D: np.ndarray  # (N,) distance to the nearest obstacle (m)
+    R: np.ndarray  # (N,) radius (m) of the free disk the plane cuts (0 off the plane)
+    on: np.ndarray  # (N,) bool: the place reaches the plane
+    pp_edges: list[tuple[int, int]]  # place-place edges as rows
+    live_edges: int  # place-place edges with both ends on the plane
+    disconnected: int  # of those, the ones whose ends lie in different free pieces
+    grid: OccupancyGrid
+    floor_z: float
+    slice_z: float
+    robot_radius: float
+    warnings: list[str]
+
+    def report(self, rooms: dict[int, Room], room_labels: np.ndarray, doors: dict[int, Door],
+               objects: list[ObjectInstance], rooms_from: str, extra: dict | None = None) -> DsgImport:
+        """The :class:`DsgImport` of a map of these layers; ``rooms_from`` is ``graph`` or
+        ``segmentation``."""
+        used = int(self.on.sum())
+        prov = {"source": self.graph.source, "importer": "spark-dsg", "encoding": self.graph.version,
+                "resolution": self.grid.resolution, "floor_z": round(self.floor_z, 4),
+                "slice_z": round(self.slice_z, 4), "places": {"total": len(self.places), "used": used},
+                "place_edges": {"on_slice": self.live_edges, "disconnected": self.disconnected},
+                "rooms_from": rooms_from, **(extra or {})}
+        smap = SemanticMap(self.grid, room_labels, rooms, doors, objects, robot_radius=self.robot_radius,
+                           provenance=prov, warnings=self.warnings)
+        return DsgImport(smap, self.floor_z, self.slice_z, used, len(self.places), self.disconnected, rooms_from,
+                         self.warnings)
+
+
 def _is_generic_name(name: Any) -> bool:
     """Hydra's default names (``O(3)``, ``R(0)``) say nothing."""
     return not isinstance(name, str) or not name.strip() or (len(name) >= 4 and name[1] == "(" and name[-1] == ")")
@@ -237,10 +275,12 @@ def dsg_to_map(
                 place_room[j] = place_room[i]
                 queue.append(j)
 
+    cut = _Slice(graph=graph, kinds=kinds, places=places, index=index, P=P, D=D, R=R, on=on, pp_edges=pp_edges,
+                 live_edges=len(live), disconnected=disconnected, grid=grid, floor_z=floor_z, slice_z=slice_z,
+                 robot_radius=robot_radius, warnings=warnings)
     label_space = {k: v for (layer, _), t in graph.labelspaces.items() if layer == ROOMS_LAYER for k, v in t.items()}
     if not room_nodes or not place_room[on].any():
-        return _segmented_rooms(graph, grid, places, P, D, on, R, index, warnings, floor_z, slice_z, robot_radius,
-                                labels, disconnected, len(live))
+        return _segmented_rooms(cut, labels)
 
     seeds = np.zeros((h, w), np.uint16)
     for i in sorted(np.flatnonzero(on & (place_room > 0)), key=lambda i: -R[i]):  # smaller disks win overlaps
@@ -277,21 +317,9 @@ def dsg_to_map(
     room_labels[~np.isin(room_labels, list(rooms))] = 0
 
     # --- doors
-    doors = _doors(graph, places, P, R, on, place_room, pp_edges, rooms, grid, room_labels, warnings)
-    smap = SemanticMap(grid, room_labels, rooms, doors, robot_radius=robot_radius)
-    objects = _objects(graph, kinds, index, place_room, smap, labels, warnings)
-    smap = SemanticMap(grid, room_labels, rooms, doors, objects, robot_radius=robot_radius,
-                       provenance=_provenance(graph, floor_z, slice_z, int(on.sum()), len(places), disconnected,
-                                              len(live), "graph", resolution),
-                       warnings=warnings)
-    return DsgImport(smap, floor_z, slice_z, int(on.sum()), len(places), disconnected, "graph", warnings)
-
-
-def _provenance(graph: DsgGraph, floor_z: float, slice_z: float, used: int, total: int, disconnected: int,
-                edges: int, rooms_from: str, resolution: float) -> dict:
-    return {"source": graph.source, "importer": "spark-dsg", "encoding": graph.version, "resolution": resolution,
-            "floor_z": round(floor_z, 4), "slice_z": round(slice_z, 4), "places": {"total": total, "used": used},
-            "place_edges": {"on_slice": edges, "disconnected": disconnected}, "rooms_from": rooms_from}
+    doors = _doors(cut, place_room, rooms, room_labels)
+    objects = _objects(cut, place_room, SemanticMap(grid, room_labels, rooms, doors), labels)
+    return cut.report(rooms, room_labels, doors, objects, "graph")
 
 
 def _anchor_area(grid: OccupancyGrid, labels: np.ndarray, rid: int) -> tuple[tuple[float, float], float]:
@@ -300,30 +328,27 @@ def _anchor_area(grid: OccupancyGrid, labels: np.ndarray, rid: int) -> tuple[tup
     return room_anchor_area(grid, labels[r0:rows.max() + 1, c0:cols.max() + 1] == rid, (r0, c0))
 
 
-def _segmented_rooms(graph, grid, places, P, D, on, R, index, warnings, floor_z, slice_z, robot_radius, labels,
-                     disconnected, n_edges) -> DsgImport:
+def _segmented_rooms(cut: _Slice, labels: dict[int, str] | None) -> DsgImport:
+    """Rooms and doors segmented from the metric layer (no room node holds a place on the
+    slice); objects in the room under their parent place or themselves."""
     from .rooms import room_layer, segment_rooms
 
-    warnings.append("rooms: no room node holds a place on the floor slice; rooms were segmented from the "
-                    "metric layer (constriction)")
-    seg = segment_rooms(grid)
+    cut.warnings.append("rooms: no room node holds a place on the floor slice; rooms were segmented from the "
+                        "metric layer (constriction)")
+    seg = segment_rooms(cut.grid)
     if seg.n_rooms == 0:
-        raise MapFormatError(f"{graph.source}: no rooms in the graph and none found in the free space of its "
+        raise MapFormatError(f"{cut.graph.source}: no rooms in the graph and none found in the free space of its "
                              "places")
-    base = room_layer(grid, seg, robot_radius=robot_radius)
-    kinds = {nid: _kind(n) for nid, n in graph.nodes.items()}
-    place_room = np.zeros(len(places), np.int64)
-    for i in range(len(places)):
-        place_room[i] = base.room_at(float(P[i, 0]), float(P[i, 1])) or 0
-    objects = _objects(graph, kinds, index, place_room, base, labels, warnings)
-    prov = {**_provenance(graph, floor_z, slice_z, int(on.sum()), len(places), disconnected, n_edges,
-                          "segmentation", grid.resolution), "method": seg.method}
-    smap = SemanticMap(grid, base.room_labels, base.rooms, base.doors, objects, robot_radius=robot_radius,
-                       provenance=prov, warnings=warnings)
-    return DsgImport(smap, floor_z, slice_z, int(on.sum()), len(places), disconnected, "segmentation", warnings)
+    base = room_layer(cut.grid, seg, robot_radius=cut.robot_radius)
+    place_room = np.array([base.room_at(float(x), float(y)) or 0 for x, y in cut.P[:, :2]], np.int64)
+    objects = _objects(cut, place_room, base, labels)
+    return cut.report(base.rooms, base.room_labels, base.doors, objects, "segmentation", {"method": seg.method})
 
 
-def _doors(graph, places, P, R, on, place_room, pp_edges, rooms, grid, room_labels, warnings) -> dict[int, Door]:
+def _doors(cut: _Slice, place_room: np.ndarray, rooms: dict[int, Room],
+           room_labels: np.ndarray) -> dict[int, Door]:
+    """Doors: the ``door:N`` places, then one per chain of place edges across two rooms."""
+    places, P, R, on, pp_edges, grid, warnings = cut.places, cut.P, cut.R, cut.on, cut.pp_edges, cut.grid, cut.warnings
     doors: dict[int, Door] = {}
     used: set[int] = set()
     neighbours: dict[int, set[int]] = {}
@@ -394,12 +419,13 @@ def _chains(points: np.ndarray, gap: float) -> np.ndarray:
     return connected_components(csr_matrix(close), directed=False)[1]
 
 
-def _objects(graph: DsgGraph, kinds: dict[int, str], index: dict[int, int], place_room: np.ndarray,
-             smap: SemanticMap, labels: dict[int, str] | None, warnings: list[str]) -> list[ObjectInstance]:
+def _objects(cut: _Slice, place_room: np.ndarray, smap: SemanticMap,
+             labels: dict[int, str] | None) -> list[ObjectInstance]:
     """The object nodes as objects. Label: ``metadata.intellimove.label``, else ``labels``, the
     label space or a ``name``, in the planner's canonical word; id, confidence and source from
     ``metadata.intellimove`` when present (what :func:`map_to_dsg` writes), else
     ``<label>#<k>``, 1.0 and ``detected``."""
+    graph, kinds, index, warnings = cut.graph, cut.kinds, cut.index, cut.warnings
     parent: dict[int, int] = {}
     for e in graph.edges:
         for a, b in ((e.source, e.target), (e.target, e.source)):
