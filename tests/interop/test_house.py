@@ -134,6 +134,8 @@ def test_bad_house_files(tmp_path):
     cut = text[: text.index("O  1 1 2") + 30]
     with pytest.raises(MapFormatError, match=r"cut.house:21: a O line needs at least 16 fields, got \d+ \(truncated"):
         read_house(write(tmp_path, cut, "cut.house"))
+    with pytest.raises(MapFormatError, match=r"p.house:16: a P line needs at least 11 fields, got 10 \(truncated"):
+        read_house(write(tmp_path, text.replace(PORTAL, " ".join(PORTAL.split()[:10]) + "\n"), "p.house"))
     with pytest.raises(MapFormatError, match=r"cat.house:21: object 1 names category 7, which no C line defines"):
         read_house(write(tmp_path, text.replace("O  1 1 2", "O  1 1 7"), "cat.house"))
     with pytest.raises(MapFormatError, match=r"num.house:4: region box must be numbers"):

@@ -28,6 +28,7 @@ import re
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 from ..errors import MapFormatError, MissingExtraError
@@ -154,7 +155,7 @@ def _binary_to_json(path: Path) -> Any:
         return json.loads(out.read_text(encoding="utf-8"))
 
 
-def import_spark_dsg(what: str):
+def import_spark_dsg(what: str) -> ModuleType:
     """The ``spark_dsg`` module, or :class:`MissingExtraError` saying which extra to install."""
     try:
         import spark_dsg

@@ -38,6 +38,8 @@ import math
 import os
 import time
 from pathlib import Path
+from types import ModuleType
+from typing import Any
 
 import numpy as np
 
@@ -59,7 +61,7 @@ ROOM_COLOR, DOOR_COLOR, OBJECT_COLOR = (1.0, 1.0, 1.0, 1.0), (0.9, 0.35, 0.05, 1
 BAG_VERSION = 8
 
 
-def _latched_qos(interfaces):
+def _latched_qos(interfaces: ModuleType) -> Any:
     """Reliable, transient-local, keep-last-1 (``map_server``'s profile): RViz's default map
     subscription and a late marker display still get the one message."""
     never = interfaces.QosTime(sec=0, nsec=0)

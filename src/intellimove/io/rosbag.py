@@ -21,6 +21,7 @@ from __future__ import annotations
 import os
 from collections import deque
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 
@@ -34,7 +35,7 @@ TF = "tf2_msgs/msg/TFMessage"
 BAG_SUFFIXES = (".bag", ".db3", ".mcap")
 
 
-def import_rosbags(what: str):
+def import_rosbags(what: str) -> ModuleType:
     """The ``rosbags`` package with the modules IntelliMove uses (``highlevel``, ``rosbag2``,
     ``typesys``, ``interfaces``), or :class:`MissingExtraError` saying which extra to install."""
     try:
