@@ -192,7 +192,7 @@ def dsg_to_map(
         if xyz is None:
             raise MapFormatError(f"{where}: nodes[{p.index}] (place {p.symbol}): attributes.position: expected "
                                  "[x, y, z] in metres")
-        if isinstance(d, bool) or not isinstance(d, int | float) or not math.isfinite(d) or d < 0:
+        if number(d) is None or d < 0:
             raise MapFormatError(f"{where}: nodes[{p.index}] (place {p.symbol}): attributes.distance: expected "
                                  f"a finite number >= 0 (metres to the nearest obstacle), got {d!r}")
         pos.append(xyz)
@@ -202,7 +202,7 @@ def dsg_to_map(
     if floor_z is None:
         meta = graph.metadata.get("intellimove") if isinstance(graph.metadata.get("intellimove"), dict) else {}
         fz = meta.get("floor_z")
-        floor_z = float(fz) if isinstance(fz, int | float) and math.isfinite(fz) else float(
+        floor_z = number(fz) if number(fz) is not None else float(
             np.percentile(P[:, 2] - D, 10))
     slice_z = floor_z + slice_height
     r2 = D**2 - (P[:, 2] - slice_z) ** 2
@@ -367,8 +367,8 @@ def _doors(cut: _Slice, place_room: np.ndarray, rooms: dict[int, Room],
             warnings.append(f"place {p.symbol} ({name}) joins {len(sides)} room(s), not 2; no door made")
             continue
         width = meta.get("width")
-        width = float(width) if isinstance(width, int | float) and width > 0 else max(2 * float(R[i]), grid.resolution)
-        yaw = float(meta.get("yaw", 0.0)) if isinstance(meta.get("yaw", 0.0), int | float) else 0.0
+        width = number(width) if number(width) is not None and width > 0 else max(2 * float(R[i]), grid.resolution)
+        yaw = number(meta.get("yaw")) or 0.0
         key = name.removeprefix("door:")
         did = int(key) if key.isdigit() and int(key) not in doors else len(doors) + 1
         while did in doors:

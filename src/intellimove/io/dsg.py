@@ -204,7 +204,7 @@ def parse_dsg_json(doc: Any, where: str = "<graph>") -> DsgGraph:
                 raise MapFormatError(f"{where}: edges[{i}].{name}: {v} ({node_symbol(v)}) names no node")
         info = e.get("info") if isinstance(e.get("info"), dict) else {}
         w = info.get("weight", 1.0)
-        edges.append(DsgEdge(s, t, float(w) if isinstance(w, int | float) and math.isfinite(w) else 1.0, i))
+        edges.append(DsgEdge(s, t, number(w) if number(w) is not None else 1.0, i))
     metadata = doc.get("metadata") if isinstance(doc.get("metadata"), dict) else {}
     return DsgGraph(nodes, tuple(edges), _labelspaces(metadata, where), metadata, version, where)
 
@@ -237,7 +237,7 @@ def vector(attrs: dict, key: str, n: int = 3) -> tuple[float, ...] | None:
     """``attrs[key]`` as ``n`` finite floats, or ``None`` when absent or malformed."""
     v = attrs.get(key)
     if (isinstance(v, list) and len(v) == n
-            and all(isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) for x in v)):
+            and all(number(x) is not None for x in v)):
         return tuple(float(x) for x in v)
     return None
 
