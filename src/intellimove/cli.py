@@ -324,8 +324,9 @@ def _print_plan(smap, plan, *, indent: str = "  ") -> None:
     unit = plan.objective["unit"]
     out.print(f"{indent}mode         : {plan.mode} ({plan.goal.kind}, {len(plan.goal.nodes)} candidate(s))")
     out.print(f"{indent}semantic path: {' -> '.join(_node_name(smap, n) for n in plan.semantic_path)}")
+    to_centre = " (counted on to the object's centre)" if plan.target.startswith("object:") else ""
     out.print(f"{indent}metric path  : {len(plan.waypoints)} waypoints, {plan.cost:.2f} m; optimised "
-              f"{plan.objective['kind']} = {plan.objective['value']:.2f} {unit}")
+              f"{plan.objective['kind']} = {plan.objective['value']:.2f} {unit}{to_centre}")
     if plan.ranked_rooms:
         top = ", ".join(f"{r.name} {r.score:.2f}" for r in plan.ranked_rooms[:5])
         out.print(f"{indent}ranked rooms : {top}")
