@@ -1,6 +1,6 @@
 """Semantic planning benchmark: the reference system's protocol and more.
 
-    python benchmarks/planning.py [--floors N] [--queries 50] [--seed 0] [--data ../shared/data]
+    python benchmarks/planning.py [--floors N] [--queries 50] [--repeats 3] [--seed 0] [--data ../shared/data]
 
 On the bundled example office and every shared office/school floor (synthetic furniture,
 seed 0, robot radius 0.2 m, 0.05 m cells), and on the shared Matterport3D house
@@ -24,10 +24,12 @@ furniture; skipped with a note when absent):
   data from the CPU caches.
 
 Prints one row per map and a summary. Plan and grid-search times are CPU milliseconds of the
-planning thread (``time.thread_time``), which other processes on a shared machine do not
-inflate; the summary also gives wall-clock times. ``semantic`` is goal resolution plus the
-choice of target and doors, ``plan`` adds the metric path. Plans are timed with Python's garbage
-collector paused, as ``timeit`` does.
+planning thread (``time.thread_time``); the summary also gives wall-clock times. ``semantic``
+is goal resolution plus the choice of target and doors, ``plan`` adds the metric path. Plans are
+timed with Python's garbage collector paused, and each query is planned ``--repeats`` times
+(3), each time as a first plan to its goal (``planner.forget_goals()``), keeping the fastest, as
+``timeit`` advises: the slower runs measure other work on a shared machine (in a virtual
+machine even the thread's CPU time includes time the host gave to other guests).
 """
 
 from __future__ import annotations
@@ -103,7 +105,7 @@ def random_goal(rng: random.Random, smap) -> str:
     return f"{o.label} in {where.name if rng.random() < 0.5 else 'a ' + where.category}"
 
 
-def run_map(name: str, path: Path, queries: int, seed: int, furnished: bool = True) -> dict:
+def run_map(name: str, path: Path, queries: int, seed: int, furnished: bool = True, repeats: int = 3) -> dict:
     smap, _ = import_floorplan(path, furnished=furnished, seed=0)
     planner = SemanticPlanner(smap)
     baseline = GridBaseline(planner.data.costmap, smap.room_labels)
@@ -123,10 +125,14 @@ def run_map(name: str, path: Path, queries: int, seed: int, furnished: bool = Tr
     gc.disable()  # as timeit does: the benchmark's own garbage is not the planner's time
     try:
         for start, goal in queries_:
-            try:
-                plans.append(planner.plan(start, goal))
-            except NoPathError:
-                plans.append(None)
+            runs = []
+            for _ in range(repeats):  # each one a first plan to its goal: no cached resolution
+                planner.forget_goals()
+                try:
+                    runs.append(planner.plan(start, goal))
+                except NoPathError:
+                    break
+            plans.append(min(runs, key=lambda p: p.timing_ms["total_cpu"]) if runs else None)
     finally:
         gc.enable()
     done = [p for p in plans if p is not None]
@@ -198,6 +204,7 @@ def main() -> int:
     ap.add_argument("--floors", type=int, default=None, help="only the first N shared floors")
     ap.add_argument("--queries", type=int, default=50)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--repeats", type=int, default=3, help="timed runs per plan query; the fastest counts")
     args = ap.parse_args()
     maps = [("example office", example_office_path(), True)]
     floors = sorted((args.data / "floorplans" / "offices").glob("*.xml"))
@@ -215,7 +222,7 @@ def main() -> int:
     print(head)
     rows = []
     for name, path, furnished in maps:
-        r = run_map(name, path, args.queries, args.seed, furnished)
+        r = run_map(name, path, args.queries, args.seed, furnished, args.repeats)
         r["name"], r["real"] = name, not furnished
         rows.append(r)
         speed = statistics.median(r["base"]) / statistics.median(r["full"]) if r["full"] else math.nan

@@ -372,6 +372,11 @@ class SemanticPlanner:
             self._all.column.pop(node, None)
             if len(self._all.targets) > 2 * len(self._all.column) + 64:
                 self._all = None
+        self.forget_goals()
+
+    def forget_goals(self) -> None:
+        """Drop the per-goal caches (resolved goal texts, candidate sets): the next plan to any
+        goal costs what a first plan to it costs (the benchmark times plans this way)."""
         self._cand_cache.clear()
         self._resolve_cache.clear()
 
