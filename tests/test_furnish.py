@@ -49,3 +49,36 @@ def test_furniture_on_every_shared_floor_stays_in_its_room():
         objects = furnish(smap, seed=0)
         assert objects, path.name
         check_placement(smap, objects)
+
+
+def _floor_objects_keep_their_gap(smap, objects):
+    """Floor objects (all but ``on X``) keep GAP between footprints, except a chair and its desk."""
+    from intellimove.objects.furnish import GAP
+
+    spec = {(cat, f.label): f for cat, items in FURNISHING.items() for f in items}
+    floor = [(o, spec[(smap.rooms[o.room].category, o.label)]) for o in objects]
+    floor = [(o, f) for o, f in floor if not f.placement.startswith("on ")]
+    tol = 1.5 * smap.grid.resolution  # positions are cell centres; checks are made in cells
+    for i, (a, fa) in enumerate(floor):
+        for b, fb in floor[i + 1:]:
+            if a.room != b.room:
+                continue
+            d = math.dist((a.x, a.y), (b.x, b.y))
+            ra, rb = max(fa.size[:2]) / 2, max(fb.size[:2]) / 2
+            host_pair = fa.placement == f"at {b.label}" or fb.placement == f"at {a.label}"
+            if host_pair and abs(d - (fa.size[1] + fb.size[1]) / 2 - 0.1) < 0.05:
+                continue  # a chair in front of its own desk
+            assert d >= ra + rb + GAP - tol, (a, b, d)
+
+
+def test_chairs_at_desks_keep_clear_of_other_furniture(tiny_floor):
+    smap = rasterise_floorplan(read_floorplan_xml(tiny_floor)).map
+    for seed in range(4):
+        _floor_objects_keep_their_gap(smap, furnish(smap, seed=seed))
+
+
+@needs_floors
+def test_no_two_floor_objects_overlap_on_shared_floors():
+    for path in shared_floors()[1::12]:
+        smap = rasterise_floorplan(read_floorplan_xml(path)).map
+        _floor_objects_keep_their_gap(smap, furnish(smap, seed=0))

@@ -191,6 +191,7 @@ def furnish(smap: SemanticMap, *, seed: int = 0) -> list[ObjectInstance]:
         rng = np.random.default_rng([seed, rid])
         taken: list[tuple[float, float, float]] = []  # (row, col, radius in cells)
         placed_by_label: dict[str, list[ObjectInstance]] = {}
+        footprint: dict[str, int] = {}  # id of a placed floor object -> its entry in taken
         for item in items:
             n = min(item.max_count, item.fixed + math.floor(room.area * item.per_m2))
             mode, _, host = item.placement.partition(" ")
@@ -204,12 +205,21 @@ def furnish(smap: SemanticMap, *, seed: int = 0) -> list[ObjectInstance]:
                     x, y = h.x + step * math.cos(h.yaw), h.y + step * math.sin(h.yaw)
                     r, c = smap.grid.world_to_cell(x, y)
                     r, c = int(r) - sl[0].start, int(c) - sl[1].start
-                    if 0 <= r < clear.shape[0] and 0 <= c < clear.shape[1] and clear[r, c] > 0:
-                        poses.append((x, y, h.yaw + math.pi))
+                    radius = max(item.size[0], item.size[1]) / 2.0
+                    if not (0 <= r < clear.shape[0] and 0 <= c < clear.shape[1] and clear[r, c] >= radius):
+                        continue
+                    # clear of every floor object but its host, like any other floor object
+                    rc, host_entry = radius / res, footprint.get(h.id, -1)
+                    if any((r - tr) ** 2 + (c - tc) ** 2 < (rc + trad + GAP / res) ** 2
+                           for k, (tr, tc, trad) in enumerate(taken) if k != host_entry):
+                        continue
+                    taken.append((float(r), float(c), rc))
+                    poses.append((x, y, h.yaw + math.pi))
             else:
                 poses = _free_spots(item, n, clear, grad_r, grad_c, taken, rng, res)
                 poses = [(*smap.grid.cell_to_world(r + sl[0].start, c + sl[1].start), yaw) for r, c, yaw in poses]
-            for x, y, yaw in poses:
+            first = len(taken) - len(poses)  # floor objects: pose k took entry first + k of taken
+            for k, (x, y, yaw) in enumerate(poses):
                 counters[item.label] = counters.get(item.label, 0) + 1
                 yaw = math.atan2(math.sin(yaw), math.cos(yaw))
                 obj = ObjectInstance(
@@ -219,6 +229,8 @@ def furnish(smap: SemanticMap, *, seed: int = 0) -> list[ObjectInstance]:
                 )
                 placed_by_label.setdefault(item.label, []).append(obj)
                 out.append(obj)
+                if mode != "on":
+                    footprint[obj.id] = first + k
     return out
 
 
