@@ -30,3 +30,7 @@ class NoPathError(IntelliMoveError):
 
 class MissingExtraError(IntelliMoveError):
     """An optional part was asked for but its extra is not installed."""
+
+
+class DetectionFormatError(IntelliMoveError):
+    """A detections file (JSON Lines) holds a malformed line; the message names file, line and field."""

@@ -156,7 +156,9 @@ class ObjectInstance:
     ``x, y`` map-frame position of its centre (m), ``yaw`` heading (radians), ``size`` its
     extent ``(length along yaw, width, height)`` in metres (0 = unknown), ``confidence`` in
     [0, 1], ``room`` the id of the room that holds it. ``source`` says where it came from
-    (``synthetic``, ``detected``, ``annotated``...).
+    (``synthetic``, ``detected``, ``annotated``...). Mapped objects also carry the
+    ``covariance`` of their position as ``(var_x, cov_xy, var_y)`` in m^2 (map frame) and
+    ``label_counts``, how many detections gave each label (most frequent first).
     """
 
     id: str
@@ -168,6 +170,8 @@ class ObjectInstance:
     confidence: float = 1.0
     room: int | None = None
     source: str = "annotated"
+    covariance: tuple[float, float, float] | None = None
+    label_counts: tuple[tuple[str, int], ...] = ()
 
     def __post_init__(self) -> None:
         if not self.id or ":" in self.id:
@@ -178,6 +182,16 @@ class ObjectInstance:
         _finite(f"object {self.id} size", *self.size)
         if not 0.0 <= self.confidence <= 1.0:
             raise MapValueError(f"object {self.id} confidence must lie in [0, 1], got {self.confidence}")
+        if self.covariance is not None:
+            _finite(f"object {self.id} covariance", *self.covariance)
+            sxx, sxy, syy = self.covariance
+            if sxx < 0 or syy < 0 or sxx * syy - sxy * sxy < 0:
+                raise MapValueError(f"object {self.id} covariance must be positive semi-definite, "
+                                    f"got {self.covariance}")
+        for lab, n in self.label_counts:
+            if not lab or not isinstance(n, int) or n < 0:
+                raise MapValueError(f"object {self.id} label counts must be (label, count >= 0) pairs, "
+                                    f"got {self.label_counts}")
 
     @property
     def node_id(self) -> str:

@@ -50,8 +50,13 @@ def _door_json(d: Door) -> dict:
 
 
 def _object_json(o: ObjectInstance) -> dict:
-    return {"id": o.id, "label": o.label, "x": o.x, "y": o.y, "yaw": o.yaw, "size": list(o.size),
-            "confidence": o.confidence, "room": o.room, "source": o.source}
+    out = {"id": o.id, "label": o.label, "x": o.x, "y": o.y, "yaw": o.yaw, "size": list(o.size),
+           "confidence": o.confidence, "room": o.room, "source": o.source}
+    if o.covariance is not None:
+        out["covariance"] = list(o.covariance)
+    if o.label_counts:
+        out["labels"] = dict(o.label_counts)
+    return out
 
 
 def semantic_document(smap: SemanticMap) -> dict[str, Any]:
@@ -254,10 +259,18 @@ def load_bundle(path: str | os.PathLike) -> SemanticMap:
         room = rd.get(o, "room")
         if room is not None and (isinstance(room, bool) or not isinstance(room, int)):
             raise rd.fail(f"{f}.room", "a room id or null", room)
+        cov = None if isinstance(rd.get(o, "covariance"), _Missing) else rd.point(o, "covariance", f, 3)
+        counts = rd.get(o, "labels")
+        if isinstance(counts, _Missing):
+            counts = {}
+        if not (isinstance(counts, dict) and all(isinstance(n, int) and not isinstance(n, bool) and n >= 0
+                                                 for n in counts.values())):
+            raise rd.fail(f"{f}.labels", "an object of label: detection count (integers >= 0)", counts)
         objects.append(_build(sem, f, ObjectInstance, id=rd.string(o, "id", f), label=rd.string(o, "label", f),
                               x=rd.number(o, "x", f), y=rd.number(o, "y", f), yaw=rd.number(o, "yaw", f),
                               size=rd.point(o, "size", f, 3), confidence=rd.number(o, "confidence", f),
-                              room=room, source=rd.string(o, "source", f, default="annotated")))
+                              room=room, source=rd.string(o, "source", f, default="annotated"),
+                              covariance=cov, label_counts=tuple(counts.items())))
     edges = []
     for i, e in enumerate(rd.items(doc, "edges")):
         f = f"edges[{i}]"

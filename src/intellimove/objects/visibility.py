@@ -1,0 +1,98 @@
+"""What a sensor can see: field of view, range and line of sight on the occupancy grid.
+
+Used both ways round: the simulator asks which objects a camera sees, the mapper asks which
+instances a frame *should* have seen (to count a miss when none was detected). Everything
+is in the map frame (metres, radians); the grid is indexed ``(row, col)`` as in
+:mod:`intellimove.grid`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+
+from ..grid import OccupancyGrid
+from .detections import Sensor
+
+
+def in_view(sensor: Sensor, points: np.ndarray, *, angle_margin: float | np.ndarray = 0.0,
+            range_margin: float | np.ndarray = 0.0) -> np.ndarray:
+    """Which map-frame ``points`` (``(n, 2)``, m) lie inside ``sensor``'s field of view and
+    range, at least ``angle_margin`` radians inside the edges of the view and ``range_margin``
+    metres inside its range limits (scalars or one per point)."""
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    r, b = sensor.range_bearing(points[:, 0], points[:, 1])
+    ok = (r >= sensor.min_range + range_margin) & (r <= sensor.range - range_margin)
+    if sensor.fov < 2 * math.pi - 1e-9:
+        ok &= np.abs(b) <= sensor.fov / 2.0 - angle_margin
+    return ok
+
+
+class LineOfSight:
+    """Straight lines of sight on an occupancy grid.
+
+    A line is blocked by occupied cells (value >= the obstacle threshold) and, with
+    ``unknown_blocks``, by unknown cells; ``grow`` widens every blocking cell by that many
+    cells (a conservative test: what it calls clear is clear with room to spare). Lines are
+    sampled every ``step`` cells; a line that leaves the grid is blocked.
+
+    Examples
+    --------
+    >>> g = OccupancyGrid(np.array([[0, 0, 0, 0], [0, 0, 100, 0], [0, 0, 0, 0]], np.int8), 1.0)
+    >>> LineOfSight(g).clear((0.5, 1.5), np.array([[3.5, 1.5], [1.5, 0.5]])).tolist()
+    [False, True]
+    """
+
+    def __init__(self, grid: OccupancyGrid, *, unknown_blocks: bool = True, grow: int = 0,
+                 step: float = 0.25) -> None:
+        blocked = grid.occupied | grid.unknown if unknown_blocks else grid.occupied
+        if grow > 0:
+            kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * grow + 1, 2 * grow + 1))
+            blocked = cv2.dilate(blocked.astype(np.uint8), kernel) > 0
+        self.grid = grid
+        self.blocked = np.ascontiguousarray(blocked)
+        self.grow = grow
+        self.step = step * grid.resolution
+
+    def clear(self, origin: tuple[float, float], points: np.ndarray, *,
+              stop_short: float | np.ndarray = 0.0) -> np.ndarray:
+        """Whether the segment from map point ``origin`` to each of ``points`` (``(n, 2)``, m)
+        crosses no blocking cell; the last ``stop_short`` metres before each point (a scalar or
+        one per point: e.g. the object's own footprint) are not checked, nor, when the grid is
+        grown, the first ``grow + 1`` cells around the origin."""
+        points = np.asarray(points, dtype=float).reshape(-1, 2)
+        n = len(points)
+        if n == 0:
+            return np.zeros(0, bool)
+        grid = self.grid
+        ox, oy = float(origin[0]), float(origin[1])
+        length = np.hypot(points[:, 0] - ox, points[:, 1] - oy)
+        start = (self.grow + 1) * grid.resolution if self.grow else 0.0
+        end = np.maximum(length - stop_short, 0.0)
+        span = np.maximum(end - start, 0.0)
+        counts = (span / self.step).astype(np.int64) + 2
+        seg = np.repeat(np.arange(n), counts)
+        first = np.cumsum(counts) - counts
+        t = (np.arange(counts.sum()) - first[seg]) / (counts[seg] - 1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            along = np.where(length[seg] > 0, (start + t * span[seg]) / length[seg], 0.0)
+        x = ox + along * (points[seg, 0] - ox)
+        y = oy + along * (points[seg, 1] - oy)
+        rows, cols = grid.world_to_cell(x, y)
+        inside = (rows >= 0) & (cols >= 0) & (rows < grid.height) & (cols < grid.width)
+        ok = np.zeros(len(seg), bool)
+        ok[inside] = ~self.blocked[rows[inside], cols[inside]]
+        return np.minimum.reduceat(ok, first).astype(bool)
+
+    def visible(self, sensor: Sensor, points: np.ndarray, *, angle_margin: float | np.ndarray = 0.0,
+                range_margin: float | np.ndarray = 0.0, stop_short: float | np.ndarray = 0.0) -> np.ndarray:
+        """:func:`in_view` and :meth:`clear` together: the points ``sensor`` sees."""
+        points = np.asarray(points, dtype=float).reshape(-1, 2)
+        ok = in_view(sensor, points, angle_margin=angle_margin, range_margin=range_margin)
+        idx = np.flatnonzero(ok)
+        if len(idx):
+            short = stop_short[idx] if isinstance(stop_short, np.ndarray) else stop_short
+            ok[idx] = self.clear((sensor.x, sensor.y), points[idx], stop_short=short)
+        return ok
