@@ -373,7 +373,7 @@ class ObjectMapper:
             return base  # an input-map instance not seen yet stays as it was
         x, y = (round(float(v), 4) for v in st.mu[s])
         p = st.P[s]
-        cov = (round(float(p[0, 0]), 8), round(float(p[0, 1]), 8), round(float(p[1, 1]), 8))
+        cov = (float(f"{p[0, 0]:.6g}"), float(f"{p[0, 1]:.6g}"), float(f"{p[1, 1]:.6g}"))
         order = np.argsort(-counts, kind="stable")
         label_counts = tuple((self._label_names[k], int(counts[k])) for k in order if counts[k] > 0)
         size = tuple(round(float(v), 3) for v in st.size_sum[s] / st.size_n[s]) if st.size_n[s] else (0.0, 0.0, 0.0)
@@ -484,18 +484,18 @@ class ObjectMapper:
         self.stats["started"] += len(born)
 
         # 4. misses: expected in view but not detected
-        if len(near):
-            rest = np.delete(near, [j for _, j in pairs]) if pairs else near
-            if len(rest):
-                expected = rest[self._expected(sensor, rest)]
-                if len(expected):
-                    st.logodds[expected] += self.existence.miss
-                    self.stats["misses"] += len(expected)
-                own = matched[st.top[matched] == labels[rows]] if len(pairs) else matched
-                self._exclusion(own, expected)
-                for s in expected.tolist():
-                    if st.alive[s] and st.logodds[s] < self.existence.delete:
-                        self._delete(s)
+        expected = np.zeros(0, np.int64)
+        rest = np.delete(near, [j for _, j in pairs]) if pairs else near
+        if len(rest):
+            expected = rest[self._expected(sensor, rest)]
+            if len(expected):
+                st.logodds[expected] += self.existence.miss
+                self.stats["misses"] += len(expected)
+        own = matched[st.top[matched] == labels[rows]] if len(pairs) else matched
+        self._exclusion(np.concatenate([own, np.array(born, np.int64)]), expected)
+        for s in expected.tolist():
+            if st.alive[s] and st.logodds[s] < self.existence.delete:
+                self._delete(s)
         if self._frame % 500 == 0:
             self._prune_pairs()
 

@@ -38,6 +38,8 @@ from .detections import Detection, Frame, Sensor
 from .furnish import GAP, categories_holding
 from .visibility import LineOfSight
 
+_FP_TRIES = 50
+
 #: Groups of labels a detector may take for one another (used for ``label_confusion``).
 CONFUSABLE: tuple[frozenset[str], ...] = (
     frozenset({"chair", "office chair", "armchair", "stool", "sofa", "bench"}),
@@ -158,6 +160,7 @@ class Simulation:
     """A simulated run: the frames a detector would give, and the truth behind them.
 
     ``visible[k]`` holds the ids of the objects in view in frame ``k`` (before misses);
+    ``rooms_visited`` the tour's rooms in order, ``rooms_skipped`` every other room;
     ``passes[k]`` the pass of frame ``k``; ``truth_before`` / ``truth_after`` the objects at
     the start and the end; ``changes`` what moved or vanished and when.
     """
@@ -370,7 +373,7 @@ def simulate(smap: SemanticMap, *, camera: CameraModel | None = None, noise: Noi
         raise MapValueError("the map holds no objects to detect (import the floor plan with --furnish)")
     planner = planner or SemanticPlanner(smap)
     rng = np.random.default_rng(seed)
-    poses, visited, skipped = plan_route(planner, route)
+    poses, visited, _ = plan_route(planner, route)
     sight = LineOfSight(smap.grid)
     world = dict(smap.objects)
     before = dict(world)
@@ -405,11 +408,14 @@ def simulate(smap: SemanticMap, *, camera: CameraModel | None = None, noise: Noi
             dets.append(Detection(label, obj.x + float(dx), obj.y + float(dy), cov,
                                   round(float(rng.uniform(0.5, 1.0)), 3), obj.size))
         for _ in range(int(rng.poisson(noise.false_positive_rate * max(1, len(seen))))):
-            b = rng.uniform(-camera.fov / 2, camera.fov / 2)
-            r = math.sqrt(rng.uniform(camera.min_range ** 2, camera.range ** 2))
-            px, py = sensor.x + r * math.cos(sensor.yaw + b), sensor.y + r * math.sin(sensor.yaw + b)
-            if not sight.clear((sensor.x, sensor.y), np.array([[px, py]]))[0]:
-                continue  # behind a wall: a detector would not report it here
+            for _ in range(_FP_TRIES):  # a uniform place in the visible part of the view
+                b = rng.uniform(-camera.fov / 2, camera.fov / 2)
+                r = math.sqrt(rng.uniform(camera.min_range ** 2, camera.range ** 2))
+                px, py = sensor.x + r * math.cos(sensor.yaw + b), sensor.y + r * math.sin(sensor.yaw + b)
+                if sight.clear((sensor.x, sensor.y), np.array([[px, py]]))[0]:
+                    break
+            else:
+                continue  # (almost) nothing of the view is visible: facing a wall
             label = all_labels[int(rng.integers(len(all_labels)))]
             dets.append(Detection(label, px, py, cov, round(float(rng.uniform(0.3, 0.9)), 3), typical.get(label)))
         order = rng.permutation(len(dets)).tolist()  # detectors report in no particular order
@@ -420,5 +426,6 @@ def simulate(smap: SemanticMap, *, camera: CameraModel | None = None, noise: Noi
                 "route": {k: v for k, v in vars(route).items()},
                 "changes": {"count": changes.count, "at": changes.at, "remove_share": changes.remove_share,
                             "move": list(changes.move), "remove": list(changes.remove)}}
+    unvisited = sorted(set(smap.rooms) - set(visited))  # unreachable, or in another part of the building
     return Simulation(frames, [p.passage for p in poses], visible_ids, before, dict(world), made, visited,
-                      skipped, sight, camera, settings)
+                      unvisited, sight, camera, settings)

@@ -1,0 +1,34 @@
+import math
+
+import numpy as np
+
+from intellimove.objects.detections import Sensor
+from intellimove.objects.visibility import LineOfSight, in_view
+from tinymaps import two_rooms
+
+
+def test_field_of_view_and_range_with_margins():
+    s = Sensor(0.0, 0.0, math.pi / 2, math.radians(90), 4.0, 0.5)
+    pts = np.array([[0.0, 2.0], [0.0, 0.3], [0.0, 4.5], [2.0, 2.1], [2.0, 1.9], [0.0, -2.0]])
+    assert in_view(s, pts).tolist() == [True, False, False, True, False, False]
+    assert in_view(s, pts[[0, 3]], angle_margin=math.radians(5)).tolist() == [True, False]
+    assert in_view(s, np.array([[0.0, 3.9]]), range_margin=0.2).tolist() == [False]
+    all_round = Sensor(0.0, 0.0, 0.0, 2 * math.pi, 4.0)
+    assert in_view(all_round, pts).tolist() == [True, True, False, True, True, True]
+
+
+def test_walls_block_the_line_of_sight_and_the_doorway_does_not():
+    smap = two_rooms()
+    sight = LineOfSight(smap.grid)
+    pts = np.array([[4.0, 1.0], [4.0, 1.6], [2.0, 1.0], [8.0, 1.0]])
+    assert sight.clear((1.0, 1.0), pts).tolist() == [False, False, True, False]
+    assert sight.clear((1.0, 2.0), pts[:2]).tolist() == [False, True]
+    # widened walls: a line grazing the doorway's edge is no longer clear
+    grazing = np.array([[4.0, 1.56]])
+    assert sight.clear((2.0, 1.56), grazing).tolist() == [True]
+    assert LineOfSight(smap.grid, grow=1).clear((2.0, 1.56), grazing).tolist() == [False]
+    # an object standing on an obstacle cell is seen when its own footprint is not checked
+    assert sight.clear((2.5, 0.5), np.array([[3.05, 1.0]])).tolist() == [False]
+    assert sight.clear((2.5, 0.5), np.array([[3.05, 1.0]]), stop_short=0.6).tolist() == [True]
+    s = Sensor(1.0, 2.0, 0.0, math.radians(90), 5.0)
+    assert sight.visible(s, pts).tolist() == [False, True, True, False]
