@@ -8,8 +8,7 @@ noise level, ``intellimove.objects.simulate`` drives the robot twice through eve
 reach (planner paths, 0.5 m/s, a 4 Hz camera with a 90 degree field of view and 4 m range,
 a full turn at every room anchor, the second pass back the other way). At the start of the
 second pass ``--moves`` objects change: half are moved to a free place in a room that may hold
-them, half are removed. The run is written to a detections file (JSON Lines, range/bearing in
-the sensor frame) and read back; the mapper starts from an empty object layer.
+them, half are removed. The mapper starts from an empty object layer.
 
 Figures per level (sums over floors):
 
@@ -26,8 +25,9 @@ Figures per level (sums over floors):
   first pass in which the camera had the old place in view; and the frames from that first
   view to the correction (median / max), at 4 frames per second;
 * **once**: confirmed instances made from fewer than 2 detections (must be 0);
-* **det/s**: detections per second of reading the file and mapping (wall clock, this machine),
-  and frames per second.
+* **det/s**, **frames/s**: mapping throughput (wall clock, this machine); for the target level
+  also with reading the JSON Lines file (every level's run is simulated; the target level's is
+  written to a file and read back, the others are mapped from memory).
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ import numpy as np
 from intellimove.io.detections import read_detections, write_detections
 from intellimove.objects.evaluate import match_objects
 from intellimove.objects.mapper import ObjectMapper
-from intellimove.objects.simulate import Changes, NoiseModel, RouteModel, simulate
+from intellimove.objects.simulate import Changes, NoiseModel, RouteModel, plan_route, simulate
 from intellimove.pipeline import import_floorplan
 from intellimove.planning import SemanticPlanner
 
@@ -80,17 +80,22 @@ class Tally:
     detections: int = 0
     frames: int = 0
     seconds: float = 0.0
+    read_seconds: float = 0.0
 
 
-def run_floor(smap, planner, level, moves: int, seed: int, tmp: Path, tally: Tally) -> dict:
+def run_floor(smap, tour, level, moves: int, seed: int, tmp: Path, tally: Tally, *, via_file: bool) -> dict:
     _, sigma, miss, fp, confusion = level
-    sim = simulate(smap, planner=planner, noise=NoiseModel(sigma, miss, fp, confusion),
-                   route=RouteModel(passes=2), changes=Changes(count=moves, at=0.5), seed=seed)
-    path = tmp / "run.jsonl"
-    write_detections(path, sim.frames, position="sensor-polar")
-    t0 = time.perf_counter()
-    frames = read_detections(path).frames
-    t_read = time.perf_counter() - t0
+    sim = simulate(smap, tour=tour, noise=NoiseModel(sigma, miss, fp, confusion),
+                   changes=Changes(count=moves, at=0.5), seed=seed)
+    t_read = 0.0
+    frames = sim.frames
+    if via_file:
+        path = tmp / "run.jsonl"
+        write_detections(path, sim.frames, position="sensor-polar")
+        t0 = time.perf_counter()
+        frames = read_detections(path).frames
+        t_read = time.perf_counter() - t0
+        tally.read_seconds += t_read
     mapper = ObjectMapper(replace(smap, objects={}, edges=[], warnings=[]), keep_objects=False)
     change_frame = sim.changes[0].frame if sim.changes else len(frames)
     watch: list[dict] = []
@@ -115,7 +120,7 @@ def run_floor(smap, planner, level, moves: int, seed: int, tmp: Path, tally: Tal
     t0 = time.perf_counter()
     mapper.flush()
     t_map += time.perf_counter() - t0
-    tally.seconds += t_read + t_map
+    tally.seconds += t_map
     tally.detections += sum(len(f.detections) for f in frames)
     tally.frames += len(frames)
 
@@ -172,10 +177,11 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         for i, path in enumerate(floors):
             smap, _ = import_floorplan(path, furnished=True, seed=0)
-            planner = SemanticPlanner(smap)
+            tour = plan_route(SemanticPlanner(smap), RouteModel(passes=2))
             line = []
             for lv in levels:
-                r = run_floor(smap, planner, lv, args.moves, args.seed + i, Path(tmp), tallies[lv[0]])
+                r = run_floor(smap, tour, lv, args.moves, args.seed + i, Path(tmp), tallies[lv[0]],
+                              via_file=lv[0] == "target")
                 line.append(f"{lv[0]} P {r['precision']:.3f} R {r['recall']:.3f}")
             print(f"[{i + 1}/{len(floors)}] {path.stem[:40]:40s} {len(smap.objects):5d} objects, "
                   f"{r['frames']:6d} frames: " + "; ".join(line), file=sys.stderr, flush=True)
@@ -199,6 +205,11 @@ def main() -> int:
               f"| {rmse:.3f} | {room:.2%} | {t.corrected_in_pass}/{t.held - t.not_viewed}"
               f"{f' (+{t.not_viewed} old places never seen again)' if t.not_viewed else ''} "
               f"| {frames} | {t.once} | {t.detections / t.seconds:,.0f} | {t.frames / t.seconds:,.0f} |")
+    t = tallies["target"]
+    print()
+    print(f"target level, read from the JSON Lines file and mapped: {t.detections / (t.seconds + t.read_seconds):,.0f} "
+          f"detections/s, {t.frames / (t.seconds + t.read_seconds):,.0f} frames/s ({t.detections} detections, "
+          f"{t.frames} frames; reading {t.read_seconds:.1f} s, mapping {t.seconds:.1f} s)")
     return 0
 
 

@@ -359,11 +359,13 @@ def _confusions(labels: list[str]) -> dict[str, list[str]]:
 
 def simulate(smap: SemanticMap, *, camera: CameraModel | None = None, noise: NoiseModel | None = None,
              route: RouteModel | None = None, changes: Changes | None = None, seed: int = 0,
-             planner=None, progress: Callable[[int, int], None] | None = None) -> Simulation:
+             planner=None, tour: tuple[list[Pose], list[int], list[int]] | None = None,
+             progress: Callable[[int, int], None] | None = None) -> Simulation:
     """Simulate a run through ``smap`` with its objects as the truth (see module docstring).
 
     ``planner`` (a :class:`~intellimove.planning.SemanticPlanner` on ``smap``) is built when
-    not given. ``progress`` is called with ``(frames done, frames)``.
+    not given. ``tour``, the result of :func:`plan_route`, reuses one route for several runs
+    (``route`` is then ignored). ``progress`` is called with ``(frames done, frames)``.
     """
     from ..planning import SemanticPlanner
 
@@ -371,9 +373,10 @@ def simulate(smap: SemanticMap, *, camera: CameraModel | None = None, noise: Noi
     route, changes = route or RouteModel(), changes or Changes()
     if not smap.objects:
         raise MapValueError("the map holds no objects to detect (import the floor plan with --furnish)")
-    planner = planner or SemanticPlanner(smap)
     rng = np.random.default_rng(seed)
-    poses, visited, _ = plan_route(planner, route)
+    if tour is None:
+        tour = plan_route(planner or SemanticPlanner(smap), route)
+    poses, visited, _ = tour
     sight = LineOfSight(smap.grid)
     world = dict(smap.objects)
     before = dict(world)
