@@ -11,19 +11,27 @@ seed 0, robot radius 0.2 m, 0.05 m cells):
   ``NoPathError`` when it cannot). Valid = starts at the start, ends within the goal's reach,
   never crosses a lethal cell of the inflated costmap (checked every centimetre).
 * ``--queries`` discovery queries: all instances of a random label are removed from the map
-  before planning; success = the top-ranked room held one of them. With synthetic furniture
-  and the furnishing-table ranker this only checks the plumbing.
+  before planning; success = the top-ranked room held one of them. The furniture is synthetic,
+  placed by the furnishing table: with the furnishing-table ranker this only checks the
+  plumbing; with the default priors ranker (real object-room statistics) it measures how well
+  real-world priors agree with that table.
 * In the same run, the plain optimal grid search (``_baseline.GridBaseline``: one Dijkstra
   over every walkable cell, same move model) for every known-target query: its time, and the
   ratio of our plan's cost to its optimum (same 8-connected metric). All plans of a map run
-  first, then all grid searches, so neither evicts the other's data from the CPU caches.
+  first (after one untimed warm-up plan), then all grid searches, so neither evicts the other's
+  data from the CPU caches.
 
-Prints one row per map and a summary; times are wall-clock milliseconds on this machine.
+Prints one row per map and a summary. Plan and grid-search times are CPU milliseconds of the
+planning thread (``time.thread_time``), which other processes on a shared machine do not
+inflate; the summary also gives wall-clock times. ``semantic`` is goal resolution plus the
+choice of target and doors, ``plan`` adds the metric path. Plans are timed with Python's garbage
+collector paused, as ``timeit`` does.
 """
 
 from __future__ import annotations
 
 import argparse
+import gc
 import math
 import random
 import statistics
@@ -38,7 +46,7 @@ from _baseline import GridBaseline
 from intellimove.errors import NoPathError
 from intellimove.graph import object_reach
 from intellimove.pipeline import example_office_path, import_floorplan
-from intellimove.planning import SemanticPlanner
+from intellimove.planning import FurnishingRanker, SemanticPlanner
 from intellimove.semantic_map import parse_node
 
 
@@ -107,21 +115,30 @@ def run_map(name: str, path: Path, queries: int, seed: int) -> dict:
 
     queries_ = [(start_point(), random_goal(rng, smap)) for _ in range(queries)]
     # all plans first, then the grid searches: neither evicts the other's data from the caches
+    planner.plan(*queries_[0])  # one untimed warm-up: Python's first-call costs are not a plan's
     plans = []
-    for start, goal in queries_:
-        try:
-            plans.append(planner.plan(start, goal))
-        except NoPathError:
-            plans.append(None)
-    sem = [p.timing_ms["semantic"] for p in plans if p is not None]
-    full = [p.timing_ms["total"] for p in plans if p is not None]
+    gc.collect()
+    gc.disable()  # as timeit does: the benchmark's own garbage is not the planner's time
+    try:
+        for start, goal in queries_:
+            try:
+                plans.append(planner.plan(start, goal))
+            except NoPathError:
+                plans.append(None)
+    finally:
+        gc.enable()
+    done = [p for p in plans if p is not None]
+    sem = [p.timing_ms["semantic_cpu"] for p in done]
+    full = [p.timing_ms["total_cpu"] for p in done]
+    wall = [p.timing_ms["total"] for p in done]
     base_ms, ratios = [], []
     ok = reachable = invalid = wrong_unreachable = 0
     for (start, goal), plan in zip(queries_, plans, strict=True):
         nodes = [n for n in planner.resolve(goal).nodes if n in planner.data.targets]
-        t0 = time.perf_counter()
-        best, _ = baseline.solve(start, [goal_cells(planner, n) for n in nodes])
-        base_ms.append((time.perf_counter() - t0) * 1e3)
+        cells = [goal_cells(planner, n) for n in nodes]
+        t0 = time.thread_time()
+        best, _ = baseline.solve(start, cells)
+        base_ms.append((time.thread_time() - t0) * 1e3)
         if math.isfinite(best):
             reachable += 1
             if plan is not None and valid(planner, plan, start):
@@ -132,8 +149,10 @@ def run_map(name: str, path: Path, queries: int, seed: int) -> dict:
         elif plan is not None:
             wrong_unreachable += 1
 
-    hits = n_disc = 0
+    hits = {"priors": 0, "furnishing": 0}
+    n_disc = 0
     disc_ms = []
+    rankers = {"priors": planner.ranker, "furnishing": FurnishingRanker()}
     labels = sorted({o.label for o in smap.objects.values()})
     for _ in range(queries):
         label = rng.choice(labels)
@@ -145,20 +164,26 @@ def run_map(name: str, path: Path, queries: int, seed: int) -> dict:
                 hidden.append(smap.objects[parse_node(n)[1]])
                 planner.remove_object(hidden[-1].id)
             resolved = planner.resolve(label)
-        try:
-            plan = planner.plan(start_point(), label)
-            n_disc += 1
-            hits += int(int(parse_node(plan.target)[1]) in {o.room for o in hidden})
-            disc_ms.append(plan.timing_ms["total"])
-        except NoPathError:
-            n_disc += 1
+        start = start_point()
+        n_disc += 1
+        for name, ranker in rankers.items():
+            planner.ranker = ranker
+            try:
+                plan = planner.plan(start, label)
+            except NoPathError:
+                continue
+            hits[name] += int(int(parse_node(plan.target)[1]) in {o.room for o in hidden})
+            if name == "priors":
+                disc_ms.append(plan.timing_ms["total_cpu"])
+        planner.ranker = rankers["priors"]
         for o in hidden:
             planner.add_object(o)
 
     return {
         "name": name, "rooms": len(smap.rooms), "portals": len(planner.data.portals),
         "build_s": planner.build_seconds, "reachable": reachable, "ok": ok, "invalid": invalid,
-        "wrong_unreachable": wrong_unreachable, "sem": sem, "full": full, "base": base_ms, "ratios": ratios,
+        "wrong_unreachable": wrong_unreachable, "sem": sem, "full": full, "wall": wall, "base": base_ms,
+        "ratios": ratios,
         "disc_hits": hits, "disc_n": n_disc, "disc_ms": disc_ms,
         "closed": len(planner.closed_by_radius),
     }
@@ -178,7 +203,7 @@ def main() -> int:
     maps += [(p.stem, p) for p in floors[: args.floors]]
     head = (f"{'map':34s} {'rooms':>5s} {'build s':>7s} {'known ok':>9s} {'sem ms med/p99':>15s} "
             f"{'plan ms med/p99/max':>20s} {'grid ms med':>11s} {'x faster':>8s} {'len ratio med/p99':>17s} "
-            f"{'disc top1':>9s}")
+            f"{'disc top1 priors / table':>24s}")
     print(head)
     rows = []
     for name, path in maps:
@@ -190,7 +215,8 @@ def main() -> int:
               f"{statistics.median(r['full']):6.3f}/{pct(r['full'], 99):6.3f}/{max(r['full']):6.3f} "
               f"{statistics.median(r['base']):11.1f} {speed:8.0f} "
               f"{statistics.median(r['ratios']):8.4f}/{pct(r['ratios'], 99):7.4f} "
-              f"{r['disc_hits']:4d}/{r['disc_n']:<4d}", flush=True)
+              f"{r['disc_hits']['priors']:4d}/{r['disc_n']:<4d} {r['disc_hits']['furnishing']:4d}/{r['disc_n']:<4d}",
+              flush=True)
     allf = [v for r in rows for v in r["full"]]
     alls = [v for r in rows for v in r["sem"]]
     allb = [v for r in rows for v in r["base"]]
@@ -201,22 +227,29 @@ def main() -> int:
     print(f"maps: {len(rows)}; known targets: {ok}/{reach} reachable goals planned with a valid path "
           f"({100.0 * ok / max(reach, 1):.1f} %), invalid paths: {sum(r['invalid'] for r in rows)}, "
           f"plans to goals the grid search cannot reach: {sum(r['wrong_unreachable'] for r in rows)}")
-    print(f"semantic search: median {statistics.median(alls):.3f} ms, p99 {pct(alls, 99):.3f} ms, "
+    print(f"semantic search (CPU): median {statistics.median(alls):.3f} ms, p99 {pct(alls, 99):.3f} ms, "
           f"max {max(alls):.3f} ms")
-    print(f"full plan with metric path: median {statistics.median(allf):.3f} ms, p99 {pct(allf, 99):.3f} ms, "
+    print(f"full plan with metric path (CPU): median {statistics.median(allf):.3f} ms, p99 {pct(allf, 99):.3f} ms, "
           f"max {max(allf):.3f} ms; worst per-map p99 {max(pct(r['full'], 99) for r in rows):.3f} ms")
+    allw = [v for r in rows for v in r["wall"]]
+    print(f"full plan with metric path (wall clock): median {statistics.median(allw):.3f} ms, "
+          f"p99 {pct(allw, 99):.3f} ms, max {max(allw):.3f} ms")
     speed = statistics.median(allb) / statistics.median(allf)
-    print(f"plain grid search: median {statistics.median(allb):.1f} ms -> {speed:.0f}x "
+    print(f"plain grid search (CPU): median {statistics.median(allb):.1f} ms -> {speed:.0f}x "
           f"slower than a full plan at the median; min per-map ratio of medians "
           f"{min(statistics.median(r['base']) / statistics.median(r['full']) for r in rows):.0f}x")
     print(f"plan cost / grid optimum: median {statistics.median(allr):.4f}, p99 {pct(allr, 99):.4f}, "
           f"max {max(allr):.4f}")
     builds = [r["build_s"] for r in rows]
     print(f"build: median {statistics.median(builds):.2f} s, max {max(builds):.2f} s")
-    dh = sum(r["disc_hits"] for r in rows)
     dn = sum(r["disc_n"] for r in rows)
-    print(f"discovery (synthetic furniture, furnishing-table ranker: plumbing check): top-ranked room held the "
-          f"object in {dh}/{dn} ({100.0 * dh / max(dn, 1):.1f} %)")
+    dm = [v for r in rows for v in r["disc_ms"]]
+    for name, what in (("priors", "the default priors ranker (real object-room data)"),
+                       ("furnishing", "the furnishing-table ranker (plumbing check)")):
+        dh = sum(r["disc_hits"][name] for r in rows)
+        print(f"discovery with {what}: top-ranked room held the hidden object in {dh}/{dn} "
+              f"({100.0 * dh / max(dn, 1):.1f} %)")
+    print(f"discovery plan (CPU, priors): median {statistics.median(dm):.3f} ms, p99 {pct(dm, 99):.3f} ms")
     return 0
 
 

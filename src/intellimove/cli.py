@@ -53,29 +53,118 @@ def _print_summary(smap, *, title: str) -> None:
 @click.option("--robot-radius", default=0.2, show_default=True, help="Robot radius (m) for graph weights.")
 @click.option("--furnish", is_flag=True, help="Add synthetic furniture (marked synthetic).")
 @click.option("--seed", default=0, show_default=True, help="Seed for the synthetic furniture.")
+@click.option("--categorize/--no-categorize", default=True, show_default=True,
+              help="Give rooms without a known category one from the categoriser.")
+@click.option("--pixels-per-metre", type=float, help="R2V plans: scale to use instead of the estimate.")
 def import_floorplan_cmd(floorplan: Path, output: Path, resolution: float, robot_radius: float,
-                         furnish: bool, seed: int) -> None:
-    """Convert floor-plan XML FLOORPLAN into a bundle (map.yaml, map.pgm, rooms.png, semantic.json)."""
+                         furnish: bool, seed: int, categorize: bool, pixels_per_metre: float | None) -> None:
+    """Convert FLOORPLAN (office/school XML or R2V text, told apart by content) into a bundle
+    (map.yaml, map.pgm, rooms.png, semantic.json)."""
+    from .floorplan import FloorplanRaster
     from .io.bundle import save_bundle
     from .pipeline import import_floorplan
 
     if not (resolution > 0):
         raise IntelliMoveError(f"--resolution must be > 0 metres, got {resolution}")
     t0 = time.perf_counter()
-    smap, raster = import_floorplan(floorplan, resolution=resolution, robot_radius=robot_radius,
-                                    furnished=furnish, seed=seed)
+    smap, report = import_floorplan(floorplan, resolution=resolution, robot_radius=robot_radius,
+                                    furnished=furnish, seed=seed, categorize=categorize,
+                                    pixels_per_metre=pixels_per_metre)
     save_bundle(smap, output)
     dt = time.perf_counter() - t0
     _print_summary(smap, title=f"{floorplan.name} -> {output}/")
-    n_ok = sum(p.connected for p in raster.portals)
-    out.print(f"  portals      : {n_ok}/{len(raster.portals)} connect their rooms in the grid")
-    for p in raster.portals:
-        if not p.connected:
-            names = " - ".join(smap.rooms[r].name if r in smap.rooms else f"room {r}" for r in p.rooms)
-            out.print(f"    not connected: portal {p.portal_id} ({names})")
+    if isinstance(report, FloorplanRaster):
+        n_ok = sum(p.connected for p in report.portals)
+        out.print(f"  portals      : {n_ok}/{len(report.portals)} connect their rooms in the grid")
+        for p in report.portals:
+            if not p.connected:
+                names = " - ".join(smap.rooms[r].name if r in smap.rooms else f"room {r}" for r in p.rooms)
+                out.print(f"    not connected: portal {p.portal_id} ({names})")
+    else:
+        prov = smap.provenance
+        out.print(f"  scale        : {prov['pixels_per_metre']:.1f} px/m ({prov['scale_method']})")
+        out.print(f"  doors        : {report.interior_doors} between rooms, {report.openings} open cuts, "
+                  f"{report.exterior_doors} to the outside (closed), {report.unresolved_doors} unresolved")
+        if report.labels_lost or report.unlabelled_rooms:
+            out.print(f"  labels       : {report.labels_lost} lost, {report.unlabelled_rooms} closed regions "
+                      "without a label")
+    cat = smap.provenance.get("categorisation")
+    if cat is not None:
+        out.print(f"  categorised  : {len(cat['changed'])} room(s) without a known category "
+                  f"({cat['domain']} model)")
     if smap.warnings:
         out.print(f"  warnings     : {len(smap.warnings)} (see `intellimove info {output}`)")
     out.print(f"  done in {dt:.2f} s")
+
+
+@app.command("rank-rooms")
+@click.argument("obj", metavar="OBJECT")
+@click.option("--rooms", required=True, help='Comma-separated room categories, e.g. "kitchen,bathroom,bedroom".')
+@click.option("--ranker", "ranker_name", type=click.Choice(["priors", "embedding", "llm"]), default="priors",
+              show_default=True, help="Discovery backend (embedding needs [embed]; llm needs INTELLIMOVE_LLM_*).")
+@click.option("--json", "as_json", is_flag=True, help='Print [{"room": ..., "score": ...}, ...].')
+def rank_rooms(obj: str, rooms: str, ranker_name: str, as_json: bool) -> None:
+    """Rank ROOMS by how likely they hold OBJECT, best first."""
+    from .categories import normalise_label
+    from .places import make_ranker
+    from .semantic_map import Room
+
+    names = [n.strip() for n in rooms.split(",") if n.strip()]
+    if not names:
+        raise IntelliMoveError("--rooms names no room")
+    if len(set(names)) != len(names):
+        raise IntelliMoveError(f"--rooms names a room twice: {rooms!r}")
+    if not obj.strip():
+        raise IntelliMoveError("OBJECT is empty")
+    room_list = [Room(i + 1, n, normalise_label(n) or n.lower(), (0.0, 0.0), 1.0) for i, n in enumerate(names)]
+    ranker = make_ranker(ranker_name)
+    if not ranker.knows(obj):
+        raise IntelliMoveError(f"the {ranker_name} ranker knows nothing about {obj!r} "
+                               "(no table, synonym or word of it is known; try --ranker embedding)")
+    t0 = time.perf_counter()
+    ranked = ranker.rank(obj, room_list)
+    dt = (time.perf_counter() - t0) * 1000
+    if as_json:
+        out.print_json(json.dumps([{"room": names[r - 1], "score": round(s, 6)} for r, s in ranked]))
+        return
+    table = Table(title=f"where is a {obj}? ({ranker_name}, {dt:.2f} ms)", show_edge=False, pad_edge=False)
+    table.add_column("room")
+    table.add_column("score", justify="right")
+    for r, s in ranked:
+        table.add_row(names[r - 1], f"{s:.3f}")
+    out.print(table)
+    note = getattr(ranker, "last_error", None)
+    if note:
+        err.print(f"intellimove: note: llm failed ({note}); scores are the offline ranker's", markup=False)
+
+
+@app.command()
+@click.argument("bundle", type=PATH)
+@click.option("-o", "--output", type=PATH, help="Bundle to write (default: BUNDLE itself, replaced atomically).")
+@click.option("--all", "all_rooms", is_flag=True, help="Re-score every room, not just those of category 'room'.")
+@click.option("--domain", type=click.Choice(["residential", "office"]),
+              help="Model to use (default: from the bundle's building type).")
+def categorize(bundle: Path, output: Path | None, all_rooms: bool, domain: str | None) -> None:
+    """Fill in (or with --all re-score) the room categories of BUNDLE."""
+    from .io.bundle import load_bundle, save_bundle
+    from .places import categorize_rooms
+
+    smap = load_bundle(bundle)
+    new = categorize_rooms(smap, domain=domain, all_rooms=all_rooms)
+    save_bundle(new, output or bundle)
+    probs = new.provenance["categorisation"]["rooms"]
+    table = Table(title=f"{bundle} ({new.provenance['categorisation']['domain']} model)", show_edge=False,
+                  pad_edge=False)
+    for col in ("id", "name", "was", "category", "p", "next best"):
+        table.add_column(col, justify="right" if col in ("id", "p") else "left")
+    for rid, r in new.rooms.items():
+        ps = list(probs[str(rid)].items())
+        runner = f"{ps[1][0]} {ps[1][1]:.2f}" if len(ps) > 1 else ""
+        table.add_row(str(rid), r.name, smap.rooms[rid].category, r.category,
+                      f"{probs[str(rid)].get(r.category, 0.0):.2f}", runner)
+    out.print(table)
+    changed = new.provenance["categorisation"]["changed"]
+    out.print(f"{len(changed)} room(s) changed category; wrote {output or bundle}/")
 
 
 @app.command()
@@ -181,17 +270,25 @@ def _print_plan(smap, plan, *, indent: str = "  ") -> None:
 @click.option("--robot-radius", type=float, help="Robot radius in metres (default: the bundle's).")
 @click.option("--json", "as_json", is_flag=True, help="Print the plan as JSON.")
 @click.option("--render", "picture", type=PATH, help="Also draw the plan over the map to this PNG.")
+@click.option("--ranker", "ranker_name", type=click.Choice(["priors", "embedding", "llm", "furnishing"]),
+              default="priors", show_default=True, help="Discovery ranker for objects the map lacks.")
 def plan(bundle: Path, start: str | None, start_xy: tuple[float, float] | None, goal: str, avoid: tuple[str, ...],
          forbid: tuple[str, ...], closed: tuple[int, ...], cost: str, robot_radius: float | None, as_json: bool,
-         picture: Path | None) -> None:
+         picture: Path | None, ranker_name: str) -> None:
     """Plan in BUNDLE from a start to a goal: semantic path and collision-free metric path."""
     from .io.bundle import load_bundle
-    from .planning import SemanticPlanner
+    from .planning import FurnishingRanker, SemanticPlanner
 
     if (start is None) == (not start_xy):
         raise click.UsageError("give exactly one of --from and --from-xy")
     smap = load_bundle(bundle)
-    planner = SemanticPlanner(smap, robot_radius=robot_radius)
+    if ranker_name == "furnishing":
+        ranker = FurnishingRanker()
+    else:
+        from .places import make_ranker
+
+        ranker = make_ranker(ranker_name)
+    planner = SemanticPlanner(smap, robot_radius=robot_radius, ranker=ranker)
     costs = planner.cost_model(cost, avoid=avoid, forbid=forbid, closed_doors=closed)
     result = planner.plan(tuple(start_xy) if start_xy else start, goal, costs=costs)
     if picture:
@@ -248,9 +345,10 @@ def demo(output: Path) -> None:
 
 # --- objects: simulated detections and object mapping ----------------------------------------
 def _progress():
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+    """A progress bar on stderr, shown only on a terminal."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
+    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                     console=err, transient=True, disable=not err.is_terminal)
 
 
@@ -436,6 +534,197 @@ def map_objects(bundle: Path, detections: Path, output: Path, fresh: bool, skip_
         out.print(f"  re-observed  : {len(shifts)} objects, position shift median {shifts[len(shifts) // 2]:.3f} m, "
                   f"max {shifts[-1]:.3f} m")
 
+
+
+
+#: The room segmentation methods of ``intellimove.rooms.METHODS``, default first; spelled out
+#: here so that the CLI starts without importing OpenCV (a test keeps the two in step).
+ROOM_METHODS = ("constriction", "morphological", "distance", "voronoi")
+
+
+def _method_option(f):
+    return click.option("--method", type=click.Choice(ROOM_METHODS), default=ROOM_METHODS[0], show_default=True,
+                        help="Room segmentation method (see docs/rooms.md).")(f)
+
+
+@app.command()
+@click.argument("map_path", metavar="MAP", type=PATH)
+@_method_option
+@click.option("-o", "--output", type=PATH, required=True, help="16-bit PNG of room ids to write.")
+@click.option("--resolution", type=float, default=None,
+              help="Metres per pixel; required when MAP is an image rather than a map.yaml.")
+def segment(map_path: Path, method: str, output: Path, resolution: float | None) -> None:
+    """Segment MAP (map.yaml, or an image: grey >= 250 free) into rooms: one id per room, 0 = none."""
+    from PIL import Image
+
+    from .io.atomic import atomic_file
+    from .io.image_map import load_image_map
+    from .io.mapserver import load_map
+    from .rooms import segment_rooms
+
+    if output.suffix.lower() != ".png":
+        raise IntelliMoveError(f"{output}: the output must be a .png file (16-bit room ids)")
+    if map_path.suffix.lower() in (".yaml", ".yml"):
+        if resolution is not None:
+            raise IntelliMoveError(f"{map_path}: --resolution is for images only; a map.yaml gives its own")
+        grid = load_map(map_path)
+    else:
+        if resolution is None:
+            raise IntelliMoveError(f"{map_path}: an image needs --resolution (metres per pixel)")
+        grid = load_image_map(map_path, resolution)
+    seg = segment_rooms(grid, method)
+    if not output.parent.is_dir():
+        raise IntelliMoveError(f"{output}: folder {output.parent} does not exist")
+    with atomic_file(output) as handle:
+        Image.fromarray(seg.labels).save(handle, format="PNG")
+    area = float(grid.free.sum()) * grid.resolution ** 2
+    out.print(f"{map_path.name}: {seg.n_rooms} rooms, {len(seg.doors)} doors in {area:.0f} m^2 of free space "
+              f"({method}, {seg.seconds:.2f} s) -> {output}")
+
+
+@app.command()
+@click.argument("source", metavar="MAP.yaml|RECORDING", type=PATH)
+@click.option("-o", "--output", type=PATH, required=True, help="Bundle directory to write.")
+@_method_option
+@click.option("--robot-radius", default=0.2, show_default=True, help="Robot radius (m) for graph weights.")
+@click.option("--resolution", default=0.05, show_default=True,
+              help="Grid cell size (m) when SOURCE is a recording.")
+def build(source: Path, output: Path, method: str, robot_radius: float, resolution: float) -> None:
+    """Turn a bare SLAM map (map_server MAP.yaml) or a RECORDING (CARMEN log, ROS bag: SLAM
+    first) into a bundle: rooms, doors and graph."""
+    from .io.bundle import save_bundle
+    from .pipeline import build_from_grid, build_from_map
+
+    if not (robot_radius >= 0):
+        raise IntelliMoveError(f"--robot-radius must be >= 0 metres, got {robot_radius}")
+    t0 = time.perf_counter()
+    if source.suffix.lower() in (".yaml", ".yml"):
+        smap = build_from_map(source, method=method, robot_radius=robot_radius)
+    else:
+        from dataclasses import asdict
+
+        from .io.recording import read_recording
+        from .mapping.occupancy import OccupancyConfig
+        from .mapping.slam import SlamConfig
+
+        if not (resolution > 0):
+            raise IntelliMoveError(f"--resolution must be > 0 metres, got {resolution}")
+        _need_gtsam()
+        rec = read_recording(source)
+        config = SlamConfig()
+        result = _map_with_progress(rec, config, OccupancyConfig(resolution=resolution, max_range=config.max_range))
+        smap = build_from_grid(result.grid, method=method, robot_radius=robot_radius,
+                               provenance={"source": str(source), "slam": asdict(result.stats)})
+        out.print(f"  slam         : {result.stats.scans} scans, "
+                  f"{result.stats.loop_closures + result.stats.refine_closures} loop closures, {result.seconds:.1f} s")
+    save_bundle(smap, output)
+    _print_summary(smap, title=f"{source.name} -> {output}/ ({method})")
+    if smap.warnings:
+        out.print(f"  warnings     : {len(smap.warnings)} (see `intellimove info {output}`)")
+    out.print(f"  done in {time.perf_counter() - t0:.2f} s")
+
+
+@app.command()
+@click.argument("recording", type=PATH)
+@click.option("-o", "--output", type=PATH, required=True, help="map_server YAML to write (image written next to it).")
+@click.option("--trajectory", "trajectory_path", type=PATH, default=None,
+              help="Trajectory file (timestamp x y theta per scan) [default: <output>_trajectory.txt].")
+@click.option("--picture", type=PATH, default=None, help="Also draw the map and trajectory to this PNG.")
+@click.option("--resolution", default=0.05, show_default=True, help="Grid cell size in metres.")
+@click.option("--max-range", default=30.0, show_default=True, help="Laser returns beyond this (m) are not used.")
+@click.option("--loop-closure/--no-loop-closure", default=True, show_default=True,
+              help="Detect loop closures and optimise the pose graph (needs the 'slam' extra).")
+@click.option("--probabilities", is_flag=True, help="Write occupancy probabilities (PNG, scale mode) instead of "
+              "free/occupied/unknown.")
+@click.option("--scan-topic", default=None, help="Bags: the sensor_msgs/LaserScan topic.")
+@click.option("--odom-topic", default=None, help="Bags: the nav_msgs/Odometry topic.")
+@click.option("--base-frame", default=None, help="Bags: the robot's base frame (for odometry from /tf).")
+def slam(recording: Path, output: Path, trajectory_path: Path | None, picture: Path | None, resolution: float,
+         max_range: float, loop_closure: bool, probabilities: bool, scan_topic: str | None,
+         odom_topic: str | None, base_frame: str | None) -> None:
+    """Build an occupancy grid and trajectory from RECORDING (CARMEN log or ROS 1/2 bag)."""
+    from .io.mapserver import save_map
+    from .io.recording import read_recording
+    from .io.trajectory import write_trajectory
+    from .mapping.occupancy import OccupancyConfig
+    from .mapping.slam import SlamConfig
+
+    if not (resolution > 0):
+        raise IntelliMoveError(f"--resolution must be > 0 metres, got {resolution}")
+    if not (max_range > 0):
+        raise IntelliMoveError(f"--max-range must be > 0 metres, got {max_range}")
+    if loop_closure:
+        _need_gtsam()
+    if output.suffix.lower() not in (".yaml", ".yml"):
+        raise IntelliMoveError(f"-o/--output must name a map_server .yaml file, got {output}")
+    if trajectory_path is None:
+        trajectory_path = output.with_name(f"{output.stem}_trajectory.txt")
+    t0 = time.perf_counter()
+    rec = read_recording(recording, scan_topic=scan_topic, odom_topic=odom_topic, base_frame=base_frame)
+    config = SlamConfig(max_range=max_range, loop_closure=loop_closure)
+    occ = OccupancyConfig(resolution=resolution, max_range=max_range)
+    result = _map_with_progress(rec, config, occ, trinary=not probabilities)
+    output.parent.mkdir(parents=True, exist_ok=True)
+    trajectory_path.parent.mkdir(parents=True, exist_ok=True)
+    image = save_map(result.grid, output)
+    s = result.stats
+    write_trajectory(trajectory_path, result.trajectory, comments=[
+        f"intellimove slam {recording}: {s.scans} scans, {s.keyframes} keyframes, "
+        f"{s.loop_closures + s.refine_closures} loop-closure edges",
+        f"config: {json.dumps(result.config.to_dict())}",
+    ])
+    dt = time.perf_counter() - t0
+    g = result.grid
+    out.print(f"[bold]{recording.name} -> {output} + {image.name}[/bold]")
+    out.print(f"  scans        : {s.scans} over {rec.duration:.1f} s, {s.keyframes} keyframes, "
+              f"{result.trajectory.path_length:.1f} m travelled")
+    if loop_closure:
+        out.print(f"  loop closure : {s.loop_closures} online ({s.loop_attempts} tried), "
+                  f"{s.refine_closures} in refinement")
+    if s.failed_matches:
+        out.print(f"  scan matching: {s.failed_matches} keyframe(s) kept their odometry pose (no match)")
+    out.print(f"  grid         : {g.width} x {g.height} cells at {g.resolution} m, "
+              f"{int(g.free.sum()) * g.resolution ** 2:.0f} m^2 free")
+    out.print(f"  trajectory   : {trajectory_path}")
+    if picture is not None:
+        from .render import render_occupancy
+
+        picture.parent.mkdir(parents=True, exist_ok=True)
+        n_links = s.loop_closures + s.refine_closures
+        render_occupancy(result.grid, picture, trajectory=result.trajectory.poses, links=result.loop_closures,
+                         title=f"{recording.name}: {s.scans} scans, {n_links} loop closures")
+        out.print(f"  picture      : {picture}")
+    for w in rec.warnings:
+        out.print(f"  warning      : {w}")
+    rt = rec.duration / dt if dt > 0 else float("inf")
+    out.print(f"  done in {dt:.1f} s ({rt:.0f}x faster than the recording)" if rec.duration > 0
+              else f"  done in {dt:.1f} s")
+
+
+def _need_gtsam() -> None:
+    from .errors import MissingExtraError
+    from .mapping.pose_graph import gtsam_available
+
+    if not gtsam_available():
+        raise MissingExtraError("loop closure needs GTSAM: install the 'slam' extra (pip install 'intellimove[slam]'), "
+                                "or run with --no-loop-closure for scan matching alone")
+
+
+def _map_with_progress(rec, config, occupancy, *, trinary: bool = True):
+    """:func:`intellimove.pipeline.map_recording` with a progress bar on stderr."""
+    from .pipeline import map_recording
+
+    names = {"scans": "matching scans, closing loops", "refine": "refining loop closures",
+             "grid": "ray casting the grid"}
+    with _progress() as bar:
+        tasks: dict[str, int] = {}
+
+        def progress(stage: str, done: int, total: int) -> None:
+            if stage not in tasks:
+                tasks[stage] = bar.add_task(names.get(stage, stage), total=total)
+            bar.update(tasks[stage], completed=done, total=total)
+
+        return map_recording(rec, config=config, occupancy=occupancy, trinary=trinary, progress=progress)
 
 
 def main() -> None:

@@ -34,3 +34,11 @@ class MissingExtraError(IntelliMoveError):
 
 class DetectionFormatError(IntelliMoveError):
     """A detections file (JSON Lines) holds a malformed line; the message names file, line and field."""
+
+
+class RecordingFormatError(IntelliMoveError):
+    """A sensor recording (CARMEN log, ROS bag, relations file) is missing, malformed or lacks a stream."""
+
+
+class SlamError(IntelliMoveError):
+    """Mapping from a recording cannot proceed (e.g. no usable laser returns)."""

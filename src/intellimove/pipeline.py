@@ -6,18 +6,43 @@ Each reads like its table of contents; the stages themselves live in their modul
 from __future__ import annotations
 
 import os
-from dataclasses import replace
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 
 from .floorplan import FloorplanRaster, rasterise_floorplan
 from .graph import build_graph
+from .grid import OccupancyGrid
+from .io.floorplan_r2v import looks_like_r2v, read_r2v
 from .io.floorplan_xml import read_floorplan_xml
+from .io.mapserver import load_map
+from .io.recording import read_recording
+from .mapping.occupancy import OccupancyConfig, integrate_scans
+from .mapping.pose_graph import EdgeKind
+from .mapping.slam import SlamConfig, SlamStats, run_slam
 from .objects.furnish import furnish
+from .recording import Recording, Trajectory
+from .rooms import DEFAULT_METHOD, room_layer, segment_rooms
 from .semantic_map import SemanticMap
+from .wallplan import WallplanReport, rasterise_wallplan
 
 DEFAULT_RESOLUTION = 0.05
 DEFAULT_ROBOT_RADIUS = 0.2
+
+
+def floorplan_format(path: str | os.PathLike) -> str:
+    """``"r2v"`` or ``"xml"``: R2V when the content has R2V rows (or the suffix is ``.txt``
+    and the content is not XML), else the office/school XML."""
+    p = Path(path)
+    if looks_like_r2v(p):
+        return "r2v"
+    if p.suffix.lower() == ".txt" and p.is_file():
+        with p.open("rb") as f:
+            if not f.read(64).lstrip().startswith(b"<"):
+                return "r2v"
+    return "xml"
 
 
 def import_floorplan(
@@ -27,21 +52,147 @@ def import_floorplan(
     robot_radius: float = DEFAULT_ROBOT_RADIUS,
     furnished: bool = False,
     seed: int = 0,
-) -> tuple[SemanticMap, FloorplanRaster]:
-    """Floor-plan XML -> semantic map with graph; also returns the rasterisation report.
+    categorize: bool = True,
+    pixels_per_metre: float | None = None,
+) -> tuple[SemanticMap, FloorplanRaster | WallplanReport]:
+    """Floor plan (office/school XML or R2V text, told apart by content) -> semantic map with
+    graph; also returns the rasterisation report.
 
     ``furnished`` adds synthetic furniture (``source="synthetic"``) placed with ``seed``.
+    ``categorize`` gives rooms without a known category (``room``) one from
+    :func:`intellimove.places.categorize_rooms`. ``pixels_per_metre`` overrides the scale
+    estimated for R2V plans.
     """
-    plan = read_floorplan_xml(path)
-    raster = rasterise_floorplan(plan, resolution=resolution)
-    smap = raster.map
+    report: FloorplanRaster | WallplanReport
+    if floorplan_format(path) == "r2v":
+        smap, report = rasterise_wallplan(read_r2v(path, pixels_per_metre=pixels_per_metre),
+                                          resolution=resolution)
+    else:
+        report = rasterise_floorplan(read_floorplan_xml(path), resolution=resolution)
+        smap = report.map
+    if categorize and any(r.category == "room" for r in smap.rooms.values()):
+        from .places.categorise import categorize_rooms
+
+        smap = categorize_rooms(smap)
     if furnished:
         smap = smap.with_objects(furnish(smap, seed=seed))
         smap.provenance = {**smap.provenance, "furniture": {"synthetic": True, "seed": seed}}
     smap = replace(smap, robot_radius=robot_radius)
-    return build_graph(smap), raster
+    return build_graph(smap), report
+
+
+def build_from_grid(
+    grid: OccupancyGrid,
+    *,
+    method: str = DEFAULT_METHOD,
+    robot_radius: float = DEFAULT_ROBOT_RADIUS,
+    params: dict[str, float] | None = None,
+    provenance: dict | None = None,
+    categorize: bool = True,
+) -> SemanticMap:
+    """Occupancy grid -> rooms and doors (``method``, see ``intellimove.rooms``) -> semantic
+    map with its graph, weighted for a robot of ``robot_radius`` metres. ``categorize`` gives
+    the rooms categories from their geometry and neighbours
+    (:func:`intellimove.places.categorize_rooms`); otherwise they stay ``room``."""
+    segmentation = segment_rooms(grid, method, **(params or {}))
+    smap = room_layer(grid, segmentation, robot_radius=robot_radius, provenance=provenance)
+    if categorize:
+        from .places.categorise import categorize_rooms
+
+        smap = categorize_rooms(smap)
+    return build_graph(smap, robot_radius=robot_radius)
+
+
+def build_from_map(
+    path: str | os.PathLike,
+    *,
+    method: str = DEFAULT_METHOD,
+    robot_radius: float = DEFAULT_ROBOT_RADIUS,
+    params: dict[str, float] | None = None,
+    categorize: bool = True,
+) -> SemanticMap:
+    """A map_server ``map.yaml`` (any SLAM's output) -> semantic map with rooms, doors and graph."""
+    grid = load_map(path)
+    return build_from_grid(grid, method=method, robot_radius=robot_radius, params=params,
+                           provenance={"source": str(path)}, categorize=categorize)
 
 
 def example_office_path() -> Path:
     """The floor-plan XML of the example office shipped with the package."""
     return Path(str(resources.files("intellimove") / "data" / "example_office" / "floor.xml"))
+
+
+# ----------------------------------------------------------------------------- metric SLAM
+@dataclass(frozen=True, eq=False)
+class SlamResult:
+    """What :func:`slam_recording` built.
+
+    ``grid`` is the occupancy grid (map frame = odometry frame of the first scan),
+    ``trajectory`` the base pose at every scan, ``loop_closures`` the pairs of map-frame
+    positions ``((x_j, y_j), (x_k, y_k))`` joined by loop-closure edges, ``warnings`` what the
+    reader noticed, ``stats`` counts and seconds per phase, ``config`` the parameters used.
+    """
+
+    grid: OccupancyGrid
+    trajectory: Trajectory
+    loop_closures: tuple[tuple[tuple[float, float], tuple[float, float]], ...]
+    recording: Recording
+    stats: SlamStats
+    config: SlamConfig
+    occupancy: OccupancyConfig
+    seconds: float
+
+    @property
+    def warnings(self) -> tuple[str, ...]:
+        return self.recording.warnings
+
+
+def map_recording(
+    recording: Recording,
+    *,
+    config: SlamConfig | None = None,
+    occupancy: OccupancyConfig | None = None,
+    trinary: bool = True,
+    progress: Callable[[str, int, int], None] | None = None,
+) -> SlamResult:
+    """Recording -> trajectory (graph SLAM) -> occupancy grid (log-odds ray casting).
+
+    ``progress(stage, done, total)`` is called with stage ``"scans"`` while scans are matched,
+    ``"refine"`` during the refinement pass and ``"grid"`` while scans are ray cast.
+    ``trinary`` gives a free/occupied/unknown grid (like ``map_saver``) rather than
+    probabilities.
+    """
+    config = config or SlamConfig()
+    occupancy = occupancy or OccupancyConfig(max_range=config.max_range)
+    t0 = time.perf_counter()
+    slam, trajectory = run_slam(recording, config, progress=progress)
+    if progress is not None:
+        progress("grid", 0, 1)
+    log_odds = integrate_scans(recording.scans, trajectory.poses, occupancy)
+    grid = log_odds.to_occupancy(trinary=trinary, occupied_threshold=occupancy.occupied_threshold,
+                                 free_threshold=occupancy.free_threshold)
+    if progress is not None:
+        progress("grid", 1, 1)
+    poses = slam.graph.array
+    links = tuple(((float(poses[e.i][0]), float(poses[e.i][1])), (float(poses[e.j][0]), float(poses[e.j][1])))
+                  for e in slam.graph.edges if e.kind is EdgeKind.LOOP)
+    return SlamResult(grid, trajectory, links, recording, slam.stats, config, occupancy, time.perf_counter() - t0)
+
+
+def slam_recording(
+    path: str | os.PathLike,
+    *,
+    config: SlamConfig | None = None,
+    occupancy: OccupancyConfig | None = None,
+    trinary: bool = True,
+    scan_topic: str | None = None,
+    odom_topic: str | None = None,
+    base_frame: str | None = None,
+    progress: Callable[[str, int, int], None] | None = None,
+) -> SlamResult:
+    """CARMEN log or ROS bag at ``path`` -> :class:`SlamResult` (see :func:`map_recording`).
+
+    The topic and frame options apply to bags (see :func:`intellimove.io.rosbag.read_bag`).
+    """
+    recording = read_recording(path, scan_topic=scan_topic, odom_topic=odom_topic, base_frame=base_frame)
+    return map_recording(recording, config=config, occupancy=occupancy, trinary=trinary, progress=progress)

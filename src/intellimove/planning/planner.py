@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import GoalNotFound, MapValueError, NoPathError
+from ..places.rankers import PriorsRanker
 from ..semantic_map import (
     NodeKind,
     ObjectInstance,
@@ -40,7 +41,7 @@ from ..semantic_map import (
     room_node,
 )
 from .costs import CostModel
-from .discovery import FurnishingRanker, RoomRanker, visiting_order
+from .discovery import RoomRanker, visiting_order
 from .goals import Goal, GoalResolver, ResolvedGoal
 from .metric import cells_to_points, line_of_sight, lines_of_sight, polyline_length, simplify, traced_cells
 from .precompute import PlannerData, Target, precompute
@@ -108,11 +109,67 @@ class _Start:
 
 
 @dataclass
-class _Candidates:
+class _RoomTable:
+    """The targets of one room: distances from the room's sources and a sample of their
+    reach cells for straight approaches."""
+
+    cols: np.ndarray  # their columns in the global target list
+    via: np.ndarray  # (sources, targets)
+    points: np.ndarray  # sampled reach cells, map frame
+    offsets: np.ndarray
+    owner: np.ndarray  # which of this room's targets each sampled cell belongs to
+    which: np.ndarray  # the cell's index in its target's seeds
+
+
+@dataclass
+class _Tables:
+    """Every target as sparse portal entries (``portal``, ``val``, ``col``: the distance from
+    a portal of the target's room to target ``col``) plus per-room tables."""
+
     targets: list[Target]
+    column: dict[str, int]
     rooms: np.ndarray
-    via: np.ndarray
-    doors: list[int]
+    portal: np.ndarray
+    val: np.ndarray
+    col: np.ndarray
+    by_room: dict[int, _RoomTable]
+
+    def add(self, target: Target, data: PlannerData) -> None:
+        """Append a target: one new column, its portal entries, its room's table."""
+        c = len(self.targets)
+        self.targets.append(target)
+        self.column[target.node] = c
+        self.rooms = np.append(self.rooms, target.room)
+        rows = data.fields[target.room].portal_rows
+        self.portal = np.concatenate([self.portal, np.fromiter(rows, dtype=np.int64, count=len(rows))])
+        self.val = np.concatenate([self.val, target.via[list(rows.values())] if rows else np.zeros(0)])
+        self.col = np.concatenate([self.col, np.full(len(rows), c, np.int64)])
+        self.by_room[target.room] = _room_table(self.targets, np.flatnonzero(self.rooms == target.room))
+
+
+def _room_table(targets: list[Target], cols: np.ndarray) -> _RoomTable:
+    ts = [targets[i] for i in cols]
+    return _RoomTable(
+        cols, np.stack([t.via for t in ts], axis=1),
+        np.concatenate([t.points[t.sample] for t in ts]), np.concatenate([t.offsets[t.sample] for t in ts]),
+        np.repeat(np.arange(len(ts)), [len(t.sample) for t in ts]), np.concatenate([t.sample for t in ts]))
+
+
+def _tables(data: PlannerData) -> _Tables:
+    targets = list(data.targets.values())
+    portal, val, col = [], [], []
+    for c, t in enumerate(targets):
+        rows = data.fields[t.room].portal_rows
+        portal.append(np.fromiter(rows, dtype=np.int64, count=len(rows)))
+        val.append(t.via[list(rows.values())] if rows else np.zeros(0))
+        col.append(np.full(len(rows), c, np.int64))
+    rooms = np.array([t.room for t in targets], dtype=np.int64)
+    by_room = {int(room): _room_table(targets, np.flatnonzero(rooms == room)) for room in np.unique(rooms)}
+    def cat(parts: list[np.ndarray], dtype: type) -> np.ndarray:
+        return np.concatenate(parts) if parts else np.zeros(0, dtype)
+
+    return _Tables(targets, {t.node: c for c, t in enumerate(targets)}, rooms, cat(portal, np.int64),
+                   cat(val, np.float64), cat(col, np.int64), by_room)
 
 
 _PLAIN = CostModel().key()
@@ -141,11 +198,13 @@ class SemanticPlanner:
         t0 = time.perf_counter()
         self.smap = smap
         self.data: PlannerData = precompute(smap, robot_radius=robot_radius, opening_spacing=opening_spacing)
-        self.ranker: RoomRanker = ranker or FurnishingRanker()
+        self.ranker: RoomRanker = ranker or PriorsRanker()
         self.resolver = GoalResolver(smap, self.ranker.knows)
         self.closed = {d.id for d in smap.doors.values() if not d.is_open}
         self._anchor_cache: dict[tuple, np.ndarray] = {}
-        self._all: tuple[dict[str, int], np.ndarray, np.ndarray] | None = None
+        self._all: _Tables | None = None
+        self._cand_cache: dict[tuple, tuple[np.ndarray, list[int]]] = {}
+        self._resolve_cache: dict[str, ResolvedGoal] = {}
         # the default cost model's tables, ready before the first plan
         default = CostModel(closed_doors=frozenset(self.closed))
         self._candidates([])
@@ -191,12 +250,20 @@ class SemanticPlanner:
                          **kwargs)
 
     def resolve(self, goal: str | Goal) -> ResolvedGoal:
-        return self.resolver.resolve(goal)
+        """What ``goal`` names in this map (cached per text until objects change)."""
+        if not isinstance(goal, str):
+            return self.resolver.resolve(goal)
+        resolved = self._resolve_cache.get(goal)
+        if resolved is None:
+            if len(self._resolve_cache) >= 1024:
+                self._resolve_cache.clear()
+            resolved = self._resolve_cache[goal] = self.resolver.resolve(goal)
+        return resolved
 
     def plan(self, start: Point | str | Goal, goal: str | Goal, *, costs: CostModel | None = None) -> Plan:
         """Plan from ``start`` (a map-frame ``(x, y)`` in metres, or anything a goal can
         name) to ``goal``. Raises :class:`GoalNotFound` or :class:`NoPathError`."""
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         costs = costs or CostModel()
         costs = replace(costs, closed_doors=frozenset(costs.closed_doors | self.closed))
         resolved = self.resolve(goal)
@@ -227,7 +294,7 @@ class SemanticPlanner:
         route, st, st_node = best
         if len(starts) > 1:
             notes.append(f"start named {len(starts)} places; planned from the one with the cheapest plan")
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.thread_time()
         target = route.spec.node if isinstance(route.spec, Target) else door_node(route.spec)
         chain = self._chain(route, routing)
         rooms = self._room_sequence(st.room, chain, route, routing)
@@ -236,14 +303,15 @@ class SemanticPlanner:
         order: list[int] = []
         if mode == "discovery":
             order = self._visiting_order(st, ranked, costs, routing)
-        t2 = time.perf_counter()
+        t2, c2 = time.perf_counter(), time.thread_time()
         return Plan(
             mode=mode, goal=resolved, target=target, start=st.point, start_node=st_node,
             semantic_path=semantic, rooms=rooms, room_names=[self.smap.rooms[r].name for r in rooms],
             waypoints=waypoints, cost=polyline_length(waypoints),
             objective={**costs.describe(), "value": round(route.cost, 4)},
             ranked_rooms=ranked, visiting_order=order,
-            timing_ms={"semantic": (t1 - t0) * 1e3, "total": (t2 - t0) * 1e3}, notes=notes,
+            timing_ms={"semantic": (t1 - t0) * 1e3, "total": (t2 - t0) * 1e3,
+                       "semantic_cpu": (c1 - c0) * 1e3, "total_cpu": (c2 - c0) * 1e3}, notes=notes,
         )
 
     def _best_start(self, starts, specs, costs, routing) -> tuple[_Route, _Start, str | None] | None:
@@ -273,11 +341,12 @@ class SemanticPlanner:
         if obj.room is None:
             obj = replace(obj, room=self._room_near(obj.x, obj.y))
         self.smap.objects[obj.id] = obj
-        self.data.targets.pop(object_node(obj.id), None)
-        self._all = None
+        self._drop_target(object_node(obj.id))
         target = self.data.target_for_object(obj)
         if target is not None:
             self.data.targets[target.node] = target
+            if self._all is not None:
+                self._all.add(target, self.data)
         self.resolver.refresh()
         self.smap.invalidate_graph()
         return obj
@@ -290,11 +359,21 @@ class SemanticPlanner:
 
     def remove_object(self, object_id: str) -> None:
         self.smap.object(object_id)
-        self._all = None
         del self.smap.objects[object_id]
-        self.data.targets.pop(object_node(object_id), None)
+        self._drop_target(object_node(object_id))
         self.resolver.refresh()
         self.smap.invalidate_graph()
+
+    def _drop_target(self, node: str) -> None:
+        """Forget a target (the tables keep its column, which no goal can name any more, until
+        stale columns outnumber live ones)."""
+        self.data.targets.pop(node, None)
+        if self._all is not None:
+            self._all.column.pop(node, None)
+            if len(self._all.targets) > 2 * len(self._all.column) + 64:
+                self._all = None
+        self._cand_cache.clear()
+        self._resolve_cache.clear()
 
     def _room_near(self, x: float, y: float) -> int | None:
         room = self.smap.room_at(x, y)
@@ -396,39 +475,63 @@ class SemanticPlanner:
             costs = replace(costs, forbid=costs.forbid - {room})
         return costs.factor(room, cat)
 
-    def _candidates(self, specs: Sequence[Any]) -> _Candidates:
-        """Target specs as one matrix: ``via[p, c]`` metres from portal p to target c when p
-        is a portal of c's room, else inf (columns of one matrix over all targets)."""
+    @property
+    def _table(self) -> _Tables:
         if self._all is None:
-            targets = list(self.data.targets.values())
-            via = np.full((len(self.data.portals), len(targets)), np.inf)
-            for c, t in enumerate(targets):
-                rows = self.data.fields[t.room].portal_rows
-                if rows:
-                    via[list(rows), c] = t.via[list(rows.values())]
-            self._all = ({t.node: c for c, t in enumerate(targets)}, via,
-                         np.array([t.room for t in targets], dtype=np.int64))
-        column, via, rooms = self._all
-        targets = [s for s in specs if isinstance(s, Target)]
-        cols = np.array([column[t.node] for t in targets], dtype=np.int64)
-        return _Candidates(targets, rooms[cols], via[:, cols], [s for s in specs if isinstance(s, int)])
+            self._all = _tables(self.data)
+        return self._all
+
+    def _candidates(self, specs: Sequence[Any]) -> tuple[np.ndarray, list[int]]:
+        """Target specs as a boolean mask over all targets, and the door specs (cached per
+        target set until objects change)."""
+        key = tuple(s.node if isinstance(s, Target) else s for s in specs)
+        cached = self._cand_cache.get(key)
+        if cached is None:
+            table = self._table
+            mask = np.zeros(len(table.targets), bool)
+            mask[[table.column[s.node] for s in specs if isinstance(s, Target)]] = True
+            if len(self._cand_cache) >= 512:
+                self._cand_cache.clear()
+            cached = self._cand_cache[key] = (mask, [s for s in specs if isinstance(s, int)])
+        return cached
+
+    def _portal_costs(self, st: _Start, costs: CostModel, routing) -> tuple[np.ndarray, np.ndarray]:
+        """Cost from the start to every portal, and the start room's portal each leaves by."""
+        data = self.data
+        rf_s = data.fields[st.room]
+        f_s = self._factor(costs, st.room, leaving=True)
+        pidx = np.array([i for i in rf_s.portal_rows if data.portals[i].door not in costs.closed_doors],
+                        dtype=np.int64)
+        n_portals = len(data.portals)
+        if not (len(pidx) and n_portals):
+            return np.full(n_portals, np.inf), np.full(n_portals, -1)
+        rows = np.array([rf_s.portal_rows[i] for i in pidx], dtype=np.int64)
+        m = f_s * st.dist[rows][:, None] + routing.dist[pidx, :]
+        arg = np.argmin(m, axis=0)
+        return m[arg, np.arange(n_portals)], pidx[arg]
+
+    def _target_costs(self, st: _Start, nodes: Sequence[str], costs: CostModel, routing) -> np.ndarray:
+        """Cost from the start to each target node (field routes; ``inf`` if unreachable)."""
+        table = self._table
+        d_p, _ = self._portal_costs(st, costs, routing)
+        cols = np.array([table.column[n] for n in nodes], dtype=np.int64)
+        out = np.full(len(table.targets), np.inf)
+        sel = np.flatnonzero(np.isin(table.col, cols))
+        if len(sel):
+            f = np.array([self._factor(costs, int(r)) for r in table.rooms[table.col[sel]]])
+            val = np.where(np.isfinite(f), table.val[sel] * np.where(np.isfinite(f), f, 1.0), np.inf)
+            np.minimum.at(out, table.col[sel], d_p[table.portal[sel]] + val)
+        room = table.by_room.get(st.room)
+        if room is not None:
+            direct = self._factor(costs, st.room, leaving=True) * (st.dist[:, None] + room.via).min(axis=0)
+            np.minimum.at(out, room.cols, direct)
+        return out[cols]
 
     def _best(self, st: _Start, specs: Sequence[Any], costs: CostModel, routing) -> _Route | None:
         data = self.data
         rf_s = data.fields[st.room]
         f_s = self._factor(costs, st.room, leaving=True)
-        closed = {p.index for p in data.portals if p.door in costs.closed_doors}
-        pidx = np.array([i for i in rf_s.portal_rows if i not in closed], dtype=np.int64)
-        n_portals = len(data.portals)
-        if len(pidx) and n_portals:
-            rows = np.array([rf_s.portal_rows[i] for i in pidx], dtype=np.int64)
-            m = f_s * st.dist[rows][:, None] + routing.dist[pidx, :]
-            arg = np.argmin(m, axis=0)
-            d_p = m[arg, np.arange(n_portals)]
-            from_p = pidx[arg]
-        else:
-            d_p = np.full(n_portals, np.inf)
-            from_p = np.full(n_portals, -1)
+        d_p, from_p = self._portal_costs(st, costs, routing)
         best: _Route | None = None
 
         def offer(route: _Route) -> None:
@@ -436,44 +539,49 @@ class SemanticPlanner:
             if math.isfinite(route.cost) and (best is None or route.cost < best.cost):
                 best = route
 
-        cand = self._candidates(specs)
-        for door in cand.doors:  # a door: walk to the nearest of its portals
+        mask, doors = self._candidates(specs)
+        for door in doors:  # a door: walk to the nearest of its portals
             for p in data.door_portals(door):
                 if p in rf_s.portal_rows:
                     offer(_Route(f_s * float(st.dist[rf_s.portal_rows[p]]), door, "door", pg=p, ps=p))
                 elif math.isfinite(d_p[p]):
                     offer(_Route(float(d_p[p]), door, "door", ps=int(from_p[p]), pg=p))
-        if not cand.targets:
+        if not mask.any():
             return best
-        f = np.array([self._factor(costs, int(r)) for r in cand.rooms]) if costs.key() != _PLAIN else None
-        if n_portals:
-            via = cand.via if f is None else np.where(np.isfinite(f), cand.via * np.where(np.isfinite(f), f, 1.0),
-                                                        np.inf)
-            c = d_p[:, None] + via
-            p, col = np.unravel_index(int(np.argmin(c)), c.shape)
-            offer(_Route(float(c[p, col]), cand.targets[col], "via", ps=int(from_p[p]), pg=int(p)))
-        here = np.flatnonzero(cand.rooms == st.room)
-        if len(here):
-            local = [cand.targets[i] for i in here]
-            c = st.dist[:, None] + np.stack([t.via for t in local], axis=1)
-            k, col = np.unravel_index(int(np.argmin(c)), c.shape)
-            offer(_Route(f_s * float(c[k, col]), local[col], "direct", row=int(k)))
-            # a straight approach can beat the field route: try the reach cells of all targets
-            # here whose straight-line bound could still win, cheapest first
-            points = np.concatenate([t.points[t.sample] for t in local])
-            owner = np.repeat(np.arange(len(local)), [len(t.sample) for t in local])
-            which = np.concatenate([t.sample for t in local])
-            bound = f_s * (_octile_many(st.point, points) + np.concatenate([t.offsets[t.sample] for t in local]))
+        table = self._table
+        sel = np.flatnonzero(mask[table.col])
+        if len(sel):
+            cols = table.col[sel]
+            val = table.val[sel]
+            if costs.key() != _PLAIN:
+                f = np.array([self._factor(costs, int(r)) for r in table.rooms[cols]])
+                val = np.where(np.isfinite(f), val * np.where(np.isfinite(f), f, 1.0), np.inf)
+            c = d_p[table.portal[sel]] + val
+            i = int(np.argmin(c))
+            offer(_Route(float(c[i]), table.targets[int(cols[i])], "via", ps=int(from_p[table.portal[sel[i]]]),
+                         pg=int(table.portal[sel[i]])))
+        room = table.by_room.get(st.room)
+        here = mask[room.cols] if room is not None else None
+        if here is not None and here.any():
+            local = np.flatnonzero(here)
+            c = st.dist[:, None] + room.via[:, local]
+            k, j = np.unravel_index(int(np.argmin(c)), c.shape)
+            offer(_Route(f_s * float(c[k, j]), table.targets[int(room.cols[local[j]])], "direct", row=int(k)))
+            # a straight approach can beat the field route: try the sampled reach cells of the
+            # targets here whose straight-line bound could still win, cheapest first
+            cells = np.flatnonzero(here[room.owner])
+            bound = f_s * (_octile_many(st.point, room.points[cells]) + room.offsets[cells])
             order = np.flatnonzero(bound < best.cost) if best is not None else np.arange(len(bound))
             if len(order) > 16:
                 order = order[np.argpartition(bound[order], 16)[:16]]
             order = order[np.argsort(bound[order])]
             if len(order):
-                seen = lines_of_sight(data.costmap, st.point, points[order])
+                seen = lines_of_sight(data.costmap, st.point, room.points[cells[order]])
                 if seen.any():
-                    i = int(order[int(np.argmax(seen))])
-                    k = int(owner[i])
-                    offer(_Route(float(bound[i]), local[k], "los", row=int(which[i])))
+                    o = int(order[int(np.argmax(seen))])
+                    i = int(cells[o])
+                    offer(_Route(float(bound[o]), table.targets[int(room.cols[room.owner[i]])], "los",
+                                 row=int(room.which[i])))
         return best
 
     def _chain(self, route: _Route, routing) -> list[int]:
@@ -548,14 +656,15 @@ class SemanticPlanner:
             if line_of_sight(cm, st.point, first.point):
                 add(np.array([first.point]), last_kept=True)
             else:
-                cells = traced_cells(rf_s, rf_s.portal_rows[chain[0]], st.node)
+                cells = traced_cells(rf_s, rf_s.portal_rows[chain[0]], st.node, costmap=cm, sees=first.point)
                 add(np.vstack([cells_to_points(cm, cells), [first.point]]), last_kept=True)
             for i, j in itertools.pairwise(chain):
                 add(self._hop_points(i, j, routing.hop_room[(i, j)]), last_kept=True)
             if isinstance(spec, Target):
                 rf_g = data.fields[spec.room]
                 row = rf_g.portal_rows[chain[-1]]
-                cells = traced_cells(rf_g, row, int(spec.seed_of[row]))[::-1]
+                cells = traced_cells(rf_g, row, int(spec.seed_of[row]), costmap=cm,
+                                     sees=data.portals[chain[-1]].point)[::-1]
                 add(cells_to_points(cm, cells))
         return simplify(cm, np.concatenate(pieces), keep=np.concatenate(keep))
 
@@ -598,10 +707,8 @@ class SemanticPlanner:
         rooms, between = self._anchor_costs(costs, routing)
         index = {r: i for i, r in enumerate(rooms)}
         scored = {r.room: r.score for r in ranked if r.score > 0 and r.room in index}
-        start_cost = {}
-        for r in scored:
-            route = self._best(st, [self.data.targets[room_node(r)]], costs, routing)
-            start_cost[r] = route.cost if route else math.inf
+        start_cost = dict(zip(scored, self._target_costs(st, [room_node(r) for r in scored], costs, routing).tolist(),
+                              strict=True))
         pairs = {(a, b): float(between[index[a], index[b]]) for a in scored for b in scored if a != b}
         return visiting_order(scored, start_cost, pairs)
 
