@@ -77,7 +77,7 @@ class MapperConfig:
     prior_sigma: float = 0.1
     min_confidence: float = 0.0
     angle_margin: float = math.radians(3.0)
-    range_margin: float = 0.2
+    range_margin: float = 0.1
     sight_margin: int = 1
     merge_gate: float = CHI2_2_95
     pair_radius: float = 1.0
