@@ -32,6 +32,10 @@ class MissingExtraError(IntelliMoveError):
     """An optional part was asked for but its extra is not installed."""
 
 
+class DetectionFormatError(IntelliMoveError):
+    """A detections file (JSON Lines) holds a malformed line; the message names file, line and field."""
+
+
 class RecordingFormatError(IntelliMoveError):
     """A sensor recording (CARMEN log, ROS bag, relations file) is missing, malformed or lacks a stream."""
 
