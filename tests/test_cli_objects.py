@@ -79,3 +79,7 @@ def test_object_commands_fail_cleanly(moved, tmp_path):
     assert_one_line_error(run("simulate-detections", tmp / "b", "-o", tmp_path / "d.jsonl", "--move-object", "x#1"),
                           "no such object")
     assert not (tmp_path / "d.jsonl").exists()
+    (tmp_path / "empty.jsonl").write_text('{"format": "intellimove-detections", "version": 1}\n')
+    assert_one_line_error(run("map-objects", tmp / "b", tmp_path / "empty.jsonl", "-o", tmp_path / "o"),
+                          "empty.jsonl: no frames", "nothing was written")
+    assert not (tmp_path / "o").exists()

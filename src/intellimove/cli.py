@@ -594,6 +594,9 @@ def map_objects(bundle: Path, detections: Path, output: Path, fresh: bool, skip_
         except DetectionFormatError as e:
             raise DetectionFormatError(f"{e} (nothing was written; --skip-invalid skips malformed lines)") from e
         t1 = time.perf_counter()
+        if not log.frames:
+            raise DetectionFormatError(f"{detections}: no frames (an empty file, or a header line alone): "
+                                       "nothing to map, nothing was written")
         before = dict(smap.objects)
         mapper = ObjectMapper(smap, config=config, keep_objects=not fresh)
         task = bar.add_task("mapping", total=len(log.frames))

@@ -83,6 +83,9 @@ def test_frames_without_detections_count_and_frames_are_grouped(tmp_path):
     (json.dumps(rec(size=[1, 2])), "size: expected [length, width, height]"),
     (json.dumps(rec(colour="red")), "colour: expected one of the known fields"),
     (json.dumps(rec(frame="7")), 'frame: expected an integer frame number'),
+    (json.dumps(rec(time=10 ** 400)), "time: expected a finite number, got 1000"),
+    (json.dumps(rec(size=[10 ** 400, 1, 1])), "size: expected [length, width, height]"),
+    (json.dumps(rec(covariance=[[10 ** 400, 0], [0, 1]])), "covariance: expected a 2x2 list of finite numbers"),
 ])
 def test_malformed_lines_are_reported_with_file_line_and_field(tmp_path, line, fragment):
     path = write(tmp_path, raw=json.dumps(rec(frame=1)) + "\n\n" + line + "\n" + json.dumps(rec(frame=9)) + "\n")

@@ -207,6 +207,21 @@ def test_objects_of_the_input_map_are_kept_updated_or_removed():
     assert [e.kind for e in mapper.events] == [EventKind.REMOVED]
 
 
+def test_an_object_seen_for_the_first_time_is_not_the_new_place_of_a_vanished_one():
+    """One chair removed while another, never looked at before, is first seen: that is a
+    removal and an addition, not a move (the other chair keeps its own identity)."""
+    smap = two_rooms()
+    mapper, clock = ObjectMapper(smap), Clock()
+    s = sensor(1.0, 2.0, 0.0, fov=math.radians(120))
+    hits_then_misses(mapper, clock, s, det("chair", 2.0, 1.0), 4, 0)
+    for _ in range(12):
+        mapper.process(clock(s))  # chair#1 gone ...
+        mapper.process(clock(sensor(5.5, 1.5, math.pi, fov=math.radians(150)), det("chair", 4.5, 3.2)))
+    kinds = sorted(e.kind for e in mapper.events)
+    assert kinds == sorted([EventKind.ADDED, EventKind.ADDED, EventKind.REMOVED]), mapper.events
+    assert list(smap.objects) == ["chair#2"] and smap.objects["chair#2"].room == 2
+
+
 def test_fresh_mapping_clears_the_object_layer_and_numbers_after_the_old_ids():
     smap = two_rooms([ObjectInstance("chair#7", "chair", 5.0, 3.0, room=2)])
     mapper, clock, s = ObjectMapper(smap, keep_objects=False), Clock(), sensor(1.0, 1.0)
@@ -238,9 +253,12 @@ def test_the_planner_plans_to_where_the_object_is_now():
     hits_then_misses(mapper, clock, s, det("chair", 2.0, 1.0), 4, 0)
     before = planner.plan((5.0, 2.0), "chair")
     assert math.dist(before.waypoints[-1], (2.0, 1.0)) < 1.2
+    s2 = sensor(5.5, 1.5, math.pi, fov=math.radians(150))
+    for _ in range(3):  # room 2 seen without a chair: a chair that shows up there later appeared
+        mapper.process(clock(s2))
     for _ in range(12):  # the chair went to room 2
         mapper.process(clock(s))
-        mapper.process(clock(sensor(5.5, 1.5, math.pi), det("chair", 4.5, 3.2)))
+        mapper.process(clock(s2, det("chair", 4.5, 3.2)))
     after = planner.plan((5.0, 2.0), "chair")
     assert planner.smap is smap and list(smap.objects) == ["chair#1"] and smap.objects["chair#1"].room == 2
     assert math.dist(after.waypoints[-1], (4.5, 3.2)) < 1.2 and after.rooms == [2]

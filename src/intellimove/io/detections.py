@@ -82,13 +82,23 @@ def _show(value: Any) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
+def _finite(v: Any) -> bool:
+    """A JSON number that is finite as a float (not a bool; a 400-digit integer is not)."""
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        return False
+    try:
+        return math.isfinite(v)
+    except OverflowError:
+        return False
+
+
 def _number(obj: dict, key: str, where: str, *, default: Any = _MISSING, minimum: float | None = None,
             maximum: float | None = None, above: float | None = None) -> float:
     v = obj.get(key, _MISSING)
     if v is _MISSING and default is not _MISSING:
         return default
     name = f"{where}.{key}" if where else key
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+    if not _finite(v):
         raise _Bad(name, "a finite number", v)
     if minimum is not None and v < minimum:
         raise _Bad(name, f"a number >= {minimum}", v)
@@ -122,7 +132,7 @@ def _sensor(rec: dict) -> Sensor:
 
 def _matrix2(v: Any, name: str) -> tuple[float, float, float]:
     ok = (isinstance(v, list) and len(v) == 2 and all(isinstance(r, list) and len(r) == 2 for r in v)
-          and all(isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) for r in v for x in r))
+          and all(_finite(x) for r in v for x in r))
     if not ok:
         raise _Bad(name, "a 2x2 list of finite numbers [[a, b], [b, c]]", v)
     (a, b), (b2, c) = v
@@ -147,8 +157,7 @@ def _detection(rec: dict, sensor: Sensor, line: int) -> Detection | None:
     size = rec.get("size")
     if size is not None:
         if (not isinstance(size, list) or len(size) != 3
-                or any(isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v < 0
-                       for v in size)):
+                or any(not _finite(v) or v < 0 for v in size)):
             raise _Bad("size", "[length, width, height]: three finite numbers >= 0 (m)", size)
         size = tuple(float(v) for v in size)
     pos = rec.get("position", _MISSING)

@@ -64,6 +64,10 @@ class MapperConfig:
     metres are one object once in ``exclusive_frames`` frames one was detected while the
     other was expected but missed, and never both were detected in one frame (two real
     objects in view are both detected in most frames: ``p_detect^2``).
+    ``newcomer_views``: frames with its place in clear view before its first detection that
+    make an instance a *newcomer* — something that appeared where the robot had looked before,
+    the only kind that can be the new place of a moved object (an object merely seen for the
+    first time is not).
     ``sync_distance``: drift of a fused position that is pushed to the map at once.
     ``object_radius``: footprint radius assumed when no size is known. ``room_search``: see
     :func:`~.rooms.assign_room`.
@@ -82,6 +86,7 @@ class MapperConfig:
     merge_gate: float = CHI2_2_95
     pair_radius: float = 1.0
     exclusive_frames: int = 5
+    newcomer_views: int = 3
     sync_distance: float = 0.2
     object_radius: float = 0.25
     room_search: float = ROOM_SEARCH
@@ -99,6 +104,8 @@ class MapperConfig:
                 raise MapValueError(f"mapper {name} must be a finite number >= 0, got {v!r}")
         if self.min_confidence > 1:
             raise MapValueError(f"mapper min_confidence must lie in [0, 1], got {self.min_confidence}")
+        if not isinstance(self.newcomer_views, int) or self.newcomer_views < 1:
+            raise MapValueError(f"mapper newcomer_views must be a whole number >= 1, got {self.newcomer_views!r}")
         if not isinstance(self.exclusive_frames, int) or self.exclusive_frames < 1:
             raise MapValueError(f"mapper exclusive_frames must be a whole number >= 1, got {self.exclusive_frames!r}")
         if not isinstance(self.sight_margin, int) or self.sight_margin < 0:
@@ -252,7 +259,7 @@ class ObjectMapper:
     smap : SemanticMap
         The map to keep up to date (in place). With ``planner``, ``planner.smap``.
     planner : SemanticPlanner, optional
-        Updated through ``add_object`` / ``move_object`` / ``remove_object`` so that its
+        Updated through ``add_object`` (also for moves) / ``remove_object`` so that its
         next plan sees every change.
     config : MapperConfig, optional
     keep_objects : bool
@@ -286,6 +293,7 @@ class ObjectMapper:
         self._pairs: dict[tuple[int, int], Any] = {}  # (uid, uid) -> [wins, wins] or _TOGETHER
         self._frame = -1
         self._time = -math.inf
+        self._sensors: list[tuple[float, float, float, float, float, float, float]] = []  # time, pose, view
         for oid in smap.objects:
             self._reserve(oid)
         if not keep_objects:
@@ -414,6 +422,7 @@ class ObjectMapper:
         self._frame, self._time = frame.index, frame.time
         t = frame.time
         sensor = frame.sensor
+        self._sensors.append((t, sensor.x, sensor.y, sensor.yaw, sensor.fov, sensor.range, sensor.min_range))
         self.stats["frames"] += 1
         self.stats["detections"] += len(frame.detections)
         dets = [d for d in frame.detections if d.confidence >= cfg.min_confidence]
@@ -560,7 +569,7 @@ class ObjectMapper:
         label = self._label_of(s)
         x, y = st.mu[s]
         gone = [v for v in self._vanished if v.label == label and v.last_seen < st.first_seen[s]]
-        if gone:
+        if gone and self._newcomer(s):
             v = min(gone, key=lambda v: math.hypot(v.x - x, v.y - y))
             self._vanished.remove(v)
             st.ids[s] = v.id
@@ -589,7 +598,7 @@ class ObjectMapper:
         st.kill(s)
         # did it reappear elsewhere already? (an instance of its label first seen after it was last)
         cand = [c for c in st.live().tolist() if st.confirmed[c] and st.fresh[c] and self._label_of(c) == label
-                and st.first_seen[c] > last_seen]
+                and st.first_seen[c] > last_seen and self._newcomer(c)]
         if cand:
             c = min(cand, key=lambda c: math.hypot(st.mu[c, 0] - x, st.mu[c, 1] - y))
             added_as = st.ids[c]
@@ -605,6 +614,30 @@ class ObjectMapper:
         self._drop(oid)
         self._vanished.append(_Vanished(oid, label, x, y, last_seen))
         self._event(EventKind.REMOVED, oid, label, x, y, pushed.room if pushed is not None else None)
+
+    def _newcomer(self, s: int) -> bool:
+        """Whether track ``s`` appeared where the robot had looked: its place clearly in view
+        (the margins of a miss) in at least ``newcomer_views`` frames before its first
+        detection. Checked only when a move is considered (rare), against every past frame."""
+        st, cfg = self._store, self.config
+        need = cfg.newcomer_views
+        hist = np.array(self._sensors)
+        hist = hist[hist[:, 0] < st.first_seen[s]]
+        if len(hist) < need:
+            return False
+        x, y = st.mu[s]
+        dx, dy = x - hist[:, 1], y - hist[:, 2]
+        r = np.hypot(dx, dy)
+        bearing = np.abs((np.arctan2(dy, dx) - hist[:, 3] + math.pi) % (2 * math.pi) - math.pi)
+        clear = ((r >= hist[:, 6] + cfg.range_margin) & (r <= hist[:, 5] - cfg.range_margin)
+                 & ((bearing <= hist[:, 4] / 2 - cfg.angle_margin) | (hist[:, 4] >= 2 * math.pi - 1e-9)))
+        seen = 0
+        stop = min(0.5 * float(st.radius[s]), 0.3)
+        for k in np.flatnonzero(clear)[::-1][:200].tolist():  # latest first: lines of sight only as needed
+            seen += bool(self.sight.clear((hist[k, 1], hist[k, 2]), np.array([[x, y]]), stop_short=stop)[0])
+            if seen >= need:
+                return True
+        return False
 
     def _exclusion(self, detected: np.ndarray, missed: np.ndarray) -> None:
         """Update the pair evidence (``pair_radius``, ``exclusive_frames``): ``detected`` tracks
