@@ -742,6 +742,7 @@ class ObjectMapper:
         st.pseudo[heir] = st.pseudo[s]
         st.relabel([heir])
         st.first_seen[heir] = min(st.first_seen[heir], st.first_seen[s])
+        st.hits[heir] += st.hits[s]  # the instance's detections: both tracks'
         st.logodds[heir] = max(st.logodds[heir], self.existence.confirm)
         st.kill(s)
         if was is not None:
