@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import GoalNotFound, MapValueError, NoPathError
+from ..objects.rooms import assign_room
 from ..places.rankers import PriorsRanker
 from ..semantic_map import (
     NodeKind,
@@ -339,7 +340,7 @@ class SemanticPlanner:
     def add_object(self, obj: ObjectInstance) -> ObjectInstance:
         """Add (or replace) an object; its room is found from its position when not given."""
         if obj.room is None:
-            obj = replace(obj, room=self._room_near(obj.x, obj.y))
+            obj = replace(obj, room=assign_room(self.smap, obj.x, obj.y))
         self.smap.objects[obj.id] = obj
         self._drop_target(object_node(obj.id))
         target = self.data.target_for_object(obj)
@@ -379,21 +380,6 @@ class SemanticPlanner:
         goal costs what a first plan to it costs (the benchmark times plans this way)."""
         self._cand_cache.clear()
         self._resolve_cache.clear()
-
-    def _room_near(self, x: float, y: float) -> int | None:
-        room = self.smap.room_at(x, y)
-        if room:
-            return room
-        row, col = self.smap.grid.world_to_cell(x, y)
-        k = int(1.0 / self.smap.grid.resolution)
-        h, w = self.smap.grid.shape
-        r0, c0 = max(0, int(row) - k), max(0, int(col) - k)
-        win = self.smap.room_labels[r0:min(h, int(row) + k + 1), c0:min(w, int(col) + k + 1)]
-        rr, cc = np.nonzero(win)
-        if len(rr) == 0:
-            return None
-        i = int(np.argmin((rr + r0 - row) ** 2 + (cc + c0 - col) ** 2))
-        return int(win[rr[i], cc[i]])
 
     # --- starts and goals -------------------------------------------------------------------
     def _starts(self, start: Point | str | Goal) -> list[tuple[_Start, str | None]]:
