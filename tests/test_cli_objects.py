@@ -34,6 +34,7 @@ def test_simulate_then_map_reports_the_move(moved):
     assert log.header["settings"]["seed"] == 1 and log.frames and not log.skipped
     assert mapped.returncode == 0, mapped.stderr
     assert f"moved        : {desk.id} (desk) office 1" in mapped.stdout, mapped.stdout
+    assert "during run   : 0 added, 1 moved" in mapped.stdout, mapped.stdout  # removed first, then found
     after = load_bundle(tmp / "b2")
     new = after.objects[desk.id]
     assert math.dist((new.x, new.y), change["to"]) < 0.15 and new.source == "detected" and new.covariance

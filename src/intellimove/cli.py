@@ -628,6 +628,9 @@ def map_objects(bundle: Path, detections: Path, output: Path, fresh: bool, skip_
     s = mapper.stats
     out.print(f"  detections   : {s['associated']} fused into instances, {s['started']} started a candidate, "
               f"{s['ignored']} below --min-confidence; {s['misses']} expected sightings missed")
+    kinds = [e.kind.value for e in events]
+    out.print("  during run   : " + ", ".join(f"{kinds.count(k)} {k}" for k in ("added", "moved", "removed", "merged"))
+              + " (events as they happened; the lines above compare the result with the input)")
 
     def listing(title: str, rows: list[str]) -> None:
         for i, row in enumerate(rows[:listed]):
