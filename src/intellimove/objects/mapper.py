@@ -505,7 +505,7 @@ class ObjectMapper:
         for s in expected.tolist():
             if st.alive[s] and st.logodds[s] < self.existence.delete:
                 self._delete(s)
-        if self._frame % 500 == 0:
+        if self.stats["frames"] % 500 == 0:  # frame numbers may skip
             self._prune_pairs()
 
         # 5. merge duplicates, 6. confirm and sync
