@@ -293,7 +293,8 @@ class ObjectMapper:
         self._pairs: dict[tuple[int, int], Any] = {}  # (uid, uid) -> [wins, wins] or _TOGETHER
         self._frame = -1
         self._time = -math.inf
-        self._sensors: list[tuple[float, float, float, float, float, float, float]] = []  # time, pose, view
+        self._sensors = np.empty((1024, 7))  # per frame: time, x, y, yaw, fov, range, min_range
+        self._n_sensors = 0
         for oid in smap.objects:
             self._reserve(oid)
         if not keep_objects:
@@ -422,7 +423,10 @@ class ObjectMapper:
         self._frame, self._time = frame.index, frame.time
         t = frame.time
         sensor = frame.sensor
-        self._sensors.append((t, sensor.x, sensor.y, sensor.yaw, sensor.fov, sensor.range, sensor.min_range))
+        if self._n_sensors == len(self._sensors):
+            self._sensors = np.concatenate([self._sensors, np.empty_like(self._sensors)])
+        self._sensors[self._n_sensors] = (t, sensor.x, sensor.y, sensor.yaw, sensor.fov, sensor.range, sensor.min_range)
+        self._n_sensors += 1
         self.stats["frames"] += 1
         self.stats["detections"] += len(frame.detections)
         dets = [d for d in frame.detections if d.confidence >= cfg.min_confidence]
@@ -621,7 +625,7 @@ class ObjectMapper:
         detection. Checked only when a move is considered (rare), against every past frame."""
         st, cfg = self._store, self.config
         need = cfg.newcomer_views
-        hist = np.array(self._sensors)
+        hist = self._sensors[:self._n_sensors]
         hist = hist[hist[:, 0] < st.first_seen[s]]
         if len(hist) < need:
             return False
