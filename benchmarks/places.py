@@ -42,7 +42,7 @@ from intellimove.places.categorise import (
 )
 from intellimove.places.lexicon import normal_form
 from intellimove.places.priors import shipped_tables
-from intellimove.places.rankers import EmbeddingRanker, PriorsRanker
+from intellimove.places.rankers import CATEGORY_PHRASE, EmbeddingRanker, PriorsRanker
 from intellimove.semantic_map import Room
 
 
@@ -103,13 +103,13 @@ def discovery(backend: str, tables, procthor, housekeep) -> dict:
             "ms": 1000 * statistics.median(times), "p95": 1000 * float(np.percentile(times, 95))}
 
 
-def name_similarity_baseline(procthor) -> tuple[float, float]:
-    """Top-1/top-2 of plain MiniLM similarity of object name to room name."""
+def name_similarity_baseline(procthor, phrase: str = "{}") -> tuple[float, float]:
+    """Top-1/top-2 of plain MiniLM similarity of object name to ``phrase`` of the room name."""
     from intellimove.places.minilm import load_encoder
 
     enc = load_encoder()
     cats = list(PROCTHOR_ROOMS.values())
-    rv = enc.encode(cats)
+    rv = enc.encode([phrase.format(c) for c in cats])
     t1 = t2 = 0
     for obj, w in procthor.items():
         order = np.argsort(-(rv @ enc.encode([obj])[0]))
@@ -244,6 +244,8 @@ def main() -> int:
         if backend == "embedding":
             b1, b2 = name_similarity_baseline(procthor)
             print(f"{'(name sim)':12s} {b1:7.1%} {b2:7.1%}   plain MiniLM similarity of object and room names")
+            b1, b2 = name_similarity_baseline(procthor, CATEGORY_PHRASE)
+            print(f"{'(phrase sim)':12s} {b1:7.1%} {b2:7.1%}   the same against {CATEGORY_PHRASE.format('<room>')!r}")
     if not args.skip_categorisation:
         categorisation(args.data, args.folds)
     return 0

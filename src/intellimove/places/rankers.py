@@ -12,7 +12,8 @@ label (:meth:`category_scores`); turning that into room scores is shared
   and static word vectors distilled from MiniLM (shipped, no extra);
 * :class:`EmbeddingRanker` (``embedding``, extra ``[embed]``): the tables for labels they hold,
   else the MiniLM sentence embedding of the label against every table label (similarity-
-  weighted nearest neighbours) and against the category names;
+  weighted nearest neighbours) and against a phrase per category
+  (:data:`CATEGORY_PHRASE`, e.g. ``"objects found in a kitchen"``);
 * :class:`~intellimove.places.llm.LLMRanker` (``llm``, extra ``[llm]``): asks a chat model.
 """
 
@@ -36,6 +37,10 @@ FLOOR = 0.01
 UNCOVERED = 0.05
 _STOP = frozenset({"a", "an", "the", "of", "for", "and", "with", "in", "on", "to", "set", "box", "item"})
 RANKER_NAMES = ("priors", "embedding", "llm")
+#: What the embedding ranker compares an unseen label with, per category: the question it
+#: answers. MiniLM similarity of object name to this phrase picks the best ProcTHOR room for
+#: 73 % of its objects, to the bare category name for 63.5 % (``benchmarks/places.py``).
+CATEGORY_PHRASE = "objects found in a {}"
 
 
 def scores_for_rooms(cat_scores: Mapping[str, float], rooms: Sequence[Room]) -> list[tuple[int, float]]:
@@ -176,15 +181,17 @@ class EmbeddingRanker:
     """Tables for labels they hold, else MiniLM nearest neighbours (see module docstring).
 
     For an unseen label with embedding q: the ``k`` table labels most similar to q (cosine)
-    vote with weights ``exp((s - s_max) / tau)`` for their plausibilities; the category names
-    vote through ``beta * (sim(q, category) - max) / 0.05`` added to the log of that mean.
+    vote with weights ``exp((s - s_max) / tau)`` for their plausibilities; the categories
+    vote through ``beta * (sim(q, phrase) - max) / 0.05`` added to the log of that mean, the
+    phrase being :data:`CATEGORY_PHRASE` of the category. ``beta`` = 0.02 is the best of
+    {0, 0.02, 0.05, 0.1} on the Housekeep objects, left out one at a time (``docs/places.md``).
     The encoder and the table-label embeddings are computed once per process.
     """
 
     name = "embedding"
 
     def __init__(self, tables: PriorTables | None = None, *, k: int = 20, tau: float = 0.1,
-                 beta: float = 0.05, encoder=None, cache_queries: bool = True) -> None:
+                 beta: float = 0.02, encoder=None, cache_queries: bool = True) -> None:
         from .minilm import load_encoder
 
         self.tables = tables or shipped_tables()
@@ -194,7 +201,7 @@ class EmbeddingRanker:
         self.keys = sorted(self.tables.labels())
         self.key_vectors = _vectors(self.encoder, self.keys)
         self.categories = [c for c in self.tables.categories]
-        self.cat_vectors = _vectors(self.encoder, self.categories)
+        self.cat_vectors = _vectors(self.encoder, [CATEGORY_PHRASE.format(c) for c in self.categories])
         self._rows = [self.tables.plausibility(k) for k in self.keys]
         self._cache: dict[str, dict[str, float]] = {}
 
