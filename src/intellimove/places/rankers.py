@@ -96,13 +96,16 @@ class PriorsRanker:
     static word vectors (:mod:`.static_vectors`): the same nearest-neighbour vote as
     :class:`EmbeddingRanker`, on vectors that cost microseconds. They count only when every
     word of the label looks like a word (at most two WordPiece tokens), so a string of
-    letters that is no word stays unknown.
+    letters that is no word stays unknown. ``beta`` = 0 (no category-name term: without
+    context, static vectors of room names mislead) and ``tau`` = 0.3 are the best on the
+    Housekeep objects left out one at a time for every ``k`` of 10-40; ``k`` stays 20, as
+    Housekeep cannot tell those apart (``docs/places.md``).
     """
 
     name = "priors"
 
-    def __init__(self, tables: PriorTables | None = None, *, vectors="shipped", k: int = 20, tau: float = 0.1,
-                 beta: float = 0.05) -> None:
+    def __init__(self, tables: PriorTables | None = None, *, vectors="shipped", k: int = 20, tau: float = 0.3,
+                 beta: float = 0.0) -> None:
         from .static_vectors import shipped_vectors
 
         self.tables = tables or shipped_tables()
