@@ -103,7 +103,8 @@ def test_spark_dsg_reads_the_export_with_the_same_counts(tmp_path):
     # spark_dsg's own save, read back by ours (binary too)
     graph.save(str(tmp_path / "again.json"), include_mesh=False)
     graph.save(str(tmp_path / "again.sparkdsg"), include_mesh=False)
-    for name in ("again.json", "again.sparkdsg"):
+    graph.save(str(tmp_path / "again.bson"), include_mesh=False)
+    for name in ("again.json", "again.sparkdsg", "again.bson"):
         again, _ = import_dsg(tmp_path / name)
         assert (len(again.rooms), len(again.doors), len(again.objects)) == (10, 9, 120), name
 
