@@ -123,23 +123,36 @@ def distance_fields(
     return dist[:, :n], pred
 
 
-def trace(pred: np.ndarray, node: int, *, stop=None, first: int = 32) -> list[int]:
+def skip_links(pred: np.ndarray, steps: int) -> np.ndarray:
+    """Predecessors ``steps`` links back: for each node of each field (``pred`` as
+    :func:`distance_fields` returns it, ``(k, N)``), the node ``steps`` moves nearer the seeds,
+    or -1 when the seeds are fewer moves away."""
+    out = np.maximum(pred, -1)  # any negative (scipy marks unreached nodes -9999) as -1
+    ext = np.concatenate([out, np.full(out.shape[:-1] + (1,), -1, out.dtype)], axis=-1)
+    for _ in range(steps - 1):
+        out = np.take_along_axis(ext, out, axis=-1)  # -1 picks the appended column: stays -1
+    return out
+
+
+def trace(pred: np.ndarray, node: int, *, jump: np.ndarray | None = None, stop=None, first: int = 32) -> list[int]:
     """Nodes from ``node`` back along one field's predecessors to its seed (both included).
 
-    ``stop(node) -> bool``, when given, is asked after ``first`` steps and then at doubling
-    intervals whether the rest of the way can be skipped; the path then ends at that node.
+    With ``jump`` (that field's :func:`skip_links`) the path holds every k-th node, then the
+    last few up to the seed one by one. ``stop(node) -> bool``, when given, is asked after
+    ``first`` nodes and then at doubling intervals whether the rest of the way can be
+    skipped; the path then ends at that node.
     """
-    links = memoryview(pred)  # plain-int indexing, faster than ndarray.item
     path = [int(node)]
-    nxt = links[node]
     ask = first
-    while nxt >= 0:
-        path.append(nxt)
-        if stop is not None and len(path) == ask:
-            if stop(nxt):
-                break
-            ask *= 2
-        nxt = links[nxt]
+    for links in (() if jump is None else (memoryview(jump),)) + (memoryview(pred),):
+        nxt = links[path[-1]]  # memoryview: plain-int indexing, faster than ndarray.item
+        while nxt >= 0:
+            path.append(nxt)
+            if stop is not None and len(path) == ask:
+                if stop(nxt):
+                    return path
+                ask *= 2
+            nxt = links[nxt]
     return path
 
 

@@ -28,7 +28,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import shortest_path
 
-from ..geodesic import distance_fields, trace
+from ..geodesic import distance_fields, skip_links, trace
 from ..graph import RoomSpace, door_passable, door_reach, object_reach, room_spaces
 from ..grid import COST_INSCRIBED, Costmap, inflate
 from ..semantic_map import DoorKind, ObjectInstance, SemanticMap, object_node, room_node
@@ -51,7 +51,8 @@ class Portal:
 @dataclass(eq=False)
 class RoomField:
     """Distance fields of one room: ``dist[k, node]`` metres from source k, ``pred`` the
-    predecessor of each node on its path back to source k (-1 at the source's seeds)."""
+    predecessor of each node on its path back to source k (-1 at the source's seeds) and
+    ``jump`` the node :func:`path_stride` moves back (:func:`~intellimove.geodesic.skip_links`)."""
 
     room: int
     space: RoomSpace
@@ -59,6 +60,7 @@ class RoomField:
     points: np.ndarray  # (k, 2) source positions, map frame
     dist: np.ndarray  # (k, N) float32
     pred: np.ndarray  # (k, N) int32
+    jump: np.ndarray  # (k, N) int32
     portal_rows: dict[int, int]  # portal index -> row
     anchor_row: int | None
 
@@ -263,6 +265,7 @@ def precompute(smap: SemanticMap, *, robot_radius: float | None = None, opening_
     costmap = inflate(smap.grid, radius)
     res = costmap.resolution
     spaces = room_spaces(smap, costmap)
+    stride = path_stride(costmap)
     warnings: list[str] = []
     portals: list[Portal] = []
     closed: list[int] = []
@@ -307,7 +310,7 @@ def precompute(smap: SemanticMap, *, robot_radius: float | None = None, opening_
         anchor_row = 0 if kinds and kinds[0] == "anchor" else None
         dist, pred = distance_fields(space.graph, seeds, return_predecessors=True)
         fields[rid] = RoomField(rid, space, kinds, np.array(points).reshape(-1, 2), dist.astype(np.float32),
-                                pred, portal_rows, anchor_row)
+                                pred, skip_links(pred, stride), portal_rows, anchor_row)
 
     targets: dict[str, Target] = {}
     for rid, rf in fields.items():
@@ -340,7 +343,8 @@ def precompute(smap: SemanticMap, *, robot_radius: float | None = None, opening_
     hop_paths = {}
     for (i, j, rid), (_, seed) in hops.items():
         rf = fields[rid]
-        nodes = trace(rf.pred[rf.portal_rows[j]], seed)
+        row = rf.portal_rows[j]
+        nodes = trace(rf.pred[row], seed, jump=rf.jump[row])
         cells = rf.space.graph.cells[nodes] + [rf.space.window[0].start, rf.space.window[1].start]
         x, y = costmap.cell_to_world(cells[:, 0], cells[:, 1])
         pts = np.vstack([[portals[i].point], np.stack([x, y], axis=1), [portals[j].point]])
@@ -348,19 +352,31 @@ def precompute(smap: SemanticMap, *, robot_radius: float | None = None, opening_
     return PlannerData(smap, costmap, radius, portals, fields, targets, hops, hop_paths, closed, warnings)
 
 
-def simplify_polyline(points: np.ndarray, costmap: Costmap) -> np.ndarray:
-    """Douglas-Peucker within half a cell (or half the robot radius, if smaller), ends kept.
+def path_stride(costmap: Costmap) -> int:
+    """Grid moves between the cells a traced path keeps (1-8).
 
-    Long runs of grid cells are thinned to every other cell first when the robot radius is
-    at least two cells (so the simplified line stays a radius minus about 0.1 m clear of
-    every obstacle), which keeps Douglas-Peucker's cost low on long staircase paths."""
+    A straight chord over k moves of a path stays within half the path's length (at most
+    k/sqrt(2) cells) of its cells, and Douglas-Peucker (:func:`simplify_polyline`) adds its
+    tolerance; walkable cell centres lie more than the robot radius from every obstacle
+    cell's centre, so the simplified line cannot enter a lethal cell while those two stay
+    under the radius less half a cell diagonal. Fewer kept cells make tracing and
+    simplification cheaper on long paths.
+    """
+    spare = costmap.robot_radius / costmap.resolution - _SQRT2 / 2 - _eps(costmap) / costmap.resolution
+    return int(np.clip(math.floor(spare * _SQRT2 + 1e-9), 1, 8))
+
+
+def _eps(costmap: Costmap) -> float:
+    return min(0.45 * costmap.resolution, 0.5 * costmap.robot_radius)
+
+
+def simplify_polyline(points: np.ndarray, costmap: Costmap) -> np.ndarray:
+    """Douglas-Peucker within half a cell (or half the robot radius, if smaller), ends kept."""
     if len(points) <= 2:
         return points
-    eps = min(0.45 * costmap.resolution, 0.5 * costmap.robot_radius)
+    eps = _eps(costmap)
     if eps <= 0:
         return points
-    if len(points) > 64 and costmap.robot_radius >= 2 * costmap.resolution:
-        points = np.concatenate([points[:-1:2], points[-1:]])
     out = cv2.approxPolyDP(points.astype(np.float32).reshape(-1, 1, 2), eps, closed=False).reshape(-1, 2)
     out = out.astype(np.float64)
     out[0], out[-1] = points[0], points[-1]  # exact ends (door centres), not float32 copies
