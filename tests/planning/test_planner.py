@@ -237,3 +237,24 @@ def test_plans_on_a_real_floor_are_valid_and_optimal_enough(office, i, j, kind):
     best = brute_cost(planner, start, nodes)
     # straight approaches count octile metres, a hair under the grid path they stand for
     assert best * 0.995 - 0.05 <= plan.objective["value"] <= best * 1.08 + 0.2
+
+
+def test_doorways_are_crossed_beside_the_jambs_and_plans_are_near_optimal(office):
+    planner, free, labels = office
+    data = planner.data
+    for door in planner.smap.doors.values():
+        points = [p.point for p in data.portals if p.door == door.id]
+        if door.id in data.closed_by_radius:
+            assert not points
+        elif door.width > 0.75:
+            # both ends of the walkable stretch: a path rounding a jamb need not detour via the centre
+            assert len(points) >= 2
+            assert all(math.dist(p, door.center) <= door.width / 2 for p in points)
+    rng = np.random.default_rng(0)
+    for r, c in free[rng.choice(len(free), 12, replace=False)]:
+        start = tuple(float(v) for v in planner.smap.grid.cell_to_world(r, c))
+        for goal in (labels[int(rng.integers(len(labels)))], "office 3"):
+            plan = planner.plan(start, goal)
+            assert_valid(planner, plan, start)
+            best = brute_cost(planner, start, [n for n in plan.goal.nodes if n in data.targets])
+            assert best * 0.995 - 0.05 <= plan.objective["value"] <= best * 1.02 + 0.02

@@ -101,7 +101,7 @@ def cells_to_points(costmap: Costmap, cells: np.ndarray) -> np.ndarray:
 
 def simplify(costmap: Costmap, points: np.ndarray, *, keep: np.ndarray | None = None) -> np.ndarray:
     """Douglas-Peucker simplification (:func:`~.precompute.simplify_polyline`) of each run
-    between the points flagged in ``keep`` (door centres); start and end always stay."""
+    between the points flagged in ``keep`` (door crossing points); start and end always stay."""
     if len(points) <= 2:
         return points
     if keep is None:

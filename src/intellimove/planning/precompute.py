@@ -2,10 +2,11 @@
 
 For a map and a robot radius:
 
-* **Portals** are the places where a path may cross from one room into another: one per
-  doorway (its centre) and, along an *opening* (an open cut between spaces of one open area),
-  one every ``opening_spacing`` metres, so that paths cross wide openings where they should
-  instead of detouring through the opening's middle.
+* **Portals** are the places where a path may cross from one room into another: along a
+  doorway or an *opening* (an open cut between spaces of one open area), both ends of the
+  walkable stretch where the rooms meet and one every ``opening_spacing`` metres between, so
+  that paths round a door jamb or cross a wide opening where they should instead of detouring
+  through its middle.
 * **Fields**: per room, one exact 8-connected geodesic distance field (with predecessors)
   over the room's walkable cells from each *source*: the room's portals, its anchor and its
   reflex corners (inner corners of the walkable area, where shortest paths bend). Distances
@@ -31,7 +32,7 @@ from scipy.sparse.csgraph import shortest_path
 from ..geodesic import distance_fields, skip_links, trace
 from ..graph import RoomSpace, door_passable, door_reach, object_reach, room_spaces
 from ..grid import COST_INSCRIBED, Costmap, inflate
-from ..semantic_map import DoorKind, ObjectInstance, SemanticMap, object_node, room_node
+from ..semantic_map import ObjectInstance, SemanticMap, object_node, room_node
 from .costs import CostModel
 
 _SQRT2 = math.sqrt(2.0)
@@ -185,12 +186,14 @@ def _target(rf: RoomField, costmap: Costmap, labels: np.ndarray, node: str, room
 
 def _portal_points(door, costmap: Costmap, labels: np.ndarray,
                    spacing: float) -> list[tuple[tuple[float, float], float]]:
-    """Crossing points of a door as ``(point, reach)``: a doorway's centre; along an opening,
-    the walkable cells where one room meets the other — both ends of each stretch of them
-    (where paths round a wall end) and points every ``spacing`` metres between."""
+    """Crossing points of a door (doorway or opening) as ``(point, reach)``: the walkable
+    cells where one room meets the other — both ends of each stretch of them (where paths
+    round a door jamb or wall end) and points every ``spacing`` metres between; the centre
+    of a door narrower than 1.5 ``spacing`` (or where no such cells are found)."""
     res = costmap.resolution
-    if door.kind is not DoorKind.OPENING or door.width <= 1.5 * spacing:
-        return [(door.center, door_reach(door.width, res))]
+    centre = [(door.center, door_reach(door.width, res))]
+    if door.width <= 1.5 * spacing:
+        return centre
     row, col = (int(v) for v in costmap.world_to_cell(*door.center))
     k = math.ceil((door.width / 2.0 + 0.6) / res)
     r0, c0 = max(0, row - k), max(0, col - k)
@@ -215,7 +218,7 @@ def _portal_points(door, costmap: Costmap, labels: np.ndarray,
         wanted = np.linspace(t[order[0]], t[order[-1]], n_pts + 1)
         picks = sorted({int(order[np.searchsorted(t[order], w).clip(0, len(t) - 1)]) for w in wanted})
         out += [((float(pts[i, 0]), float(pts[i, 1])), reach) for i in picks]
-    return out
+    return out or centre
 
 
 def reflex_corners(mask: np.ndarray, resolution: float, *, window: float = 0.35,
@@ -259,7 +262,7 @@ def precompute(smap: SemanticMap, *, robot_radius: float | None = None, opening_
     """Portals, fields, targets and the portal graph for ``smap`` (see module docstring).
 
     ``robot_radius`` (m) defaults to the map's; ``opening_spacing`` (m) is the distance between
-    crossing points along openings; ``corners`` adds reflex corners as field sources.
+    crossing points along doorways and openings; ``corners`` adds reflex corners as field sources.
     """
     radius = smap.robot_radius if robot_radius is None else float(robot_radius)
     costmap = inflate(smap.grid, radius)
@@ -379,5 +382,5 @@ def simplify_polyline(points: np.ndarray, costmap: Costmap) -> np.ndarray:
         return points
     out = cv2.approxPolyDP(points.astype(np.float32).reshape(-1, 1, 2), eps, closed=False).reshape(-1, 2)
     out = out.astype(np.float64)
-    out[0], out[-1] = points[0], points[-1]  # exact ends (door centres), not float32 copies
+    out[0], out[-1] = points[0], points[-1]  # exact ends (crossing points), not float32 copies
     return out
