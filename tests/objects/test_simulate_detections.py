@@ -53,26 +53,28 @@ def test_runs_are_reproducible_for_a_seed(floor):
 
 
 def test_noise_misses_and_false_positives_have_their_rates(floor):
-    sim = simulate(floor, noise=NoiseModel(0.1, 0.3, 0.5, 0.0), route=RouteModel(passes=2), seed=1)
     detected = views = fp = 0
+    expected_fp = 0.0
     errors = []
-    for frame, ids in zip(sim.frames, sim.visible, strict=True):
-        used = set()
-        for i in ids:
-            o = floor.objects[i]
-            views += 1
-            near = [(math.dist((o.x, o.y), (d.x, d.y)), k) for k, d in enumerate(frame.detections)
-                    if d.label == o.label and k not in used and math.dist((o.x, o.y), (d.x, d.y)) < 0.6]
-            if near:
-                detected += 1
-                errors.append(min(near)[0])
-                used.add(min(near)[1])
-        for k, d in enumerate(frame.detections):
-            if k not in used:
-                fp += 1
-                assert sim.sight.visible(frame.sensor, np.array([[d.x, d.y]]))[0]  # in view, not behind walls
+    for seed in (1, 2):  # pooled: one route's ~800 views leave the rate up to 0.05 off
+        sim = simulate(floor, noise=NoiseModel(0.1, 0.3, 0.5, 0.0), route=RouteModel(passes=2), seed=seed)
+        for frame, ids in zip(sim.frames, sim.visible, strict=True):
+            used = set()
+            for i in ids:
+                o = floor.objects[i]
+                views += 1
+                near = [(math.dist((o.x, o.y), (d.x, d.y)), k) for k, d in enumerate(frame.detections)
+                        if d.label == o.label and k not in used and math.dist((o.x, o.y), (d.x, d.y)) < 0.6]
+                if near:
+                    detected += 1
+                    errors.append(min(near)[0])
+                    used.add(min(near)[1])
+            for k, d in enumerate(frame.detections):
+                if k not in used:
+                    fp += 1
+                    assert sim.sight.visible(frame.sensor, np.array([[d.x, d.y]]))[0]  # in view, not behind walls
+        expected_fp += sum(0.5 * max(1, len(ids)) for ids in sim.visible)
     assert detected / views == pytest.approx(0.7, abs=0.03)
-    expected_fp = sum(0.5 * max(1, len(ids)) for ids in sim.visible)
     assert fp == pytest.approx(expected_fp, rel=0.15)
     # 2D Gaussian noise: the mean distance is sigma * sqrt(pi / 2)
     assert float(np.mean(errors)) == pytest.approx(0.1 * math.sqrt(math.pi / 2), rel=0.1)
