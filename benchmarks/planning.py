@@ -11,7 +11,8 @@ furniture; skipped with a note when absent):
   often an object label, an object instance, a room name, a room category and ``X in Y``.
   Success = a valid plan whenever the plain grid search can reach the goal (and a clean
   ``NoPathError`` when it cannot). Valid = starts at the start, ends within the goal's reach,
-  never crosses a lethal cell of the inflated costmap (checked every centimetre).
+  never puts the robot's centre on an inscribed or lethal cell of the inflated costmap (cost
+  >= 253: closer to an obstacle than the robot radius; checked every centimetre).
 * ``--queries`` discovery queries: all instances of a random label are removed from the map
   before planning; success = the top-ranked room held one of them. The furniture is synthetic,
   placed by the furnishing table: with the furnishing-table ranker this only checks the
@@ -49,6 +50,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _baseline import GridBaseline
 from intellimove.errors import GoalNotFound, NoPathError
 from intellimove.graph import object_reach
+from intellimove.grid import COST_INSCRIBED
 from intellimove.pipeline import example_office_path, import_floorplan
 from intellimove.planning import FurnishingRanker, SemanticPlanner
 from intellimove.semantic_map import parse_node
@@ -70,7 +72,7 @@ def valid(planner: SemanticPlanner, plan, start) -> bool:
         pts.append(a + np.linspace(0.0, 1.0, n)[:, None] * s)
     pts = np.concatenate(pts)
     rows, cols = cm.world_to_cell(pts[:, 0], pts[:, 1])
-    if (cm.data[rows, cols] == 254).any():
+    if (cm.data[rows, cols] >= COST_INSCRIBED).any():
         return False
     kind, key = parse_node(plan.target)
     end = wp[-1]

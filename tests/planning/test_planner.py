@@ -13,6 +13,7 @@ from conftest import floorplan_xml
 from intellimove.errors import GoalNotFound, NoPathError
 from intellimove.geodesic import region_graph
 from intellimove.graph import object_reach
+from intellimove.grid import COST_INSCRIBED
 from intellimove.pipeline import example_office_path, import_floorplan
 from intellimove.planning import FurnishingRanker, SemanticPlanner
 from intellimove.planning.metric import polyline_length
@@ -71,7 +72,7 @@ def assert_valid(planner, plan, start):
         t = np.linspace(0.0, 1.0, int(math.dist(a, b) / 0.01) + 2)[:, None]
         pts = a + t * (b - a)
         rows, cols = cm.world_to_cell(pts[:, 0], pts[:, 1])
-        assert (cm.data[rows, cols] != 254).all(), "path crosses a lethal cell"
+        assert (cm.data[rows, cols] < COST_INSCRIBED).all(), "the robot's centre comes within its radius of an obstacle"
     kind, key = parse_node(plan.target)
     if kind.value == "object":
         obj = planner.smap.objects[key]

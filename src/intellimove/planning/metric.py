@@ -1,20 +1,25 @@
 """Metric paths: line of sight, field tracing and polyline simplification on the costmap.
 
-Paths are made of walkable cells (cost < 253, the robot's centre clear of every obstacle by
-its radius), so a polyline that stays within half a cell of them cannot reach a lethal cell
-as long as the robot radius exceeds that half cell.
+Paths are made of walkable cells (cost < 253: the robot's centre more than its radius from
+every obstacle), and every straight piece of a simplified path is checked to touch only such
+cells (:func:`segments_clear`): a metric path keeps the whole robot off obstacles, not only
+its centre.
 """
 
 from __future__ import annotations
 
 import itertools
 import math
+from typing import TYPE_CHECKING
 
+import cv2
 import numpy as np
 
 from ..geodesic import trace
 from ..grid import COST_INSCRIBED, Costmap
-from .precompute import RoomField, simplify_polyline
+
+if TYPE_CHECKING:
+    from .precompute import RoomField
 
 
 def _grid_point(costmap: Costmap, p: tuple[float, float]) -> tuple[float, float]:
@@ -29,45 +34,65 @@ def _grid_point(costmap: Costmap, p: tuple[float, float]) -> tuple[float, float]
 
 
 def line_of_sight(costmap: Costmap, p: tuple[float, float], q: tuple[float, float]) -> bool:
-    """Whether the straight segment p-q (map frame, m) stays on walkable cells, sampled
-    every half cell (what :func:`lines_of_sight` answers for one segment, with less
-    overhead)."""
+    """Whether the straight segment p-q (map frame, m) touches only walkable cells
+    (:func:`segments_clear`)."""
     return _sight(costmap, _grid_point(costmap, p), _grid_point(costmap, q))
 
 
 def _sight(costmap: Costmap, a: tuple[float, float], b: tuple[float, float]) -> bool:
-    """:func:`line_of_sight` between continuous ``(row, col)`` cell coordinates."""
-    n = int(2 * max(abs(b[0] - a[0]), abs(b[1] - a[1]))) + 2
-    t = np.arange(n) / (n - 1)
-    rows = np.rint(a[0] + t * (b[0] - a[0])).astype(np.intp)
-    cols = np.rint(a[1] + t * (b[1] - a[1])).astype(np.intp)
+    """:func:`segments_clear` of one segment between continuous ``(row, col)`` cell
+    coordinates, with scalar set-up (a plan asks this often)."""
     h, w = costmap.data.shape
-    # rounding is monotone: the samples stay inside the grid when both ends do
-    if min(rows[0], rows[-1], cols[0], cols[-1]) < 0 or max(rows[0], rows[-1]) >= h or max(cols[0], cols[-1]) >= w:
+    if min(a[0], b[0], a[1], b[1]) + 0.25 < 0 or max(a[0], b[0]) + 0.75 >= h or max(a[1], b[1]) + 0.75 >= w:
         return False
-    return bool((costmap.data[rows, cols] < COST_INSCRIBED).all())
+    n = int(2.0 * max(abs(b[0] - a[0]), abs(b[1] - a[1]))) + 2
+    t = np.arange(n) / (n - 1)
+    rows = a[0] + 0.25 + t * (b[0] - a[0])
+    cols = a[1] + 0.25 + t * (b[1] - a[1])
+    r_lo, c_lo = rows.astype(np.intp), cols.astype(np.intp)  # truncation is floor here: both >= 0
+    r_hi, c_hi = (rows + 0.5).astype(np.intp), (cols + 0.5).astype(np.intp)
+    data = costmap.data
+    worst = np.maximum(np.maximum(data[r_lo, c_lo], data[r_lo, c_hi]), np.maximum(data[r_hi, c_lo], data[r_hi, c_hi]))
+    return bool(worst.max() < COST_INSCRIBED)
 
 
 def lines_of_sight(costmap: Costmap, p: tuple[float, float], qs: np.ndarray) -> np.ndarray:
     """Whether each straight segment from ``p`` to a point of ``qs`` (``(n, 2)``, map frame,
-    m) stays on walkable cells, sampled every half cell; one vectorised pass."""
+    m) touches only walkable cells; one vectorised pass."""
     qs = np.asarray(qs, dtype=float).reshape(-1, 2)
-    if len(qs) == 0:
+    b = _grid_points(costmap, qs)
+    return segments_clear(costmap.data, np.broadcast_to(_grid_point(costmap, p), b.shape), b)
+
+
+def segments_clear(data: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """For each segment ``a[i]``-``b[i]`` (``(n, 2)`` continuous ``(row, col)`` cell
+    coordinates, a cell's centre at whole numbers): whether every cell it touches has a cost
+    below :data:`~intellimove.grid.COST_INSCRIBED` -- so the robot's centre, anywhere on it,
+    is more than the robot radius from every obstacle.
+
+    Samples at most half a cell apart along each axis leave every point of the segment within
+    a quarter cell of one, so the cells within a quarter cell of the samples (up to four per
+    sample) hold every cell the segment touches: conservative (a cell the segment passes
+    within a quarter cell of also counts), never blind."""
+    if len(a) == 0:
         return np.zeros(0, bool)
-    r0, c0 = _grid_point(costmap, p)
-    u, v = costmap.world_to_grid_metres(qs[:, 0], qs[:, 1])
-    h, w = costmap.data.shape
-    r1, c1 = h - v / costmap.resolution - 0.5, u / costmap.resolution - 0.5
-    counts = (2 * np.maximum(np.abs(r1 - r0), np.abs(c1 - c0))).astype(np.int64) + 2
-    starts = np.cumsum(counts) - counts
-    seg = np.repeat(np.arange(len(qs)), counts)
-    t = (np.arange(len(seg)) - starts[seg]) / (counts - 1)[seg]
-    rows = np.rint(r0 + t * (r1 - r0)[seg]).astype(np.intp)
-    cols = np.rint(c0 + t * (c1 - c0)[seg]).astype(np.intp)
-    inside = (rows >= 0) & (cols >= 0) & (rows < h) & (cols < w)
-    ok = np.zeros(len(seg), bool)
-    ok[inside] = costmap.data[rows[inside], cols[inside]] < COST_INSCRIBED
-    return np.minimum.reduceat(ok, starts)
+    d = b - a
+    counts = (2.0 * np.abs(d).max(axis=1)).astype(np.intp) + 2  # samples per segment
+    seg = np.repeat(np.arange(len(a)), counts)
+    ends = np.cumsum(counts)
+    t = (np.arange(ends[-1]) - (ends - counts)[seg]) / (counts - 1)[seg]
+    pts = a[seg] + t[:, None] * d[seg]
+    lo = np.floor(pts + 0.25).astype(np.intp)  # cell (i, j) covers [i - 0.5, i + 0.5) x [j - 0.5, j + 0.5)
+    hi = np.floor(pts + 0.75).astype(np.intp)
+    h, w = data.shape
+    # samples lie between the ends: a segment leaves the grid only if an end does
+    outside = ((np.floor(np.minimum(a, b) + 0.25) < 0).any(axis=1)
+               | (np.floor(np.maximum(a, b) + 0.75) >= [h, w]).any(axis=1))
+    if outside.any():
+        lo, hi = np.clip(lo, 0, [h - 1, w - 1]), np.clip(hi, 0, [h - 1, w - 1])
+    worst = np.maximum(np.maximum(data[lo[:, 0], lo[:, 1]], data[lo[:, 0], hi[:, 1]]),
+                       np.maximum(data[hi[:, 0], lo[:, 1]], data[hi[:, 0], hi[:, 1]]))
+    return ~outside & (np.maximum.reduceat(worst, ends - counts) < COST_INSCRIBED)
 
 
 def octile(p: tuple[float, float], q: tuple[float, float]) -> float:
@@ -78,10 +103,10 @@ def octile(p: tuple[float, float], q: tuple[float, float]) -> float:
 
 def traced_cells(rf: RoomField, row: int, node: int, *, costmap: Costmap | None = None,
                  sees: tuple[float, float] | None = None) -> np.ndarray:
-    """Global ``(row, col)`` cells from ``node`` back to the seeds of source ``row``, every
-    :func:`~.precompute.path_stride`-th cell (then each of the last few); with ``costmap``
-    and ``sees`` it stops early at a cell with a line of sight to that map point (the rest
-    of the way is then a straight step)."""
+    """Global ``(row, col)`` cells from ``node`` back to the seeds of source ``row`` (in open
+    space only every few: the field's ``jump`` links, :func:`~.precompute.skip_table`); with
+    ``costmap`` and ``sees`` it stops early at a cell with a line of sight to that map point
+    (the rest of the way is then a straight step)."""
     r0, c0 = rf.space.window[0].start, rf.space.window[1].start
     cells = rf.space.graph.cells
     stop = None
@@ -100,8 +125,11 @@ def cells_to_points(costmap: Costmap, cells: np.ndarray) -> np.ndarray:
 
 
 def simplify(costmap: Costmap, points: np.ndarray, *, keep: np.ndarray | None = None) -> np.ndarray:
-    """Douglas-Peucker simplification (:func:`~.precompute.simplify_polyline`) of each run
-    between the points flagged in ``keep`` (door crossing points); start and end always stay."""
+    """Douglas-Peucker simplification (:func:`simplify_polyline`) of each run
+    between the points flagged in ``keep`` (door crossing points), start and end always kept;
+    then every segment that touches a cell of the inscribed radius is split again at the point
+    of the input farthest from it (:func:`segments_clear`), until none does or the input has
+    no point between its ends."""
     if len(points) <= 2:
         return points
     if keep is None:
@@ -109,13 +137,73 @@ def simplify(costmap: Costmap, points: np.ndarray, *, keep: np.ndarray | None = 
     keep = keep.copy()
     keep[0] = keep[-1] = True
     cut = np.flatnonzero(keep)
-    out = [points[:1]]
+    idx = [np.zeros(1, np.intp)]
     for a, b in itertools.pairwise(cut):
-        out.append(simplify_polyline(points[a:b + 1], costmap)[1:])
-    result = np.concatenate(out)
-    moved = np.ones(len(result), bool)  # drop repeated points (a run ending where the next starts)
-    moved[1:] = np.abs(np.diff(result, axis=0)).max(axis=1) > 1e-9
-    return result[moved]
+        run = points[a:b + 1]
+        idx.append(a + _kept(run, simplify_polyline(run, costmap))[1:])
+    kept = np.concatenate(idx)
+    moved = np.ones(len(kept), bool)  # no repeated points (a run ending where the next starts)
+    moved[1:] = np.abs(np.diff(points[kept], axis=0)).max(axis=1) > 1e-9
+    kept = kept[moved]
+    return points[_split_blocked(costmap, points, kept)]
+
+
+def _kept(run: np.ndarray, simplified: np.ndarray) -> np.ndarray:
+    """Indices into ``run`` of the points of ``simplified`` (float32 copies of some of them,
+    in order, as the simplification returns them); a point that occurs twice in ``run`` is
+    kept at both places."""
+    keys = np.ascontiguousarray(run, dtype=np.float32).view(np.int64).ravel()
+    wanted = np.ascontiguousarray(simplified, dtype=np.float32).view(np.int64).ravel()
+    out = np.flatnonzero((keys[:, None] == wanted[None, :]).any(axis=1))
+    if len(out) == 0 or out[0] != 0:
+        out = np.r_[0, out]
+    return out if out[-1] == len(run) - 1 else np.r_[out, len(run) - 1]
+
+
+def _split_blocked(costmap: Costmap, points: np.ndarray, kept: np.ndarray) -> np.ndarray:
+    """``kept`` (increasing indices into ``points``) with more indices where a segment
+    between consecutive ones is not clear: the farthest point between its ends, again."""
+    todo = kept
+    while True:
+        a, b = todo[:-1], todo[1:]
+        long = b - a > 1  # steps between neighbouring points are clear by construction: grid
+        # moves, skips in open space, straight steps to crossing points from seeds in sight
+        a, b = a[long], b[long]
+        bad = ~segments_clear(costmap.data, _grid_points(costmap, points[a]), _grid_points(costmap, points[b]))
+        if not bad.any():
+            return todo
+        extra = [_farthest(points, int(i), int(j)) for i, j in zip(a[bad], b[bad], strict=True)]
+        todo = np.union1d(todo, extra)
+
+
+def _farthest(points: np.ndarray, i: int, j: int) -> int:
+    """Index of the point strictly between ``i`` and ``j`` farthest from the chord i-j."""
+    p, q = points[i], points[j]
+    mid = points[i + 1:j]
+    d = q - p
+    norm = math.hypot(*d)
+    off = np.abs(d[0] * (mid[:, 1] - p[1]) - d[1] * (mid[:, 0] - p[0])) / norm if norm > 0 else \
+        np.hypot(*(mid - p).T)
+    return i + 1 + int(np.argmax(off))
+
+
+def _grid_points(costmap: Costmap, points: np.ndarray) -> np.ndarray:
+    """Continuous ``(row, col)`` cell coordinates of map points ``(n, 2)`` (m)."""
+    u, v = costmap.world_to_grid_metres(points[:, 0], points[:, 1])
+    return np.stack([costmap.height - v / costmap.resolution - 0.5, u / costmap.resolution - 0.5], axis=1)
+
+
+def simplify_polyline(points: np.ndarray, costmap: Costmap) -> np.ndarray:
+    """Douglas-Peucker within half a cell (or half the robot radius, if smaller), ends kept."""
+    if len(points) <= 2:
+        return points
+    eps = min(0.45 * costmap.resolution, 0.5 * costmap.robot_radius)
+    if eps <= 0:
+        return points
+    out = cv2.approxPolyDP(points.astype(np.float32).reshape(-1, 1, 2), eps, closed=False).reshape(-1, 2)
+    out = out.astype(np.float64)
+    out[0], out[-1] = points[0], points[-1]  # exact ends (crossing points), not float32 copies
+    return out
 
 
 def polyline_length(points: np.ndarray) -> float:

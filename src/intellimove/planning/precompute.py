@@ -34,8 +34,12 @@ from ..graph import RoomSpace, door_passable, door_reach, object_reach, room_spa
 from ..grid import COST_INSCRIBED, Costmap, inflate
 from ..semantic_map import ObjectInstance, SemanticMap, object_node, room_node
 from .costs import CostModel
+from .metric import cells_to_points, lines_of_sight, simplify
 
 _SQRT2 = math.sqrt(2.0)
+#: Grid moves a traced path skips at once where the room is open (:func:`skip_table`): fewer
+#: kept cells make tracing and simplifying long paths cheaper.
+TRACE_STRIDE = 4
 
 
 @dataclass(frozen=True)
@@ -53,7 +57,7 @@ class Portal:
 class RoomField:
     """Distance fields of one room: ``dist[k, node]`` metres from source k, ``pred`` the
     predecessor of each node on its path back to source k (-1 at the source's seeds) and
-    ``jump`` the node :func:`path_stride` moves back (:func:`~intellimove.geodesic.skip_links`)."""
+    ``jump`` the node a trace moves back to in one step (:func:`skip_table`)."""
 
     room: int
     space: RoomSpace
@@ -171,8 +175,13 @@ class PlannerData:
 
 
 def _target(rf: RoomField, costmap: Costmap, labels: np.ndarray, node: str, room: int,
-            point: tuple[float, float], reach: float, rooms: tuple[int, ...] | None = None) -> Target | None:
+            point: tuple[float, float], reach: float, rooms: tuple[int, ...] | None = None, *,
+            sight: bool = False) -> Target | None:
+    """The target at map ``point`` (m) in ``rf``'s room: its seeds within ``reach`` (with
+    ``sight``, only those a straight step to the point joins: :func:`_in_sight`)."""
     seeds, offsets = rf.space.seeds(costmap, labels, point[0], point[1], reach, rooms)
+    if sight:
+        seeds, offsets = _in_sight(costmap, rf.space, point, (seeds, offsets))
     if len(seeds) == 0:
         return None
     d = rf.dist[:, seeds] + offsets[None, :]
@@ -182,6 +191,16 @@ def _target(rf: RoomField, costmap: Costmap, labels: np.ndarray, node: str, room
     x, y = costmap.cell_to_world(cells[:, 0] + rf.space.window[0].start, cells[:, 1] + rf.space.window[1].start)
     sample = np.union1d(np.arange(0, len(seeds), max(1, len(seeds) // 64)), [int(np.argmin(offsets))])
     return Target(node, room, point, seeds, offsets, via, seeds[k], np.stack([x, y], axis=1), sample)
+
+
+def _in_sight(costmap: Costmap, space: RoomSpace, point: tuple[float, float],
+              seeds: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """The seeds (node indices, distances) whose straight step to map ``point`` touches only
+    walkable cells (:func:`~.metric.segments_clear`); all of them when none does."""
+    nodes, _ = seeds
+    cells = space.graph.cells[nodes] + [space.window[0].start, space.window[1].start]
+    ok = lines_of_sight(costmap, point, cells_to_points(costmap, cells))
+    return (seeds[0][ok], seeds[1][ok]) if ok.any() else seeds
 
 
 def _portal_points(door, costmap: Costmap, labels: np.ndarray,
@@ -268,7 +287,6 @@ def precompute(smap: SemanticMap, *, robot_radius: float | None = None, opening_
     costmap = inflate(smap.grid, radius)
     res = costmap.resolution
     spaces = room_spaces(smap, costmap)
-    stride = path_stride(costmap)
     warnings: list[str] = []
     portals: list[Portal] = []
     closed: list[int] = []
@@ -303,6 +321,8 @@ def precompute(smap: SemanticMap, *, robot_radius: float | None = None, opening_
             if kind == "anchor" and "anchor" in kinds:
                 continue  # the wider anchor reach is only a fall-back
             s = space.seeds(costmap, smap.room_labels, point[0], point[1], reach, joins)
+            if kind == "portal":  # a path steps straight from a seed to the crossing point
+                s = _in_sight(costmap, space, point, s)
             if len(s[0]) == 0:
                 continue
             if kind == "portal":
@@ -313,7 +333,7 @@ def precompute(smap: SemanticMap, *, robot_radius: float | None = None, opening_
         anchor_row = 0 if kinds and kinds[0] == "anchor" else None
         dist, pred = distance_fields(space.graph, seeds, return_predecessors=True)
         fields[rid] = RoomField(rid, space, kinds, np.array(points).reshape(-1, 2), dist.astype(np.float32),
-                                pred, skip_links(pred, stride), portal_rows, anchor_row)
+                                pred, skip_table(space, pred), portal_rows, anchor_row)
 
     targets: dict[str, Target] = {}
     for rid, rf in fields.items():
@@ -336,7 +356,7 @@ def precompute(smap: SemanticMap, *, robot_radius: float | None = None, opening_
         idx = list(rf.portal_rows.items())
         for a, (i, _) in enumerate(idx):
             t = _target(rf, costmap, smap.room_labels, "", rid, portals[i].point, portals[i].reach,
-                        portals[i].rooms)
+                        portals[i].rooms, sight=True)
             if t is None:
                 continue
             for j, row_j in idx[a + 1:]:
@@ -351,36 +371,17 @@ def precompute(smap: SemanticMap, *, robot_radius: float | None = None, opening_
         cells = rf.space.graph.cells[nodes] + [rf.space.window[0].start, rf.space.window[1].start]
         x, y = costmap.cell_to_world(cells[:, 0], cells[:, 1])
         pts = np.vstack([[portals[i].point], np.stack([x, y], axis=1), [portals[j].point]])
-        hop_paths[(i, j, rid)] = simplify_polyline(pts, costmap)
+        hop_paths[(i, j, rid)] = simplify(costmap, pts)
     return PlannerData(smap, costmap, radius, portals, fields, targets, hops, hop_paths, closed, warnings)
 
 
-def path_stride(costmap: Costmap) -> int:
-    """Grid moves between the cells a traced path keeps (1-8).
-
-    A straight chord over k moves of a path stays within half the path's length (at most
-    k/sqrt(2) cells) of its cells, and Douglas-Peucker (:func:`simplify_polyline`) adds its
-    tolerance; walkable cell centres lie more than the robot radius from every obstacle
-    cell's centre, so the simplified line cannot enter a lethal cell while those two stay
-    under the radius less half a cell diagonal. Fewer kept cells make tracing and
-    simplification cheaper on long paths.
-    """
-    spare = costmap.robot_radius / costmap.resolution - _SQRT2 / 2 - _eps(costmap) / costmap.resolution
-    return int(np.clip(math.floor(spare * _SQRT2 + 1e-9), 1, 8))
-
-
-def _eps(costmap: Costmap) -> float:
-    return min(0.45 * costmap.resolution, 0.5 * costmap.robot_radius)
-
-
-def simplify_polyline(points: np.ndarray, costmap: Costmap) -> np.ndarray:
-    """Douglas-Peucker within half a cell (or half the robot radius, if smaller), ends kept."""
-    if len(points) <= 2:
-        return points
-    eps = _eps(costmap)
-    if eps <= 0:
-        return points
-    out = cv2.approxPolyDP(points.astype(np.float32).reshape(-1, 1, 2), eps, closed=False).reshape(-1, 2)
-    out = out.astype(np.float64)
-    out[0], out[-1] = points[0], points[-1]  # exact ends (crossing points), not float32 copies
-    return out
+def skip_table(space: RoomSpace, pred: np.ndarray) -> np.ndarray:
+    """The ``jump`` links of one room's fields: :data:`TRACE_STRIDE` moves back
+    (:func:`~intellimove.geodesic.skip_links`) from a node whose every cell within
+    ``TRACE_STRIDE * sqrt(2) + 1`` cells is walkable room, so the straight chord to where it
+    jumps touches only walkable cells; one move back (``pred``) from any other node."""
+    mask = space.graph.mask.astype(np.uint8)
+    clearance = cv2.distanceTransform(np.pad(mask, 1), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)[1:-1, 1:-1]
+    cells = space.graph.cells
+    far = clearance[cells[:, 0], cells[:, 1]] > TRACE_STRIDE * _SQRT2 + 1.0
+    return np.where(far[None, :], skip_links(pred, TRACE_STRIDE), pred)
