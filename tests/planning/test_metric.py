@@ -50,10 +50,7 @@ def test_simplify_splits_a_chord_that_would_touch_a_blocked_cell():
     data = np.zeros((12, 12), np.uint8)
     data[6, 5] = COST_INSCRIBED
     cm = costmap(data)
-    grid = np.array([[5.0, 0.0], [5.0, 5.0], [5.8, 10.0]])  # (row, col), cell centres at whole numbers
-    x, y = cm.cell_to_world(grid[:, 0], grid[:, 1])
-    pts = np.stack([x, y], axis=1)
-    assert not segments_clear(data, grid[:1], grid[2:])
+    pts = np.array([[5.0, 0.0], [5.0, 5.0], [5.8, 10.0]])  # (row, col), cell centres at whole numbers
+    assert not segments_clear(data, pts[:1], pts[2:])
     assert len(simplify(costmap(np.zeros_like(data)), pts)) == 2  # with nothing in the way
-    out = simplify(cm, pts)
-    assert np.allclose(out, pts)
+    assert np.allclose(simplify(cm, pts), pts)

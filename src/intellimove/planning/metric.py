@@ -8,7 +8,6 @@ its centre.
 
 from __future__ import annotations
 
-import itertools
 import math
 from typing import TYPE_CHECKING
 
@@ -22,7 +21,7 @@ if TYPE_CHECKING:
     from .precompute import RoomField
 
 
-def _grid_point(costmap: Costmap, p: tuple[float, float]) -> tuple[float, float]:
+def grid_point(costmap: Costmap, p: tuple[float, float]) -> tuple[float, float]:
     """Continuous ``(row, col)`` cell coordinates of map point ``p`` (m): a cell's centre
     is at whole numbers."""
     ox, oy, yaw = costmap.origin
@@ -36,7 +35,7 @@ def _grid_point(costmap: Costmap, p: tuple[float, float]) -> tuple[float, float]
 def line_of_sight(costmap: Costmap, p: tuple[float, float], q: tuple[float, float]) -> bool:
     """Whether the straight segment p-q (map frame, m) touches only walkable cells
     (:func:`segments_clear`)."""
-    return _sight(costmap, _grid_point(costmap, p), _grid_point(costmap, q))
+    return _sight(costmap, grid_point(costmap, p), grid_point(costmap, q))
 
 
 def _sight(costmap: Costmap, a: tuple[float, float], b: tuple[float, float]) -> bool:
@@ -61,7 +60,7 @@ def lines_of_sight(costmap: Costmap, p: tuple[float, float], qs: np.ndarray) -> 
     m) touches only walkable cells; one vectorised pass."""
     qs = np.asarray(qs, dtype=float).reshape(-1, 2)
     b = _grid_points(costmap, qs)
-    return segments_clear(costmap.data, np.broadcast_to(_grid_point(costmap, p), b.shape), b)
+    return segments_clear(costmap.data, np.broadcast_to(grid_point(costmap, p), b.shape), b)
 
 
 def segments_clear(data: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -81,17 +80,18 @@ def segments_clear(data: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray
     seg = np.repeat(np.arange(len(a)), counts)
     ends = np.cumsum(counts)
     t = (np.arange(ends[-1]) - (ends - counts)[seg]) / (counts - 1)[seg]
-    pts = a[seg] + t[:, None] * d[seg]
-    lo = np.floor(pts + 0.25).astype(np.intp)  # cell (i, j) covers [i - 0.5, i + 0.5) x [j - 0.5, j + 0.5)
-    hi = np.floor(pts + 0.75).astype(np.intp)
+    pts = a[seg] + t[:, None] * d[seg] + 0.25
     h, w = data.shape
     # samples lie between the ends: a segment leaves the grid only if an end does
-    outside = ((np.floor(np.minimum(a, b) + 0.25) < 0).any(axis=1)
-               | (np.floor(np.maximum(a, b) + 0.75) >= [h, w]).any(axis=1))
+    outside = ((np.minimum(a, b) + 0.25 < 0).any(axis=1) | (np.maximum(a, b) + 0.75 >= [h, w]).any(axis=1))
     if outside.any():
-        lo, hi = np.clip(lo, 0, [h - 1, w - 1]), np.clip(hi, 0, [h - 1, w - 1])
-    worst = np.maximum(np.maximum(data[lo[:, 0], lo[:, 1]], data[lo[:, 0], hi[:, 1]]),
-                       np.maximum(data[hi[:, 0], lo[:, 1]], data[hi[:, 0], hi[:, 1]]))
+        pts = np.clip(pts, 0.0, [h - 0.500001, w - 0.500001])  # leaves the samples of segments inside alone
+    lo = pts.astype(np.intp)  # cell (i, j) covers [i - 0.5, i + 0.5) x [j - 0.5, j + 0.5); pts >= 0
+    hi = (pts + 0.5).astype(np.intp)
+    flat = data.ravel()
+    rl, rh = lo[:, 0] * w, hi[:, 0] * w
+    worst = np.maximum(np.maximum(flat.take(rl + lo[:, 1]), flat.take(rl + hi[:, 1])),
+                       np.maximum(flat.take(rh + lo[:, 1]), flat.take(rh + hi[:, 1])))
     return ~outside & (np.maximum.reduceat(worst, ends - counts) < COST_INSCRIBED)
 
 
@@ -111,7 +111,7 @@ def traced_cells(rf: RoomField, row: int, node: int, *, costmap: Costmap | None 
     cells = rf.space.graph.cells
     stop = None
     if costmap is not None and sees is not None:
-        target = _grid_point(costmap, sees)
+        target = grid_point(costmap, sees)
 
         def stop(n: int) -> bool:
             r, c = cells[n].tolist()
@@ -119,33 +119,17 @@ def traced_cells(rf: RoomField, row: int, node: int, *, costmap: Costmap | None 
     return cells[trace(rf.pred[row], node, jump=rf.jump[row], stop=stop, first=8)] + [r0, c0]
 
 
-def cells_to_points(costmap: Costmap, cells: np.ndarray) -> np.ndarray:
-    x, y = costmap.cell_to_world(cells[:, 0], cells[:, 1])
-    return np.stack([x, y], axis=1)
-
-
-def simplify(costmap: Costmap, points: np.ndarray, *, keep: np.ndarray | None = None) -> np.ndarray:
-    """Douglas-Peucker simplification (:func:`simplify_polyline`) of each run
-    between the points flagged in ``keep`` (door crossing points), start and end always kept;
-    then every segment that touches a cell of the inscribed radius is split again at the point
-    of the input farthest from it (:func:`segments_clear`), until none does or the input has
-    no point between its ends."""
+def simplify(costmap: Costmap, points: np.ndarray) -> np.ndarray:
+    """Douglas-Peucker simplification (:func:`simplify_polyline`) of a polyline in continuous
+    ``(row, col)`` cell coordinates, ends kept; then every segment that touches a cell within
+    the robot radius of an obstacle is split again at the point of the input farthest from it
+    (:func:`segments_clear`), until none does or the input has no point between its ends."""
     if len(points) <= 2:
         return points
-    if keep is None:
-        keep = np.zeros(len(points), bool)
-    keep = keep.copy()
-    keep[0] = keep[-1] = True
-    cut = np.flatnonzero(keep)
-    idx = [np.zeros(1, np.intp)]
-    for a, b in itertools.pairwise(cut):
-        run = points[a:b + 1]
-        idx.append(a + _kept(run, simplify_polyline(run, costmap))[1:])
-    kept = np.concatenate(idx)
-    moved = np.ones(len(kept), bool)  # no repeated points (a run ending where the next starts)
+    kept = _kept(points, simplify_polyline(points, costmap))
+    moved = np.ones(len(kept), bool)  # no repeated points (where two pieces of a path meet)
     moved[1:] = np.abs(np.diff(points[kept], axis=0)).max(axis=1) > 1e-9
-    kept = kept[moved]
-    return points[_split_blocked(costmap, points, kept)]
+    return points[_split_blocked(costmap, points, kept[moved])]
 
 
 def _kept(run: np.ndarray, simplified: np.ndarray) -> np.ndarray:
@@ -169,7 +153,7 @@ def _split_blocked(costmap: Costmap, points: np.ndarray, kept: np.ndarray) -> np
         long = b - a > 1  # steps between neighbouring points are clear by construction: grid
         # moves, skips in open space, straight steps to crossing points from seeds in sight
         a, b = a[long], b[long]
-        bad = ~segments_clear(costmap.data, _grid_points(costmap, points[a]), _grid_points(costmap, points[b]))
+        bad = ~segments_clear(costmap.data, points[a], points[b])
         if not bad.any():
             return todo
         extra = [_farthest(points, int(i), int(j)) for i, j in zip(a[bad], b[bad], strict=True)]
@@ -194,10 +178,11 @@ def _grid_points(costmap: Costmap, points: np.ndarray) -> np.ndarray:
 
 
 def simplify_polyline(points: np.ndarray, costmap: Costmap) -> np.ndarray:
-    """Douglas-Peucker within half a cell (or half the robot radius, if smaller), ends kept."""
+    """Douglas-Peucker within half a cell (or half the robot radius, if smaller) of a polyline
+    in cell coordinates, ends kept."""
     if len(points) <= 2:
         return points
-    eps = min(0.45 * costmap.resolution, 0.5 * costmap.robot_radius)
+    eps = min(0.45, 0.5 * costmap.robot_radius / costmap.resolution)
     if eps <= 0:
         return points
     out = cv2.approxPolyDP(points.astype(np.float32).reshape(-1, 1, 2), eps, closed=False).reshape(-1, 2)

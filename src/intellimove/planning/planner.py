@@ -44,7 +44,7 @@ from ..semantic_map import (
 from .costs import CostModel
 from .discovery import RoomRanker, visiting_order
 from .goals import Goal, GoalResolver, ResolvedGoal
-from .metric import cells_to_points, line_of_sight, lines_of_sight, polyline_length, simplify, traced_cells
+from .metric import grid_point, line_of_sight, lines_of_sight, polyline_length, simplify, traced_cells
 from .precompute import PlannerData, Target, precompute
 
 Point = tuple[float, float]
@@ -623,44 +623,46 @@ class SemanticPlanner:
 
     # --- metric path --------------------------------------------------------------------------
     def _metric_path(self, st: _Start, route: _Route, chain: list[int], routing) -> np.ndarray:
+        """Waypoints (map frame, m) of the route: pieced together and simplified in continuous
+        ``(row, col)`` cell coordinates, where the fields' cells already are."""
         data, cm = self.data, self.data.costmap
-        pieces: list[np.ndarray] = [np.array([st.point])]
-        keep = [np.array([True])]
 
-        def add(points: np.ndarray, *, last_kept: bool = False) -> None:
-            pieces.append(points)
-            flags = np.zeros(len(points), bool)
-            if last_kept and len(points):
-                flags[-1] = True
-            keep.append(flags)
+        def cell(p) -> np.ndarray:
+            return np.array([grid_point(cm, (float(p[0]), float(p[1])))])
 
+        pieces: list[np.ndarray] = [cell(st.point)]
+        add = pieces.append
         rf_s = data.fields[st.room]
         spec = route.spec
         if route.kind == "los":
-            add(spec.points[route.row][None, :])
+            add(cell(spec.points[route.row]))
         elif route.kind == "direct":
             there = traced_cells(rf_s, route.row, st.node)
             back = traced_cells(rf_s, route.row, int(spec.seed_of[route.row]))[::-1]
-            add(cells_to_points(cm, np.concatenate([there, back])))
+            add(np.concatenate([there, back]).astype(float))
         else:
             first = data.portals[chain[0]]
             if line_of_sight(cm, st.point, first.point):
-                add(np.array([first.point]), last_kept=True)
+                add(cell(first.point))
             else:
                 cells = traced_cells(rf_s, rf_s.portal_rows[chain[0]], st.node, costmap=cm, sees=first.point)
-                add(np.vstack([cells_to_points(cm, cells), [first.point]]), last_kept=True)
+                add(np.vstack([cells, cell(first.point)]))
             for i, j in itertools.pairwise(chain):
-                add(self._hop_points(i, j, routing.hop_room[(i, j)]), last_kept=True)
+                add(self._hop_points(i, j, routing.hop_room[(i, j)]))
             if isinstance(spec, Target):
                 rf_g = data.fields[spec.room]
                 row = rf_g.portal_rows[chain[-1]]
                 cells = traced_cells(rf_g, row, int(spec.seed_of[row]), costmap=cm,
                                      sees=data.portals[chain[-1]].point)[::-1]
-                add(cells_to_points(cm, cells))
-        return simplify(cm, np.concatenate(pieces), keep=np.concatenate(keep))
+                add(cells.astype(float))
+        grid = simplify(cm, np.concatenate(pieces))
+        x, y = cm.cell_to_world(grid[:, 0], grid[:, 1])
+        waypoints = np.stack([x, y], axis=1)
+        waypoints[0] = st.point  # exactly, not through cell coordinates and back
+        return waypoints
 
     def _hop_points(self, i: int, j: int, room: int) -> np.ndarray:
-        """Points from portal i to portal j inside ``room``."""
+        """``(row, col)`` cell coordinates from portal i to portal j inside ``room``."""
         if (i, j, room) in self.data.hop_paths:
             return self.data.hop_paths[(i, j, room)]
         return self.data.hop_paths[(j, i, room)][::-1]

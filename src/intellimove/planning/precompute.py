@@ -34,7 +34,7 @@ from ..graph import RoomSpace, door_passable, door_reach, object_reach, room_spa
 from ..grid import COST_INSCRIBED, Costmap, inflate
 from ..semantic_map import ObjectInstance, SemanticMap, object_node, room_node
 from .costs import CostModel
-from .metric import cells_to_points, lines_of_sight, simplify
+from .metric import grid_point, segments_clear, simplify
 
 _SQRT2 = math.sqrt(2.0)
 #: Grid moves a traced path skips at once where the room is open (:func:`skip_table`): fewer
@@ -119,7 +119,7 @@ class PlannerData:
     fields: dict[int, RoomField]
     targets: dict[str, Target]
     hops: dict[tuple[int, int, int], tuple[float, int]]  # (i, j, room) -> (metres, seed node of i)
-    hop_paths: dict[tuple[int, int, int], np.ndarray]  # (i, j, room) -> points from portal i to j
+    hop_paths: dict[tuple[int, int, int], np.ndarray]  # (i, j, room) -> (row, col) cell coords from portal i to j
     closed_by_radius: list[int]
     warnings: list[str] = field(default_factory=list)
     _routing: dict[tuple, Routing] = field(default_factory=dict)
@@ -198,8 +198,8 @@ def _in_sight(costmap: Costmap, space: RoomSpace, point: tuple[float, float],
     """The seeds (node indices, distances) whose straight step to map ``point`` touches only
     walkable cells (:func:`~.metric.segments_clear`); all of them when none does."""
     nodes, _ = seeds
-    cells = space.graph.cells[nodes] + [space.window[0].start, space.window[1].start]
-    ok = lines_of_sight(costmap, point, cells_to_points(costmap, cells))
+    cells = (space.graph.cells[nodes] + [space.window[0].start, space.window[1].start]).astype(float)
+    ok = segments_clear(costmap.data, np.broadcast_to(grid_point(costmap, point), cells.shape), cells)
     return (seeds[0][ok], seeds[1][ok]) if ok.any() else seeds
 
 
@@ -369,8 +369,7 @@ def precompute(smap: SemanticMap, *, robot_radius: float | None = None, opening_
         row = rf.portal_rows[j]
         nodes = trace(rf.pred[row], seed, jump=rf.jump[row])
         cells = rf.space.graph.cells[nodes] + [rf.space.window[0].start, rf.space.window[1].start]
-        x, y = costmap.cell_to_world(cells[:, 0], cells[:, 1])
-        pts = np.vstack([[portals[i].point], np.stack([x, y], axis=1), [portals[j].point]])
+        pts = np.vstack([[grid_point(costmap, portals[i].point)], cells, [grid_point(costmap, portals[j].point)]])
         hop_paths[(i, j, rid)] = simplify(costmap, pts)
     return PlannerData(smap, costmap, radius, portals, fields, targets, hops, hop_paths, closed, warnings)
 
