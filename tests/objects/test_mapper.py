@@ -93,6 +93,44 @@ def test_an_object_seen_for_long_needs_more_misses_but_no_more_than_the_cap_allo
     assert not smap.objects
 
 
+def test_a_removed_object_glimpsed_near_the_range_limit_in_several_frames_is_removed():
+    smap = two_rooms()
+    mapper, clock = ObjectMapper(smap), Clock()
+    hits_then_misses(mapper, clock, sensor(0.5, 1.0), det("chair", 2.5, 1.0), 30, 0)
+    edge = sensor(0.5, 1.0, rng=2.1)  # the chair's place 0.1 m inside the range limit: a partial miss each
+    assert mapper.tracks()[0].existence == pytest.approx(EX.probability(EX.maximum))  # long known
+    events = []
+    for _ in range(EX.misses_to_delete + 2):
+        events += mapper.process(clock(edge))
+    assert [e.kind for e in events] == [EventKind.REMOVED] and not smap.objects
+
+
+def test_a_present_object_at_the_edge_of_the_view_loses_only_part_of_a_miss():
+    smap = two_rooms()
+    mapper, clock = ObjectMapper(smap), Clock()
+    hits_then_misses(mapper, clock, sensor(0.5, 1.0), det("chair", 2.5, 1.0), 30, 0)
+    # the chair's centre right on the range limit: as likely out of view as in, a miss is
+    # weak evidence; as many such frames as would remove a chair in full view keep it
+    for _ in range(EX.misses_to_delete + 1):
+        mapper.process(clock(sensor(0.5, 1.0, rng=2.0)))
+    assert "chair#1" in smap.objects
+    # glimpsed once in full view and missed (p 0.1 for a present object): kept, and seen again
+    mapper.process(clock(sensor(0.5, 1.0)))
+    mapper.process(clock(sensor(0.5, 1.0), det("chair", 2.5, 1.0)))
+    assert list(smap.objects) == ["chair#1"] and mapper.events[1:] == []
+
+
+def test_a_chair_just_beside_the_view_is_not_missed():
+    smap = two_rooms()
+    mapper, clock = ObjectMapper(smap), Clock()
+    hits_then_misses(mapper, clock, sensor(0.5, 1.0), det("chair", 2.5, 1.0), 30, 0)
+    beside = sensor(0.5, 1.0, math.radians(45 + 8))  # the chair 8 degrees beyond the view's right edge
+    for _ in range(100):
+        mapper.process(clock(beside))
+    (track,) = mapper.tracks()
+    assert track.existence == pytest.approx(EX.probability(EX.maximum)) and mapper.stats["misses"] == 0
+
+
 @pytest.mark.parametrize("where", ["behind the wall", "out of range", "beside the view", "behind the sensor"])
 def test_not_removed_when_it_could_not_be_seen(where):
     smap = two_rooms()
@@ -241,6 +279,18 @@ def test_frames_must_come_in_time_order_and_configs_are_checked():
         MapperConfig(gate=-1.0)
     with pytest.raises(MapValueError, match="min_hits"):
         ExistenceModel(min_hits=1)
+    with pytest.raises(MapValueError, match="clear_view"):
+        MapperConfig(clear_view=0.0)
+    with pytest.raises(MapValueError, match="range_edge"):
+        MapperConfig(range_edge=-0.1)
+
+
+def test_a_partial_miss_is_the_bayes_update_of_a_frame_that_saw_the_place_with_probability_q():
+    q = np.array([0.0, 0.5, 1.0])
+    p_absent = 1 - q * EX.p_detect  # no detection given the object is there
+    p_present = 1 - q * EX.p_false  # ... given it is not
+    assert EX.partial_miss(q) == pytest.approx(np.log(p_absent / p_present))
+    assert EX.partial_miss(1.0) == pytest.approx(EX.miss) and EX.partial_miss(0.0) == 0.0
 
 
 def test_the_planner_plans_to_where_the_object_is_now():

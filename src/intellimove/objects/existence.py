@@ -4,8 +4,11 @@ Each frame in which an instance is detected adds ``hit = ln(p_detect / p_false)`
 frame in which it was *expected in view* — inside the field of view and range, not hidden
 behind walls on the grid — but not detected adds ``miss = ln((1 - p_detect) / (1 - p_false))``.
 ``p_detect`` is the probability that the detector reports an object it has in view,
-``p_false`` the probability that a detection at an instance's place is spurious. Frames that
-could not have seen the instance change nothing.
+``p_false`` the probability that a detection at an instance's place is spurious. A frame that
+had the instance in view only with probability ``q`` (its place near the edge of the view or
+the range) adds :meth:`ExistenceModel.partial_miss`, ``ln((1 - q p_detect) / (1 - q p_false))``:
+the full miss at ``q = 1``, nothing at ``q = 0``. Frames that could not have seen the instance
+change nothing.
 
 An instance is *confirmed* (it enters the map) once it has ``min_hits`` detections and its
 log-odds reach ``confirm``; it is *deleted* (and leaves the map, if it was in it) when they
@@ -18,6 +21,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+
+import numpy as np
 
 from ..errors import MapValueError
 
@@ -56,6 +61,12 @@ class ExistenceModel:
     def miss(self) -> float:
         """Log-odds added (a negative number) by a frame that should have seen the instance but did not."""
         return math.log((1.0 - self.p_detect) / (1.0 - self.p_false))
+
+    def partial_miss(self, q: np.ndarray) -> np.ndarray:
+        """Log-odds added (<= 0) by a frame that had the instance in view with probability
+        ``q`` (in [0, 1]) and did not detect it; ``partial_miss(1) == miss``."""
+        q = np.asarray(q, dtype=float)
+        return np.log1p(-q * self.p_detect) - np.log1p(-q * self.p_false)
 
     @property
     def misses_to_delete(self) -> int:

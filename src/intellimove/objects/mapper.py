@@ -9,10 +9,11 @@
 2. **fuse** each associated detection into its track (a static Kalman update with a small
    random-walk process noise, so a nudged object follows), count its label, add a hit;
 3. **start** a tentative track for every detection left over;
-4. **count a miss** for every track the frame should have seen but did not: inside the field
-   of view and range by a margin that grows with the track's uncertainty, and in line of
-   sight on the occupancy grid with walls widened by a cell (:mod:`.visibility`) — a track
-   behind a wall, out of range or beside the view keeps its score;
+4. **count a miss** for every track the frame may have seen but did not, weighted by the
+   probability that it was in view: its uncertain position against the edges of the field of
+   view and range (:func:`.visibility.view_probability`), and in line of sight on the
+   occupancy grid with walls widened by a cell — a track behind a wall, out of range or
+   beside the view keeps its score, one at the edge of the view loses a part of a miss;
 5. **merge** tracks of one label that have converged on one place (duplicates);
 6. **confirm** tracks with enough detections and score (they enter the map: *added*),
    **delete** tracks whose score fell (confirmed ones leave the map: *removed*). An instance
@@ -42,10 +43,11 @@ from .association import CHI2_2_95, CHI2_2_99, assign, association_costs, invers
 from .detections import Frame
 from .existence import ExistenceModel
 from .rooms import ROOM_SEARCH, assign_room
-from .visibility import LineOfSight
+from .visibility import LineOfSight, view_probability
 
 _I2 = np.eye(2)
 _TOGETHER = "together"  # a pair of tracks detected in one frame: two objects
+_NEGLIGIBLE_VIEW = 0.01  # in view less likely than this: no miss (< 0.4 % of one), no line of sight computed
 
 
 @dataclass(frozen=True)
@@ -57,15 +59,18 @@ class MapperConfig:
     the existence filter. ``process_noise``: random walk of an object's position, m per
     sqrt(s). ``prior_sigma``: standard deviation of instances taken from the input map
     without a covariance. ``min_confidence``: detections below it are ignored.
-    ``angle_margin``/``range_margin``/``sight_margin``: how far inside the view, the range
-    and clear of walls (cells) an instance must be for a frame to count a miss.
+    ``range_edge``/``angle_edge``: how gradually the detector's range and field of view end
+    (standard deviations, m and rad), blurring the limits in the probability that a frame had
+    an instance in view (:func:`.visibility.view_probability`), which weights its miss;
+    ``sight_margin``: cells by which walls are widened for the line of sight. ``clear_view``:
+    that probability from which a frame clearly saw a place (for duplicates and newcomers).
     ``merge_gate``: chi-square bound under which two tracks of one label are one object;
     ``pair_radius``/``exclusive_frames``: two tracks of one label within ``pair_radius``
     metres are one object once in ``exclusive_frames`` frames one was detected while the
     other was expected but missed, and never both were detected in one frame (two real
     objects in view are both detected in most frames: ``p_detect^2``).
     ``newcomer_views``: frames with its place in clear view before its first detection that
-    make an instance a *newcomer* — something that appeared where the robot had looked before,
+    (``clear_view``) make an instance a *newcomer* — something that appeared where the robot had looked before,
     the only kind that can be the new place of a moved object (an object merely seen for the
     first time is not).
     ``sync_distance``: drift of a fused position that is pushed to the map at once.
@@ -80,8 +85,9 @@ class MapperConfig:
     process_noise: float = 0.005
     prior_sigma: float = 0.1
     min_confidence: float = 0.0
-    angle_margin: float = math.radians(3.0)
-    range_margin: float = 0.1
+    range_edge: float = 0.05
+    angle_edge: float = math.radians(1.0)
+    clear_view: float = 0.95
     sight_margin: int = 1
     merge_gate: float = CHI2_2_95
     pair_radius: float = 1.0
@@ -98,12 +104,14 @@ class MapperConfig:
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
                 raise MapValueError(f"mapper {name} must be a finite number > 0, got {v!r}")
-        for name in ("label_cost", "process_noise", "min_confidence", "angle_margin", "range_margin", "room_search"):
+        for name in ("label_cost", "process_noise", "min_confidence", "range_edge", "angle_edge", "room_search"):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
                 raise MapValueError(f"mapper {name} must be a finite number >= 0, got {v!r}")
         if self.min_confidence > 1:
             raise MapValueError(f"mapper min_confidence must lie in [0, 1], got {self.min_confidence}")
+        if not (isinstance(self.clear_view, int | float) and 0 < self.clear_view <= 1):
+            raise MapValueError(f"mapper clear_view must lie in (0, 1], got {self.clear_view!r}")
         if not isinstance(self.newcomer_views, int) or self.newcomer_views < 1:
             raise MapValueError(f"mapper newcomer_views must be a whole number >= 1, got {self.newcomer_views!r}")
         if not isinstance(self.exclusive_frames, int) or self.exclusive_frames < 1:
@@ -496,17 +504,18 @@ class ObjectMapper:
             born.append(s)
         self.stats["started"] += len(born)
 
-        # 4. misses: expected in view but not detected
-        expected = np.zeros(0, np.int64)
+        # 4. misses: in view (with probability q) but not detected
+        looked = expected = np.zeros(0, np.int64)
         rest = np.delete(near, [j for _, j in pairs]) if pairs else near
         if len(rest):
-            expected = rest[self._expected(sensor, rest)]
-            if len(expected):
-                st.logodds[expected] += self.existence.miss
-                self.stats["misses"] += len(expected)
+            q = self._in_view(sensor, rest)
+            looked = rest[q > 0]
+            st.logodds[looked] += self.existence.partial_miss(q[q > 0])
+            expected = rest[q >= cfg.clear_view]
+            self.stats["misses"] += len(expected)
         own = matched[st.top[matched] == labels[rows]] if len(pairs) else matched
         self._exclusion(np.concatenate([own, np.array(born, np.int64)]), expected)
-        for s in expected.tolist():
+        for s in looked.tolist():
             if st.alive[s] and st.logodds[s] < self.existence.delete:
                 self._delete(s)
         if self.stats["frames"] % 500 == 0:  # frame numbers may skip
@@ -551,15 +560,20 @@ class ObjectMapper:
         else:
             st.radius[s] = st.half_side[s] = self.config.object_radius
 
-    def _expected(self, sensor, slots: np.ndarray) -> np.ndarray:
-        """Which tracks ``slots`` the frame should have seen (conservatively)."""
+    def _in_view(self, sensor, slots: np.ndarray) -> np.ndarray:
+        """The probability that this frame (whose sensor is the last in the history) had each of
+        tracks ``slots`` in view: their position uncertainty against the limits of the view
+        and range, and 0 where the line of sight is blocked or the chance is negligible."""
         cfg, st = self.config, self._store
         pts = st.mu[slots]
-        sigma = np.sqrt(np.maximum(st.P[slots, 0, 0], st.P[slots, 1, 1]))
-        rng = np.hypot(pts[:, 0] - sensor.x, pts[:, 1] - sensor.y)
-        angle = cfg.angle_margin + np.arctan2(2.0 * sigma, np.maximum(rng, 1e-6))
-        return self.sight.visible(sensor, pts, angle_margin=angle, range_margin=cfg.range_margin + 2.0 * sigma,
-                                  stop_short=np.minimum(0.5 * st.radius[slots], 0.3))
+        q = view_probability(self._sensors[self._n_sensors - 1, 1:], pts, st.P[slots], range_edge=cfg.range_edge,
+                             angle_edge=cfg.angle_edge)
+        q[q < _NEGLIGIBLE_VIEW] = 0.0
+        idx = np.flatnonzero(q)
+        if len(idx):
+            q[idx] *= self.sight.clear((sensor.x, sensor.y), pts[idx],
+                                       stop_short=np.minimum(0.5 * st.radius[slots[idx]], 0.3))
+        return q
 
     # --- life and death ---------------------------------------------------------------------
     def _event(self, kind: EventKind, oid: str, label: str, x: float, y: float, room: int | None,
@@ -621,7 +635,7 @@ class ObjectMapper:
 
     def _newcomer(self, s: int) -> bool:
         """Whether track ``s`` appeared where the robot had looked: its place clearly in view
-        (the margins of a miss) in at least ``newcomer_views`` frames before its first
+        (``clear_view``, in line of sight) in at least ``newcomer_views`` frames before its first
         detection. Checked only when a move is considered (rare), against every past frame."""
         st, cfg = self._store, self.config
         need = cfg.newcomer_views
@@ -630,11 +644,8 @@ class ObjectMapper:
         if len(hist) < need:
             return False
         x, y = st.mu[s]
-        dx, dy = x - hist[:, 1], y - hist[:, 2]
-        r = np.hypot(dx, dy)
-        bearing = np.abs((np.arctan2(dy, dx) - hist[:, 3] + math.pi) % (2 * math.pi) - math.pi)
-        clear = ((r >= hist[:, 6] + cfg.range_margin) & (r <= hist[:, 5] - cfg.range_margin)
-                 & ((bearing <= hist[:, 4] / 2 - cfg.angle_margin) | (hist[:, 4] >= 2 * math.pi - 1e-9)))
+        clear = view_probability(hist[:, 1:], st.mu[s], st.P[s], range_edge=cfg.range_edge,
+                                 angle_edge=cfg.angle_edge) >= cfg.clear_view
         seen = 0
         stop = min(0.5 * float(st.radius[s]), 0.3)
         for k in np.flatnonzero(clear)[::-1][:200].tolist():  # latest first: lines of sight only as needed

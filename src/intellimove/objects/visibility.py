@@ -12,6 +12,7 @@ import math
 
 import cv2
 import numpy as np
+from scipy.special import ndtr
 
 from ..grid import OccupancyGrid
 from .detections import Sensor
@@ -28,6 +29,44 @@ def in_view(sensor: Sensor, points: np.ndarray, *, angle_margin: float | np.ndar
     if sensor.fov < 2 * math.pi - 1e-9:
         ok &= np.abs(b) <= sensor.fov / 2.0 - angle_margin
     return ok
+
+
+def view_probability(sensors: np.ndarray, points: np.ndarray, cov: np.ndarray, *, range_edge: float = 0.0,
+                     angle_edge: float = 0.0) -> np.ndarray:
+    """Probability that objects at uncertain places lie inside sensors' field of view and range.
+
+    ``sensors`` holds rows ``(x, y, yaw, fov, range, min_range)`` (m, rad; map frame; the
+    fields of :class:`~.detections.Sensor`), ``points`` the objects' mean positions (``(n, 2)``,
+    m, map frame) and ``cov`` their 2x2 position covariances (``(n, 2, 2)``, m²); the three
+    broadcast along their first axis (one sensor and many points, or one point and many
+    sensors). The true position is taken as Gaussian, linearised in range and bearing; the
+    limits themselves are blurred by ``range_edge`` (m) and ``angle_edge`` (rad) standard
+    deviations, how gradually the detector's range and field of view end. Walls are not
+    considered (:class:`LineOfSight`).
+
+    Examples
+    --------
+    >>> s = np.array([0.0, 0.0, 0.0, math.pi / 2, 4.0, 0.0])
+    >>> p = view_probability(s, np.array([[2.0, 0.0], [4.0, 0.0], [5.0, 0.0]]), 0.01 * np.eye(2))
+    >>> np.round(p, 3).tolist()
+    [1.0, 0.5, 0.0]
+    """
+    sensors = np.atleast_2d(np.asarray(sensors, dtype=float))
+    points = np.atleast_2d(np.asarray(points, dtype=float))
+    d = points - sensors[:, :2]
+    cov = np.broadcast_to(np.asarray(cov, dtype=float).reshape(-1, 2, 2), (len(d), 2, 2))
+    r = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)
+    u = d / r[:, None]  # radial unit vector; the tangential one is (-u_y, u_x)
+    var_r = np.einsum("ni,nij,nj->n", u, cov, u)
+    v = u[:, ::-1] * (-1.0, 1.0)
+    var_t = np.einsum("ni,nij,nj->n", v, cov, v)
+    sig_r = np.maximum(np.sqrt(var_r + range_edge ** 2), 1e-9)
+    sig_b = np.maximum(np.sqrt(var_t / r ** 2 + angle_edge ** 2), 1e-9)
+    p = ndtr((sensors[:, 4] - r) / sig_r) - ndtr((sensors[:, 5] - r) / sig_r)
+    b = (np.arctan2(d[:, 1], d[:, 0]) - sensors[:, 2] + math.pi) % (2 * math.pi) - math.pi
+    half = sensors[:, 3] / 2.0
+    p_b = ndtr((half - b) / sig_b) - ndtr((-half - b) / sig_b)
+    return p * np.where(sensors[:, 3] >= 2 * math.pi - 1e-9, 1.0, p_b)
 
 
 class LineOfSight:
