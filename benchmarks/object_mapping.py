@@ -22,8 +22,18 @@ Figures per level (sums over floors):
   the truth's;
 * **changes**: of the changed objects the map held when they changed, how many the mapper
   corrected (no confirmed instance of their label within 0.25 m of the old place) within the
-  first pass in which the camera had the old place in view; and the frames from that first
-  view to the correction (median / max), at 4 frames per second;
+  first pass that *looks* at the old place: a pass in which the camera had it in view (as for
+  recall: inside the field of view and range, in line of sight) in at least 3 frames. A pass
+  with the old place in view in 1 or 2 frames only is a *glimpse*: with a 10 % miss rate no
+  mapper can tell a removal from a miss there, and a mapper that removed objects on so little
+  would remove present ones too. Changes whose old place was only ever glimpsed are counted
+  apart (``+n glimpsed only``). Also, as before, **in first view pass**: corrected within the
+  first pass with the old place in view at all, in even one frame, of all the changes viewed;
+  and the frames from that first view to the correction (median / max), at 4 frames per
+  second;
+* **false removals**: ``removed`` events of instances with an unchanged truth object of their
+  label within 0.5 m (a present object taken for a vanished one; most come back within a few
+  frames — also under their id, as a ``moved`` event);
 * **once**: confirmed instances made from fewer than 2 detections (must be 0);
 * **det/s**, **frames/s**: mapping throughput (wall clock, this machine); for the target level
   also with reading the JSON Lines file (every level's run is simulated; the target level's is
@@ -44,8 +54,8 @@ from pathlib import Path
 import numpy as np
 
 from intellimove.io.detections import read_detections, write_detections
-from intellimove.objects.evaluate import match_objects
-from intellimove.objects.mapper import ObjectMapper
+from intellimove.objects.evaluate import MATCH_RADIUS, match_objects
+from intellimove.objects.mapper import EventKind, ObjectMapper
 from intellimove.objects.simulate import Changes, NoiseModel, RouteModel, plan_route, simulate
 from intellimove.pipeline import import_floorplan
 from intellimove.planning import SemanticPlanner
@@ -75,6 +85,10 @@ class Tally:
     changes: int = 0
     held: int = 0
     corrected_in_pass: int = 0
+    looked: int = 0
+    corrected_in_look: int = 0
+    removals: int = 0
+    false_removals: int = 0
     corrected_frames: list[int] = field(default_factory=list)
     not_viewed: int = 0
     detections: int = 0
@@ -104,18 +118,20 @@ def run_floor(smap, tour, level, moves: int, seed: int, tmp: Path, tally: Tally,
         if k == change_frame:
             for c in sim.changes:
                 if mapper.near(*c.origin, CORRECTED_RADIUS, label=c.label):
-                    watch.append({"change": c, "first_view": None, "done": None})
+                    watch.append({"change": c, "first_view": None, "done": None, "views": {}})
         t0 = time.perf_counter()
         mapper.process(frame)
         t_map += time.perf_counter() - t0
         sensor = frame.sensor
         for w in watch:
             c = w["change"]
-            if w["done"] is not None or math.dist((sensor.x, sensor.y), c.origin) > sensor.range + 1.0:
+            if math.dist((sensor.x, sensor.y), c.origin) > sensor.range + 1.0:
                 continue  # the mapper changes nothing out of range
-            if w["first_view"] is None and sim.sees(k, np.array([c.origin]))[0]:
-                w["first_view"] = k
-            if not mapper.near(*c.origin, CORRECTED_RADIUS, label=c.label):
+            if sim.sees(k, np.array([c.origin]))[0]:
+                w["views"][sim.passes[k]] = w["views"].get(sim.passes[k], 0) + 1
+                if w["first_view"] is None:
+                    w["first_view"] = k
+            if w["done"] is None and not mapper.near(*c.origin, CORRECTED_RADIUS, label=c.label):
                 w["done"] = k
     t0 = time.perf_counter()
     mapper.flush()
@@ -146,16 +162,24 @@ def run_floor(smap, tour, level, moves: int, seed: int, tmp: Path, tally: Tally,
     tally.changes += len(sim.changes)
     tally.held += len(watch)
     passes = np.array(sim.passes)
+    end_of = {p: int(np.flatnonzero(passes == p).max()) for p in np.unique(passes).tolist()}  # a pass's last frame
     for w in watch:
         if w["first_view"] is None:
             tally.not_viewed += 1
             continue
-        p = passes[w["first_view"]]
-        end = int(np.flatnonzero(passes == p).max())
-        if w["done"] is not None and w["done"] <= end:
-            tally.corrected_in_pass += 1
+        done = w["done"] if w["done"] is not None else math.inf
+        tally.corrected_in_pass += done <= end_of[passes[w["first_view"]]]
+        looks = [p for p, n in sorted(w["views"].items()) if n >= MIN_VIEWS]
+        if looks:
+            tally.looked += 1
+            tally.corrected_in_look += done <= end_of[looks[0]]
         if w["done"] is not None:
             tally.corrected_frames.append(max(0, w["done"] - w["first_view"]))
+    changed = {c.id for c in sim.changes}
+    removed = [e for e in mapper.events if e.kind is EventKind.REMOVED]
+    tally.removals += len(removed)
+    tally.false_removals += sum(any(o.label == e.label and o.id not in changed and math.hypot(o.x - e.x, o.y - e.y)
+                                    <= MATCH_RADIUS for o in sim.truth_after.values()) for e in removed)
     return {"frames": len(frames), "precision": m.precision, "recall": m.recall}
 
 
@@ -189,7 +213,8 @@ def main() -> int:
           f"run in {time.perf_counter() - t_start:.0f} s")
     print()
     head = ("| level | noise m | miss | FP | confusion | precision | recall | coverage | RMSE m | room | "
-            "changes corrected in first view pass | frames to correct med/max | once | det/s | frames/s |")
+            "changes corrected in first look pass | in first view pass | frames to correct med/max | "
+            "false removals | once | det/s | frames/s |")
     print(head)
     print("|" + "|".join(["---"] * (head.count("|") - 1)) + "|")
     for name, sigma, miss, fp, confusion in levels:
@@ -202,9 +227,12 @@ def main() -> int:
         frames = f"{statistics.median(fr):.0f} / {max(fr)}" if fr else "-"
         print(f"| {name} | {sigma:.2f} | {miss:.0%} | {fp:.0%} | {confusion:.0%} | {prec:.2%} ({t.matched}/{t.mapped}) "
               f"| {rec:.2%} ({t.observable_matched}/{t.observable}) | {t.observable / max(t.objects, 1):.0%} "
-              f"| {rmse:.3f} | {room:.2%} | {t.corrected_in_pass}/{t.held - t.not_viewed}"
+              f"| {rmse:.3f} | {room:.2%} | {t.corrected_in_look}/{t.looked}"
+              f"{f' (+{t.held - t.not_viewed - t.looked} glimpsed only)' if t.held - t.not_viewed > t.looked else ''} "
+              f"| {t.corrected_in_pass}/{t.held - t.not_viewed}"
               f"{f' (+{t.not_viewed} old places never seen again)' if t.not_viewed else ''} "
-              f"| {frames} | {t.once} | {t.detections / t.seconds:,.0f} | {t.frames / t.seconds:,.0f} |")
+              f"| {frames} | {t.false_removals}/{t.removals} | {t.once} | {t.detections / t.seconds:,.0f} "
+              f"| {t.frames / t.seconds:,.0f} |")
     t = tallies["target"]
     print()
     print(f"target level, read from the JSON Lines file and mapped: {t.detections / (t.seconds + t.read_seconds):,.0f} "
