@@ -8,12 +8,10 @@ from intellimove.objects.visibility import LineOfSight, in_view, view_probabilit
 from tinymaps import two_rooms
 
 
-def test_field_of_view_and_range_with_margins():
+def test_field_of_view_and_range():
     s = Sensor(0.0, 0.0, math.pi / 2, math.radians(90), 4.0, 0.5)
     pts = np.array([[0.0, 2.0], [0.0, 0.3], [0.0, 4.5], [2.0, 2.1], [2.0, 1.9], [0.0, -2.0]])
     assert in_view(s, pts).tolist() == [True, False, False, True, False, False]
-    assert in_view(s, pts[[0, 3]], angle_margin=math.radians(5)).tolist() == [True, False]
-    assert in_view(s, np.array([[0.0, 3.9]]), range_margin=0.2).tolist() == [False]
     all_round = Sensor(0.0, 0.0, 0.0, 2 * math.pi, 4.0)
     assert in_view(all_round, pts).tolist() == [True, True, False, True, True, True]
 

@@ -1,7 +1,7 @@
 """What a sensor can see: field of view, range and line of sight on the occupancy grid.
 
-Used both ways round: the simulator asks which objects a camera sees, the mapper asks which
-instances a frame *should* have seen (to count a miss when none was detected). Everything
+Used both ways round: the simulator asks which objects a camera sees, the mapper how likely a
+frame had an instance in view (to weigh a miss when none was detected: :func:`view_probability`). Everything
 is in the map frame (metres, radians); the grid is indexed ``(row, col)`` as in
 :mod:`intellimove.grid`.
 """
@@ -18,16 +18,13 @@ from ..grid import OccupancyGrid
 from .detections import Sensor
 
 
-def in_view(sensor: Sensor, points: np.ndarray, *, angle_margin: float | np.ndarray = 0.0,
-            range_margin: float | np.ndarray = 0.0) -> np.ndarray:
-    """Which map-frame ``points`` (``(n, 2)``, m) lie inside ``sensor``'s field of view and
-    range, at least ``angle_margin`` radians inside the edges of the view and ``range_margin``
-    metres inside its range limits (scalars or one per point)."""
+def in_view(sensor: Sensor, points: np.ndarray) -> np.ndarray:
+    """Which map-frame ``points`` (``(n, 2)``, m) lie inside ``sensor``'s field of view and range."""
     points = np.asarray(points, dtype=float).reshape(-1, 2)
     r, b = sensor.range_bearing(points[:, 0], points[:, 1])
-    ok = (r >= sensor.min_range + range_margin) & (r <= sensor.range - range_margin)
+    ok = (r >= sensor.min_range) & (r <= sensor.range)
     if sensor.fov < 2 * math.pi - 1e-9:
-        ok &= np.abs(b) <= sensor.fov / 2.0 - angle_margin
+        ok &= np.abs(b) <= sensor.fov / 2.0
     return ok
 
 
@@ -125,13 +122,11 @@ class LineOfSight:
         ok[inside] = ~self.blocked[rows[inside], cols[inside]]
         return np.minimum.reduceat(ok, first).astype(bool)
 
-    def visible(self, sensor: Sensor, points: np.ndarray, *, angle_margin: float | np.ndarray = 0.0,
-                range_margin: float | np.ndarray = 0.0, stop_short: float | np.ndarray = 0.0) -> np.ndarray:
+    def visible(self, sensor: Sensor, points: np.ndarray) -> np.ndarray:
         """:func:`in_view` and :meth:`clear` together: the points ``sensor`` sees."""
         points = np.asarray(points, dtype=float).reshape(-1, 2)
-        ok = in_view(sensor, points, angle_margin=angle_margin, range_margin=range_margin)
+        ok = in_view(sensor, points)
         idx = np.flatnonzero(ok)
         if len(idx):
-            short = stop_short[idx] if isinstance(stop_short, np.ndarray) else stop_short
-            ok[idx] = self.clear((sensor.x, sensor.y), points[idx], stop_short=short)
+            ok[idx] = self.clear((sensor.x, sensor.y), points[idx])
         return ok
