@@ -31,9 +31,10 @@ Figures per level (sums over floors):
   first pass with the old place in view at all, in even one frame, of all the changes viewed;
   and the frames from that first view to the correction (median / max), at 4 frames per
   second;
-* **false removals**: ``removed`` events of instances with an unchanged truth object of their
-  label within 0.5 m (a present object taken for a vanished one; most come back within a few
-  frames — also under their id, as a ``moved`` event);
+* **false removals**: of the ``removed`` events, those after which an unchanged truth object
+  of the instance's label within 0.5 m of it had no confirmed instance of its label within
+  0.5 m left in the map (a present object taken for a vanished one; not the removal of a
+  duplicate track of an object another instance holds);
 * **once**: confirmed instances made from fewer than 2 detections (must be 0);
 * **det/s**, **frames/s**: mapping throughput (wall clock, this machine); for the target level
   also with reading the JSON Lines file (every level's run is simulated; the target level's is
@@ -113,6 +114,8 @@ def run_floor(smap, tour, level, moves: int, seed: int, tmp: Path, tally: Tally,
     mapper = ObjectMapper(replace(smap, objects={}, edges=[], warnings=[]), keep_objects=False)
     change_frame = sim.changes[0].frame if sim.changes else len(frames)
     watch: list[dict] = []
+    changed = {c.id for c in sim.changes}
+    unchanged = [o for oid, o in sim.truth_after.items() if oid not in changed]
     t_map = 0.0
     for k, frame in enumerate(frames):
         if k == change_frame:
@@ -120,8 +123,14 @@ def run_floor(smap, tour, level, moves: int, seed: int, tmp: Path, tally: Tally,
                 if mapper.near(*c.origin, CORRECTED_RADIUS, label=c.label):
                     watch.append({"change": c, "first_view": None, "done": None, "views": {}})
         t0 = time.perf_counter()
-        mapper.process(frame)
+        events = mapper.process(frame)
         t_map += time.perf_counter() - t0
+        for e in events:
+            if e.kind is EventKind.REMOVED:
+                tally.removals += 1
+                tally.false_removals += any(
+                    o.label == e.label and math.hypot(o.x - e.x, o.y - e.y) <= MATCH_RADIUS
+                    and not mapper.near(o.x, o.y, MATCH_RADIUS, label=o.label) for o in unchanged)
         sensor = frame.sensor
         for w in watch:
             c = w["change"]
@@ -175,11 +184,7 @@ def run_floor(smap, tour, level, moves: int, seed: int, tmp: Path, tally: Tally,
             tally.corrected_in_look += done <= end_of[looks[0]]
         if w["done"] is not None:
             tally.corrected_frames.append(max(0, w["done"] - w["first_view"]))
-    changed = {c.id for c in sim.changes}
-    removed = [e for e in mapper.events if e.kind is EventKind.REMOVED]
-    tally.removals += len(removed)
-    tally.false_removals += sum(any(o.label == e.label and o.id not in changed and math.hypot(o.x - e.x, o.y - e.y)
-                                    <= MATCH_RADIUS for o in sim.truth_after.values()) for e in removed)
+
     return {"frames": len(frames), "precision": m.precision, "recall": m.recall}
 
 
