@@ -28,9 +28,10 @@ Figures per level (sums over floors):
   mapper can tell a removal from a miss there, and a mapper that removed objects on so little
   would remove present ones too. Changes whose old place was only ever glimpsed are counted
   apart (``+n glimpsed only``). Also, as before, **in first view pass**: corrected within the
-  first pass with the old place in view at all, in even one frame, of all the changes viewed;
-  and the frames from that first view to the correction (median / max), at 4 frames per
-  second;
+  first pass with the old place in view at all, in even one frame, of all the changes viewed
+  (``+n`` changes whose old place was not in view again while the map still held them: ones
+  corrected otherwise, e.g. merged, or never looked at again); and the frames from that first
+  view to the correction (median / max), at 4 frames per second;
 * **false removals**: of the ``removed`` events, those after which an unchanged truth object
   of the instance's label within 0.5 m of it had no confirmed instance of its label within
   0.5 m left in the map (a present object taken for a vanished one; not the removal of a
@@ -134,8 +135,9 @@ def run_floor(smap, tour, level, moves: int, seed: int, tmp: Path, tally: Tally,
         sensor = frame.sensor
         for w in watch:
             c = w["change"]
-            if math.dist((sensor.x, sensor.y), c.origin) > sensor.range + 1.0:
-                continue  # the mapper changes nothing out of range
+            if math.dist((sensor.x, sensor.y), c.origin) > sensor.range + 1.0 or (
+                    w["done"] is not None and w["first_view"] is None):
+                continue  # the mapper changes nothing out of range; corrected before it was looked at
             if sim.sees(k, np.array([c.origin]))[0]:
                 w["views"][sim.passes[k]] = w["views"].get(sim.passes[k], 0) + 1
                 if w["first_view"] is None:
@@ -235,7 +237,7 @@ def main() -> int:
               f"| {rmse:.3f} | {room:.2%} | {t.corrected_in_look}/{t.looked}"
               f"{f' (+{t.held - t.not_viewed - t.looked} glimpsed only)' if t.held - t.not_viewed > t.looked else ''} "
               f"| {t.corrected_in_pass}/{t.held - t.not_viewed}"
-              f"{f' (+{t.not_viewed} old places never seen again)' if t.not_viewed else ''} "
+              f"{f' (+{t.not_viewed} old places not in view again while mapped)' if t.not_viewed else ''} "
               f"| {frames} | {t.false_removals}/{t.removals} | {t.once} | {t.detections / t.seconds:,.0f} "
               f"| {t.frames / t.seconds:,.0f} |")
     t = tallies["target"]
