@@ -1,7 +1,7 @@
 """What a sensor can see: field of view, range and line of sight on the occupancy grid.
 
-Used both ways round: the simulator asks which objects a camera sees, the mapper asks which
-instances a frame *should* have seen (to count a miss when none was detected). Everything
+Used both ways round: the simulator asks which objects a camera sees, the mapper how likely a
+frame had an instance in view (to weigh a miss when none was detected: :func:`view_probability`). Everything
 is in the map frame (metres, radians); the grid is indexed ``(row, col)`` as in
 :mod:`intellimove.grid`.
 """
@@ -12,22 +12,58 @@ import math
 
 import cv2
 import numpy as np
+from scipy.special import ndtr
 
 from ..grid import OccupancyGrid
 from .detections import Sensor
 
 
-def in_view(sensor: Sensor, points: np.ndarray, *, angle_margin: float | np.ndarray = 0.0,
-            range_margin: float | np.ndarray = 0.0) -> np.ndarray:
-    """Which map-frame ``points`` (``(n, 2)``, m) lie inside ``sensor``'s field of view and
-    range, at least ``angle_margin`` radians inside the edges of the view and ``range_margin``
-    metres inside its range limits (scalars or one per point)."""
+def in_view(sensor: Sensor, points: np.ndarray) -> np.ndarray:
+    """Which map-frame ``points`` (``(n, 2)``, m) lie inside ``sensor``'s field of view and range."""
     points = np.asarray(points, dtype=float).reshape(-1, 2)
     r, b = sensor.range_bearing(points[:, 0], points[:, 1])
-    ok = (r >= sensor.min_range + range_margin) & (r <= sensor.range - range_margin)
+    ok = (r >= sensor.min_range) & (r <= sensor.range)
     if sensor.fov < 2 * math.pi - 1e-9:
-        ok &= np.abs(b) <= sensor.fov / 2.0 - angle_margin
+        ok &= np.abs(b) <= sensor.fov / 2.0
     return ok
+
+
+def view_probability(sensors: np.ndarray, points: np.ndarray, cov: np.ndarray, *, range_edge: float = 0.0,
+                     angle_edge: float = 0.0) -> np.ndarray:
+    """Probability that objects at uncertain places lie inside sensors' field of view and range.
+
+    ``sensors`` holds rows ``(x, y, yaw, fov, range, min_range)`` (m, rad; map frame; the
+    fields of :class:`~.detections.Sensor`), ``points`` the objects' mean positions (``(n, 2)``,
+    m, map frame) and ``cov`` their 2x2 position covariances (``(n, 2, 2)``, m²); the three
+    broadcast along their first axis (one sensor and many points, or one point and many
+    sensors). The true position is taken as Gaussian, linearised in range and bearing; the
+    limits themselves are blurred by ``range_edge`` (m) and ``angle_edge`` (rad) standard
+    deviations, how gradually the detector's range and field of view end. Walls are not
+    considered (:class:`LineOfSight`).
+
+    Examples
+    --------
+    >>> s = np.array([0.0, 0.0, 0.0, math.pi / 2, 4.0, 0.0])
+    >>> p = view_probability(s, np.array([[2.0, 0.0], [4.0, 0.0], [5.0, 0.0]]), 0.01 * np.eye(2))
+    >>> np.round(p, 3).tolist()
+    [1.0, 0.5, 0.0]
+    """
+    sensors = np.atleast_2d(np.asarray(sensors, dtype=float))
+    points = np.atleast_2d(np.asarray(points, dtype=float))
+    d = points - sensors[:, :2]
+    cov = np.broadcast_to(np.asarray(cov, dtype=float).reshape(-1, 2, 2), (len(d), 2, 2))
+    r = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)
+    u = d / r[:, None]  # radial unit vector; the tangential one is (-u_y, u_x)
+    var_r = np.einsum("ni,nij,nj->n", u, cov, u)
+    v = u[:, ::-1] * (-1.0, 1.0)
+    var_t = np.einsum("ni,nij,nj->n", v, cov, v)
+    sig_r = np.maximum(np.sqrt(var_r + range_edge ** 2), 1e-9)
+    sig_b = np.maximum(np.sqrt(var_t / r ** 2 + angle_edge ** 2), 1e-9)
+    p = ndtr((sensors[:, 4] - r) / sig_r) - ndtr((sensors[:, 5] - r) / sig_r)
+    b = (np.arctan2(d[:, 1], d[:, 0]) - sensors[:, 2] + math.pi) % (2 * math.pi) - math.pi
+    half = sensors[:, 3] / 2.0
+    p_b = ndtr((half - b) / sig_b) - ndtr((-half - b) / sig_b)
+    return p * np.where(sensors[:, 3] >= 2 * math.pi - 1e-9, 1.0, p_b)
 
 
 class LineOfSight:
@@ -86,13 +122,11 @@ class LineOfSight:
         ok[inside] = ~self.blocked[rows[inside], cols[inside]]
         return np.minimum.reduceat(ok, first).astype(bool)
 
-    def visible(self, sensor: Sensor, points: np.ndarray, *, angle_margin: float | np.ndarray = 0.0,
-                range_margin: float | np.ndarray = 0.0, stop_short: float | np.ndarray = 0.0) -> np.ndarray:
+    def visible(self, sensor: Sensor, points: np.ndarray) -> np.ndarray:
         """:func:`in_view` and :meth:`clear` together: the points ``sensor`` sees."""
         points = np.asarray(points, dtype=float).reshape(-1, 2)
-        ok = in_view(sensor, points, angle_margin=angle_margin, range_margin=range_margin)
+        ok = in_view(sensor, points)
         idx = np.flatnonzero(ok)
         if len(idx):
-            short = stop_short[idx] if isinstance(stop_short, np.ndarray) else stop_short
-            ok[idx] = self.clear((sensor.x, sensor.y), points[idx], stop_short=short)
+            ok[idx] = self.clear((sensor.x, sensor.y), points[idx])
         return ok
