@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from conftest import floorplan_xml
+from conftest import floorplan_xml, needs_floors, shared_floors
 from intellimove.errors import GoalNotFound, NoPathError
 from intellimove.geodesic import region_graph
 from intellimove.graph import object_reach
@@ -259,3 +259,16 @@ def test_doorways_are_crossed_beside_the_jambs_and_plans_are_near_optimal(office
             assert_valid(planner, plan, start)
             best = brute_cost(planner, start, [n for n in plan.goal.nodes if n in data.targets])
             assert best * 0.995 - 0.05 <= plan.objective["value"] <= best * 1.02 + 0.02
+
+
+@needs_floors
+def test_every_door_crossing_point_is_walkable():
+    """A doorway's centre can lie on a cell within the robot radius of its jamb (on
+    school__Vipiteno2 one did, and paths stepped onto it): crossing points are walkable cells."""
+    floor = next(p for p in shared_floors() if "Vipiteno2" in p.name)
+    smap, _ = import_floorplan(floor)
+    planner = SemanticPlanner(smap)
+    cm = planner.data.costmap
+    points = np.array([p.point for p in planner.data.portals])
+    rows, cols = cm.world_to_cell(points[:, 0], points[:, 1])
+    assert (cm.data[rows, cols] < COST_INSCRIBED).all()

@@ -207,13 +207,15 @@ def _portal_points(door, costmap: Costmap, labels: np.ndarray,
                    spacing: float) -> list[tuple[tuple[float, float], float]]:
     """Crossing points of a door (doorway or opening) as ``(point, reach)``: the walkable
     cells where one room meets the other — both ends of each stretch of them (where paths
-    round a door jamb or wall end) and points every ``spacing`` metres between; the centre
-    of a door narrower than 1.5 ``spacing`` (or where no such cells are found)."""
+    round a door jamb or wall end) and points every ``spacing`` metres between; for a door
+    narrower than 1.5 ``spacing``, its centre, or the meeting cell nearest it when the
+    centre is not walkable (or the centre where no such cells are found)."""
     res = costmap.resolution
     centre = [(door.center, door_reach(door.width, res))]
-    if door.width <= 1.5 * spacing:
-        return centre
     row, col = (int(v) for v in costmap.world_to_cell(*door.center))
+    narrow = door.width <= 1.5 * spacing
+    if narrow and costmap.in_bounds(row, col) and costmap.data[row, col] < COST_INSCRIBED:
+        return centre
     k = math.ceil((door.width / 2.0 + 0.6) / res)
     r0, c0 = max(0, row - k), max(0, col - k)
     r1, c1 = min(costmap.height, row + k + 1), min(costmap.width, col + k + 1)
@@ -222,6 +224,13 @@ def _portal_points(door, costmap: Costmap, labels: np.ndarray,
     a, b = door.rooms
     cross4 = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]], np.uint8)
     meets = walk & (lab == a) & (cv2.dilate((walk & (lab == b)).astype(np.uint8), cross4) > 0)
+    if narrow:
+        rr, cc = np.nonzero(meets)
+        if len(rr) == 0:
+            return centre
+        x, y = costmap.cell_to_world(rr + r0, cc + c0)
+        i = int(np.argmin(np.hypot(x - door.center[0], y - door.center[1])))
+        return [((float(x[i]), float(y[i])), centre[0][1])]
     n, comp = cv2.connectedComponents(meets.astype(np.uint8), connectivity=8)
     reach = spacing / 2.0 + 2 * res
     out: list[tuple[tuple[float, float], float]] = []
