@@ -24,11 +24,18 @@ if TYPE_CHECKING:
 def grid_point(costmap: Costmap, p: tuple[float, float]) -> tuple[float, float]:
     """Continuous ``(row, col)`` cell coordinates of map point ``p`` (m): a cell's centre
     is at whole numbers."""
-    ox, oy, yaw = costmap.origin
-    u, v = p[0] - ox, p[1] - oy
-    if yaw != 0.0:
-        c, s = math.cos(yaw), math.sin(yaw)
-        u, v = c * u + s * v, -s * u + c * v
+    r, c = _cells(costmap, *costmap.world_to_grid_metres(p[0], p[1]))
+    return float(r), float(c)
+
+
+def _grid_points(costmap: Costmap, points: np.ndarray) -> np.ndarray:
+    """:func:`grid_point` of map points ``(n, 2)`` (m)."""
+    return np.stack(_cells(costmap, *costmap.world_to_grid_metres(points[:, 0], points[:, 1])), axis=1)
+
+
+def _cells(costmap: Costmap, u, v):
+    """Grid-axis metres (:meth:`~intellimove.grid.Costmap.world_to_grid_metres`) to
+    continuous ``(row, col)``."""
     return costmap.height - v / costmap.resolution - 0.5, u / costmap.resolution - 0.5
 
 
@@ -151,7 +158,8 @@ def _split_blocked(costmap: Costmap, points: np.ndarray, kept: np.ndarray) -> np
     while True:
         a, b = todo[:-1], todo[1:]
         long = b - a > 1  # steps between neighbouring points are clear by construction: grid
-        # moves, skips in open space, straight steps to crossing points from seeds in sight
+        # moves, skips in open space, straight steps to crossing points from seeds in sight,
+        # pieces between doors simplified (and checked) at build time
         a, b = a[long], b[long]
         bad = ~segments_clear(costmap.data, points[a], points[b])
         if not bad.any():
@@ -169,12 +177,6 @@ def _farthest(points: np.ndarray, i: int, j: int) -> int:
     off = np.abs(d[0] * (mid[:, 1] - p[1]) - d[1] * (mid[:, 0] - p[0])) / norm if norm > 0 else \
         np.hypot(*(mid - p).T)
     return i + 1 + int(np.argmax(off))
-
-
-def _grid_points(costmap: Costmap, points: np.ndarray) -> np.ndarray:
-    """Continuous ``(row, col)`` cell coordinates of map points ``(n, 2)`` (m)."""
-    u, v = costmap.world_to_grid_metres(points[:, 0], points[:, 1])
-    return np.stack([costmap.height - v / costmap.resolution - 0.5, u / costmap.resolution - 0.5], axis=1)
 
 
 def simplify_polyline(points: np.ndarray, costmap: Costmap) -> np.ndarray:
