@@ -51,23 +51,33 @@ def _sight(costmap: Costmap, a: tuple[float, float], b: tuple[float, float]) -> 
     h, w = costmap.data.shape
     if min(a[0], b[0], a[1], b[1]) + 0.25 < 0 or max(a[0], b[0]) + 0.75 >= h or max(a[1], b[1]) + 0.75 >= w:
         return False
+    data = costmap.data
     n = int(2.0 * max(abs(b[0] - a[0]), abs(b[1] - a[1]))) + 2
+    if n > 32:  # a long one: first a quick look at the cells under every 4th sample (blocked
+        # ones mostly cross walls, inflated to several cells), which the segment touches too
+        m = n // 4 + 2
+        t = np.arange(m) / (m - 1)
+        if (data[(a[0] + 0.5 + t * (b[0] - a[0])).astype(np.intp),
+                 (a[1] + 0.5 + t * (b[1] - a[1])).astype(np.intp)] >= COST_INSCRIBED).any():
+            return False
     t = np.arange(n) / (n - 1)
     rows = a[0] + 0.25 + t * (b[0] - a[0])
     cols = a[1] + 0.25 + t * (b[1] - a[1])
     r_lo, c_lo = rows.astype(np.intp), cols.astype(np.intp)  # truncation is floor here: both >= 0
     r_hi, c_hi = (rows + 0.5).astype(np.intp), (cols + 0.5).astype(np.intp)
-    data = costmap.data
     worst = np.maximum(np.maximum(data[r_lo, c_lo], data[r_lo, c_hi]), np.maximum(data[r_hi, c_lo], data[r_hi, c_hi]))
     return bool(worst.max() < COST_INSCRIBED)
 
 
-def lines_of_sight(costmap: Costmap, p: tuple[float, float], qs: np.ndarray) -> np.ndarray:
-    """Whether each straight segment from ``p`` to a point of ``qs`` (``(n, 2)``, map frame,
-    m) touches only walkable cells; one vectorised pass."""
-    qs = np.asarray(qs, dtype=float).reshape(-1, 2)
-    b = _grid_points(costmap, qs)
-    return segments_clear(costmap.data, np.broadcast_to(grid_point(costmap, p), b.shape), b)
+def first_in_sight(costmap: Costmap, p: tuple[float, float], qs: np.ndarray) -> int | None:
+    """Index of the first point of ``qs`` (``(n, 2)``, map frame, m) whose straight segment
+    from ``p`` touches only walkable cells, or ``None``; checked in order, one at a time (most
+    blocked ones fail the quick look of :func:`_sight`)."""
+    a = grid_point(costmap, p)
+    for i, b in enumerate(_grid_points(costmap, np.asarray(qs, dtype=float).reshape(-1, 2)).tolist()):
+        if _sight(costmap, a, b):
+            return i
+    return None
 
 
 def segments_clear(data: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -153,19 +163,21 @@ def _kept(run: np.ndarray, simplified: np.ndarray) -> np.ndarray:
 
 def _split_blocked(costmap: Costmap, points: np.ndarray, kept: np.ndarray) -> np.ndarray:
     """``kept`` (increasing indices into ``points``) with more indices where a segment
-    between consecutive ones is not clear: the farthest point between its ends, again."""
-    todo = kept
+    between consecutive ones is not clear: the farthest point between its ends, again (only
+    the new segments are checked again)."""
+    a, b = kept[:-1], kept[1:]
     while True:
-        a, b = todo[:-1], todo[1:]
         long = b - a > 1  # steps between neighbouring points are clear by construction: grid
         # moves, skips in open space, straight steps to crossing points from seeds in sight,
         # pieces between doors simplified (and checked) at build time
         a, b = a[long], b[long]
         bad = ~segments_clear(costmap.data, points[a], points[b])
         if not bad.any():
-            return todo
-        extra = [_farthest(points, int(i), int(j)) for i, j in zip(a[bad], b[bad], strict=True)]
-        todo = np.union1d(todo, extra)
+            return kept
+        a, b = a[bad], b[bad]
+        mid = np.array([_farthest(points, int(i), int(j)) for i, j in zip(a, b, strict=True)], dtype=kept.dtype)
+        kept = np.union1d(kept, mid)
+        a, b = np.concatenate([a, mid]), np.concatenate([mid, b])
 
 
 def _farthest(points: np.ndarray, i: int, j: int) -> int:

@@ -44,7 +44,7 @@ from ..semantic_map import (
 from .costs import CostModel
 from .discovery import RoomRanker, visiting_order
 from .goals import Goal, GoalResolver, ResolvedGoal
-from .metric import grid_point, line_of_sight, lines_of_sight, polyline_length, simplify, traced_cells
+from .metric import first_in_sight, grid_point, line_of_sight, polyline_length, simplify, traced_cells
 from .precompute import PlannerData, Target, precompute
 
 Point = tuple[float, float]
@@ -567,9 +567,9 @@ class SemanticPlanner:
                 order = order[np.argpartition(bound[order], 16)[:16]]
             order = order[np.argsort(bound[order])]
             if len(order):
-                seen = lines_of_sight(data.costmap, st.point, room.points[cells[order]])
-                if seen.any():
-                    o = int(order[int(np.argmax(seen))])
+                k = first_in_sight(data.costmap, st.point, room.points[cells[order]])
+                if k is not None:
+                    o = int(order[k])
                     i = int(cells[o])
                     offer(_Route(float(bound[o]), table.targets[int(room.cols[room.owner[i]])], "los",
                                  row=int(room.which[i])))

@@ -37,9 +37,9 @@ from .costs import CostModel
 from .metric import grid_point, segments_clear, simplify
 
 _SQRT2 = math.sqrt(2.0)
-#: Grid moves a traced path skips at once where the room is open (:func:`skip_table`): fewer
-#: kept cells make tracing and simplifying long paths cheaper.
-TRACE_STRIDE = 4
+#: Grid moves a traced path skips at once where the room is open enough for each
+#: (:func:`skip_table`): fewer kept cells make tracing and simplifying long paths cheaper.
+TRACE_STRIDES = (4, 16)
 
 
 @dataclass(frozen=True)
@@ -384,12 +384,18 @@ def precompute(smap: SemanticMap, *, robot_radius: float | None = None, opening_
 
 
 def skip_table(space: RoomSpace, pred: np.ndarray) -> np.ndarray:
-    """The ``jump`` links of one room's fields: :data:`TRACE_STRIDE` moves back
-    (:func:`~intellimove.geodesic.skip_links`) from a node whose every cell within
-    ``TRACE_STRIDE * sqrt(2) + 1`` cells is walkable room, so the straight chord to where it
-    jumps touches only walkable cells; one move back (``pred``) from any other node."""
+    """The ``jump`` links of one room's fields: the longest of :data:`TRACE_STRIDES` moves
+    back (:func:`~intellimove.geodesic.skip_links`) for which every cell within
+    ``stride * sqrt(2) + 1`` cells of the node is walkable room, so the straight chord to where
+    it jumps touches only walkable cells; one move back (``pred``) where none is, or where
+    the seeds are nearer than the stride."""
     mask = space.graph.mask.astype(np.uint8)
     clearance = cv2.distanceTransform(np.pad(mask, 1), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)[1:-1, 1:-1]
     cells = space.graph.cells
-    far = clearance[cells[:, 0], cells[:, 1]] > TRACE_STRIDE * _SQRT2 + 1.0
-    return np.where(far[None, :], skip_links(pred, TRACE_STRIDE), pred)
+    clearance = clearance[cells[:, 0], cells[:, 1]]
+    jump, links, moves = pred, pred, 1
+    for stride in TRACE_STRIDES:
+        links = skip_links(links, stride // moves)  # `stride` moves back: links of `moves` moves, composed
+        moves = stride
+        jump = np.where((clearance > stride * _SQRT2 + 1.0)[None, :] & (links >= 0), links, jump)
+    return jump
