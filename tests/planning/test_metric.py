@@ -24,13 +24,14 @@ def test_segments_clear_exact_cases():
 
 
 @settings(max_examples=300, deadline=None)
-@given(st.lists(st.tuples(st.floats(-1, 20), st.floats(-1, 20), st.floats(-1, 20), st.floats(-1, 20)),
-                min_size=1, max_size=8), st.integers(0, 2**31 - 1))
-def test_a_clear_segment_touches_no_blocked_cell(segs, seed):
+@given(st.lists(st.tuples(st.floats(-1, 60), st.floats(-1, 60), st.floats(-1, 60), st.floats(-1, 60)),
+                min_size=1, max_size=8), st.integers(0, 2**31 - 1), st.sampled_from([0.002, 0.02]))
+def test_a_clear_segment_touches_no_blocked_cell(segs, seed, density):
     """Every point of a segment called clear (sampled every 1/100 cell) lies on a walkable
-    cell, and the one-segment form agrees with the batch."""
+    cell, and the one-segment form (with its quick look along long segments) agrees with the
+    batch."""
     rng = np.random.default_rng(seed)
-    data = np.where(rng.random((20, 20)) < 0.05, COST_LETHAL, 0).astype(np.uint8)
+    data = np.where(rng.random((60, 60)) < density, COST_LETHAL, 0).astype(np.uint8)
     a = np.array([s[:2] for s in segs])
     b = np.array([s[2:] for s in segs])
     clear = segments_clear(data, a, b)
@@ -40,7 +41,7 @@ def test_a_clear_segment_touches_no_blocked_cell(segs, seed):
         if ok:
             t = np.linspace(0.0, 1.0, int(100 * np.abs(q - p).max()) + 2)[:, None]
             cells = np.floor(p + t * (q - p) + 0.5).astype(int)
-            assert (cells >= 0).all() and (cells < 20).all()
+            assert (cells >= 0).all() and (cells < 60).all()
             assert (data[cells[:, 0], cells[:, 1]] < COST_INSCRIBED).all()
 
 
