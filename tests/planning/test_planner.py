@@ -16,7 +16,7 @@ from intellimove.graph import object_reach
 from intellimove.grid import COST_INSCRIBED
 from intellimove.pipeline import example_office_path, import_floorplan
 from intellimove.planning import FurnishingRanker, SemanticPlanner
-from intellimove.planning.metric import polyline_length
+from intellimove.planning.metric import polyline_length, segments_clear
 from intellimove.semantic_map import ObjectInstance, parse_node
 
 # Two routes from office 1 (left) to office 2 (right): through the kitchen (top, short) or
@@ -190,6 +190,25 @@ def test_plan_is_json_serialisable(planner):
     doc = json.loads(json.dumps(plan.to_json()))
     assert doc["mode"] == "discovery" and doc["ranked_rooms"][0]["name"] == "kitchen 1"
     assert doc["waypoints"][0] == [1.5, 3.0] and doc["objective"]["unit"] == "m"
+
+
+def test_trace_skips_go_back_along_the_field_and_their_chords_stay_walkable(planner):
+    """Every skip link leads up to 16 moves back along its field's predecessors, and the
+    straight chord to it touches only walkable cells; the open offices get 16-move skips."""
+    cm, longest = planner.data.costmap, 0
+    for rf in planner.data.fields.values():
+        cells = (rf.space.graph.cells + [rf.space.window[0].start, rf.space.window[1].start]).astype(float)
+        for pred, jump in zip(rf.pred, rf.jump, strict=True):
+            nodes = np.flatnonzero((jump >= 0) & (jump != pred))
+            cur, moves, todo = nodes.copy(), np.zeros(len(nodes), int), np.ones(len(nodes), bool)
+            for k in range(1, 17):
+                cur[todo] = pred[cur[todo]]
+                moves[todo] = k
+                todo &= cur != jump[nodes]
+            assert not todo.any() and (cur >= 0).all()
+            longest = max(longest, int(moves.max(initial=0)))
+            assert segments_clear(cm.data, cells[nodes], cells[jump[nodes]]).all()
+    assert longest == 16
 
 
 def test_bad_starts_and_unreachable_goals(planner):
