@@ -15,7 +15,7 @@ from intellimove.geodesic import region_graph
 from intellimove.graph import object_reach
 from intellimove.grid import COST_INSCRIBED
 from intellimove.pipeline import example_office_path, import_floorplan
-from intellimove.planning import FurnishingRanker, SemanticPlanner
+from intellimove.planning import FurnishingRanker, SemanticPlanner, visiting_order
 from intellimove.planning.metric import polyline_length, segments_clear
 from intellimove.semantic_map import ObjectInstance, parse_node
 
@@ -183,6 +183,17 @@ def test_discovery_ranks_rooms_and_plans_to_the_best(planner):
     assert plan.mode == "discovery" and {r.category for r in plan.ranked_rooms[:2]} == {"office"}
     assert plan.visiting_order[0] == 1  # the office the robot is in comes first
     assert sorted(plan.visiting_order) == [1, 4]
+
+
+def test_visiting_order_trades_probability_against_travel():
+    inf = math.inf
+    between = np.array([[0, 1, 9, 2], [1, 0, 9, 2], [9, 9, 0, inf], [2, 2, inf, 0]], float)
+    # from the start: room 7 is likely but far (0.5 / 21), room 3 less likely but near (0.3 / 2);
+    # from room 3, 5 (0.1 / 2) beats 7 (0.5 / 10); 9 is unreachable from the start and scores 0
+    order = visiting_order([3, 5, 7, 9], np.array([0.3, 0.1, 0.5, 0.0]), np.array([1.0, 4.0, 20.0, inf]), between)
+    assert order == [3, 5, 7]
+    # a tie goes to the lower id; a room unreachable from where the robot is ends the tour
+    assert visiting_order([4, 2], np.array([0.5, 0.5]), np.array([1.0, 1.0]), np.array([[0, inf], [inf, 0]])) == [2]
 
 
 def test_plan_is_json_serialisable(planner):

@@ -66,26 +66,30 @@ class FurnishingRanker:
         return [(rooms[i].id, float(scores[i])) for i in order]
 
 
-def visiting_order(scores: dict[int, float], start_cost: dict[int, float],
-                   between: dict[tuple[int, int], float], *, min_score: float = 1e-9) -> list[int]:
+def visiting_order(rooms: Sequence[int], scores: np.ndarray, start_cost: np.ndarray, between: np.ndarray, *,
+                   min_score: float = 1e-9) -> list[int]:
     """Greedy search tour: repeatedly go to the unvisited room with the highest
-    probability per unit of travel cost from where the robot is.
+    probability per unit of travel cost (+ 1 m) from where the robot is; ties go to the lower
+    room id.
 
-    ``start_cost[r]`` is the cost from the start to room r, ``between[(a, b)]`` from room a
-    to room b; rooms scoring below ``min_score`` or unreachable are left out.
+    ``rooms`` are room ids; ``scores[i]`` is room i's probability, ``start_cost[i]`` the cost
+    from the start to it, ``between[i, j]`` from room i to room j (``inf``: unreachable).
+    Rooms scoring below ``min_score`` or unreachable are left out. Returns room ids in order.
     """
-    todo = {r for r, s in scores.items() if s >= min_score and math.isfinite(start_cost.get(r, math.inf))}
+    ids = np.asarray(rooms, dtype=np.int64)
+    scores = np.asarray(scores, dtype=float)
+    between = np.asarray(between, dtype=float)
+    cost = np.asarray(start_cost, dtype=float)
+    todo = (scores >= min_score) & np.isfinite(cost)
     order: list[int] = []
-    here: int | None = None
-    while todo:
-        def rate(r: int, here: int | None = here) -> tuple[float, int]:
-            cost = start_cost[r] if here is None else between.get((here, r), math.inf)
-            return (scores[r] / (cost + 1.0), -r)
-
-        best = max(todo, key=rate)
-        if rate(best)[0] <= 0.0:
+    while todo.any():
+        rate = np.where(todo, scores / (cost + 1.0), -np.inf)
+        top = rate.max()
+        if top <= 0.0:
             break
-        order.append(best)
-        todo.discard(best)
-        here = best
+        tied = np.flatnonzero(rate == top)
+        i = int(tied[np.argmin(ids[tied])])
+        order.append(int(ids[i]))
+        todo[i] = False
+        cost = between[i]
     return order

@@ -275,12 +275,13 @@ class SemanticPlanner:
         if resolved.is_discovery:
             mode, ranked = "discovery", self._rank(resolved)
             rooms = self._discovery_specs(resolved)
+            score = {room_node(r.room): r.score for r in ranked}
             levels = sorted({r.score for r in ranked if r.score > 0}, reverse=True)
             if not levels:
                 raise NoPathError(f"goal {resolved.text!r}: no room may hold a {resolved.label}")
             # the best-scoring rooms (the nearest of them); lower scores only if those are unreachable
             for rank, level in enumerate(levels):
-                specs = [t for t in rooms if self._score_of(ranked, t) == level]
+                specs = [t for t in rooms if score.get(t.node, 0.0) == level]
                 best = self._best_start(starts, specs, costs, routing)
                 if best is not None:
                     if rank:
@@ -454,10 +455,6 @@ class SemanticPlanner:
 
     def _discovery_specs(self, resolved: ResolvedGoal) -> list[Target]:
         return [self.data.targets[room_node(r)] for r in resolved.rooms if room_node(r) in self.data.targets]
-
-    @staticmethod
-    def _score_of(ranked: Sequence[RankedRoom], spec: Target) -> float:
-        return next((r.score for r in ranked if room_node(r.room) == spec.node), 0.0)
 
     # --- search -------------------------------------------------------------------------
     def _factor(self, costs: CostModel, room: int, *, leaving: bool = False) -> float:
@@ -699,11 +696,11 @@ class SemanticPlanner:
     def _visiting_order(self, st: _Start, ranked: list[RankedRoom], costs: CostModel, routing) -> list[int]:
         rooms, between = self._anchor_costs(costs, routing)
         index = {r: i for i, r in enumerate(rooms)}
-        scored = {r.room: r.score for r in ranked if r.score > 0 and r.room in index}
-        start_cost = dict(zip(scored, self._target_costs(st, [room_node(r) for r in scored], costs, routing).tolist(),
-                              strict=True))
-        pairs = {(a, b): float(between[index[a], index[b]]) for a in scored for b in scored if a != b}
-        return visiting_order(scored, start_cost, pairs)
+        scored = [r for r in ranked if r.score > 0 and r.room in index]
+        idx = np.array([index[r.room] for r in scored], dtype=np.intp)
+        start_cost = self._target_costs(st, [room_node(r.room) for r in scored], costs, routing)
+        return visiting_order([r.room for r in scored], np.array([r.score for r in scored]), start_cost,
+                              between[np.ix_(idx, idx)])
 
     # --- errors ------------------------------------------------------------------------------
     def _why_unreachable(self, resolved: ResolvedGoal, st: _Start, costs: CostModel) -> str:
