@@ -28,9 +28,11 @@ Prints one row per map and a summary. Plan and grid-search times are CPU millise
 planning thread (``time.thread_time``); the summary also gives wall-clock times. ``semantic``
 is goal resolution plus the choice of target and doors, ``plan`` adds the metric path. Plans are
 timed with Python's garbage collector paused, and each query is planned ``--repeats`` times
-(3), each time as a first plan to its goal (``planner.forget_goals()``), keeping the fastest, as
-``timeit`` advises: the slower runs measure other work on a shared machine (in a virtual
-machine even the thread's CPU time includes time the host gave to other guests).
+(3), in rounds over all the map's queries (so a slow spell of the machine, which can last
+seconds, hits only one of them), each time as a first plan to its goal
+(``planner.forget_goals()``), keeping the fastest, as ``timeit`` advises: the slower runs
+measure other work on a shared machine (in a virtual machine even the thread's CPU time
+includes time the host gave to other guests).
 """
 
 from __future__ import annotations
@@ -122,19 +124,23 @@ def run_map(name: str, path: Path, queries: int, seed: int, furnished: bool = Tr
     queries_ = [(start_point(), random_goal(rng, smap)) for _ in range(queries)]
     # all plans first, then the grid searches: neither evicts the other's data from the caches
     planner.plan(*queries_[0])  # one untimed warm-up: Python's first-call costs are not a plan's
-    plans = []
+    plans: list = [None] * len(queries_)
+    unreachable = set()
     gc.collect()
     gc.disable()  # as timeit does: the benchmark's own garbage is not the planner's time
     try:
-        for start, goal in queries_:
-            runs = []
-            for _ in range(repeats):  # each one a first plan to its goal: no cached resolution
-                planner.forget_goals()
+        for _ in range(repeats):  # rounds over all queries: a slow spell of the machine hits one round
+            for k, (start, goal) in enumerate(queries_):
+                if k in unreachable:
+                    continue
+                planner.forget_goals()  # each one a first plan to its goal: no cached resolution
                 try:
-                    runs.append(planner.plan(start, goal))
+                    plan = planner.plan(start, goal)
                 except NoPathError:
-                    break
-            plans.append(min(runs, key=lambda p: p.timing_ms["total_cpu"]) if runs else None)
+                    unreachable.add(k)
+                    continue
+                if plans[k] is None or plan.timing_ms["total_cpu"] < plans[k].timing_ms["total_cpu"]:
+                    plans[k] = plan
     finally:
         gc.enable()
     done = [p for p in plans if p is not None]
