@@ -253,20 +253,21 @@ def main() -> int:
           f"plans to goals the grid search cannot reach: {sum(r['wrong_unreachable'] for r in rows)}")
     print(f"semantic search (CPU): median {statistics.median(alls):.3f} ms, p99 {pct(alls, 99):.3f} ms, "
           f"max {max(alls):.3f} ms")
-    over = [(r["name"], pct(r["full"], 99)) for r in rows if pct(r["full"], 99) > 1.0]
+    p99 = {r["name"]: pct(r["full"], 99) for r in rows}
+    over = [(n, v) for n, v in p99.items() if v > 1.0]
     print(f"full plan with metric path (CPU): median {statistics.median(allf):.3f} ms, p99 {pct(allf, 99):.3f} ms, "
-          f"max {max(allf):.3f} ms; worst per-map p99 {max(pct(r['full'], 99) for r in rows):.3f} ms; "
+          f"max {max(allf):.3f} ms; worst per-map p99 {max(p99.values()):.3f} ms; "
           f"p99 <= 1 ms on {len(rows) - len(over)} of {len(rows)} maps"
           + (" (over: " + ", ".join(f"{n} {v:.3f}" for n, v in over) + ")" if over else ""))
     allw = [v for r in rows for v in r["wall"]]
     print(f"full plan with metric path (wall clock): median {statistics.median(allw):.3f} ms, "
           f"p99 {pct(allw, 99):.3f} ms, max {max(allw):.3f} ms")
     speed = statistics.median(allb) / statistics.median(allf)
+    ratios = [(statistics.median(r["base"]) / statistics.median(r["full"]), r["real"]) for r in rows]
     print(f"plain grid search (CPU): median {statistics.median(allb):.1f} ms -> {speed:.0f}x "
           f"slower than a full plan at the median; min per-map ratio of medians "
-          f"{min(statistics.median(r['base']) / statistics.median(r['full']) for r in rows):.0f}x, "
-          f"on the office/school floors and the example office "
-          f"{min(statistics.median(r['base']) / statistics.median(r['full']) for r in rows if not r['real']):.0f}x")
+          f"{min(x for x, _ in ratios):.0f}x, on the office/school floors and the example office "
+          f"{min(x for x, real in ratios if not real):.0f}x")
     print(f"plan cost / grid optimum: median {statistics.median(allr):.4f}, p99 {pct(allr, 99):.4f}, "
           f"max {max(allr):.4f}")
     builds = [r["build_s"] for r in rows]

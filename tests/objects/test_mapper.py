@@ -287,9 +287,9 @@ def test_frames_must_come_in_time_order_and_configs_are_checked():
 
 def test_a_partial_miss_is_the_bayes_update_of_a_frame_that_saw_the_place_with_probability_q():
     q = np.array([0.0, 0.5, 1.0])
-    p_absent = 1 - q * EX.p_detect  # no detection given the object is there
-    p_present = 1 - q * EX.p_false  # ... given it is not
-    assert EX.partial_miss(q) == pytest.approx(np.log(p_absent / p_present))
+    if_there = 1 - q * EX.p_detect  # P(no detection | the object is there)
+    if_gone = 1 - q * EX.p_false  # P(no detection | it is not)
+    assert EX.partial_miss(q) == pytest.approx(np.log(if_there / if_gone))
     assert EX.partial_miss(1.0) == pytest.approx(EX.miss) and EX.partial_miss(0.0) == 0.0
 
 
