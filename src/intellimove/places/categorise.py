@@ -414,7 +414,6 @@ def categorize_rooms(smap: SemanticMap, *, model: CategoriserModel | None = None
 def build_categoriser_document(data, r2v_maps, priors_doc) -> dict[str, Any]:
     """Fit the shipped models: ``residential`` on the R2V plans, ``office`` on the office/
     school floors (``data/floorplans/offices/*.xml``)."""
-    from ..categories import normalise_label
     from .priors import tables_from_document
     from .rankers import PriorsRanker
 
@@ -425,7 +424,6 @@ def build_categoriser_document(data, r2v_maps, priors_doc) -> dict[str, Any]:
         "residential": train_categoriser(res, domain="residential", fallback=fallback),
         "office": train_categoriser([(m, labelled_rooms(m)) for m in offices], domain="office", fallback=fallback),
     }
-    _ = normalise_label
     return {"schema_version": 1, "built_by": "python -m intellimove.places.build ../shared/data",
             "sources": {"residential": "R2V plans (MIT, see priors.json)",
                         "office": "office/school floor plans of the shared data (goldleaf3i/generativeCMLgraphs, MIT)"},
