@@ -31,7 +31,10 @@ Figures per level (sums over floors):
   first pass with the old place in view at all, in even one frame, of all the changes viewed
   (``+n`` changes whose old place was not in view again while the map still held them: ones
   corrected otherwise, e.g. merged, or never looked at again); and the frames from that first
-  view to the correction (median / max), at 4 frames per second;
+  view to the correction (median / max), at 4 frames per second. Under the table, each change
+  of the target level not corrected in its first look, with the frames it was in view and how
+  far inside the range and field of view (m) its old place came (a place a few cm inside the
+  range limit is within the mapper's own position error of it);
 * **false removals**: of the ``removed`` events, those after which an unchanged truth object
   of the instance's label within 0.5 m of it had no confirmed instance of its label within
   0.5 m left in the map (a present object taken for a vanished one; not the removal of a
@@ -97,9 +100,21 @@ class Tally:
     frames: int = 0
     seconds: float = 0.0
     read_seconds: float = 0.0
+    missed_looks: list[str] = field(default_factory=list)  # one line per change not corrected in its first look
 
 
-def run_floor(smap, tour, level, moves: int, seed: int, tmp: Path, tally: Tally, *, via_file: bool) -> dict:
+def inside_view(sensor, point) -> float:
+    """How far (m) a map point lies inside ``sensor``'s range and field of view (negative: outside)."""
+    r, b = sensor.range_bearing(np.array([point[0]]), np.array([point[1]]))
+    r, b = float(r[0]), abs(float(b[0]))
+    margin = min(sensor.range - r, r - sensor.min_range)
+    if sensor.fov < 2 * math.pi - 1e-9:
+        margin = min(margin, r * math.sin(sensor.fov / 2 - b))
+    return margin
+
+
+def run_floor(smap, tour, level, moves: int, seed: int, tmp: Path, tally: Tally, *, via_file: bool,
+              name: str = "") -> dict:
     _, sigma, miss, fp, confusion = level
     sim = simulate(smap, tour=tour, noise=NoiseModel(sigma, miss, fp, confusion),
                    changes=Changes(count=moves, at=0.5), seed=seed)
@@ -122,7 +137,7 @@ def run_floor(smap, tour, level, moves: int, seed: int, tmp: Path, tally: Tally,
         if k == change_frame:
             for c in sim.changes:
                 if mapper.near(*c.origin, CORRECTED_RADIUS, label=c.label):
-                    watch.append({"change": c, "first_view": None, "done": None, "views": {}})
+                    watch.append({"change": c, "first_view": None, "done": None, "views": {}, "depth": {}})
         t0 = time.perf_counter()
         events = mapper.process(frame)
         t_map += time.perf_counter() - t0
@@ -139,7 +154,9 @@ def run_floor(smap, tour, level, moves: int, seed: int, tmp: Path, tally: Tally,
                     w["done"] is not None and w["first_view"] is None):
                 continue  # the mapper changes nothing out of range; corrected before it was looked at
             if sim.sees(k, np.array([c.origin]))[0]:
-                w["views"][sim.passes[k]] = w["views"].get(sim.passes[k], 0) + 1
+                p = sim.passes[k]
+                w["views"][p] = w["views"].get(p, 0) + 1
+                w["depth"][p] = max(w["depth"].get(p, -math.inf), inside_view(sensor, c.origin))
                 if w["first_view"] is None:
                     w["first_view"] = k
             if w["done"] is None and not mapper.near(*c.origin, CORRECTED_RADIUS, label=c.label):
@@ -184,6 +201,11 @@ def run_floor(smap, tour, level, moves: int, seed: int, tmp: Path, tally: Tally,
         if looks:
             tally.looked += 1
             tally.corrected_in_look += done <= end_of[looks[0]]
+            if done > end_of[looks[0]]:
+                c = w["change"]
+                tally.missed_looks.append(
+                    f"{name[:40]} {c.label} ({'moved' if c.target else 'removed'}): {w['views'][looks[0]]} frames "
+                    f"in view, at most {w['depth'][looks[0]]:.2f} m inside the range and field of view")
         if w["done"] is not None:
             tally.corrected_frames.append(max(0, w["done"] - w["first_view"]))
 
@@ -212,7 +234,7 @@ def main() -> int:
             line = []
             for lv in levels:
                 r = run_floor(smap, tour, lv, args.moves, args.seed + i, Path(tmp), tallies[lv[0]],
-                              via_file=lv[0] == "target")
+                              via_file=lv[0] == "target", name=path.stem)
                 line.append(f"{lv[0]} P {r['precision']:.3f} R {r['recall']:.3f}")
             print(f"[{i + 1}/{len(floors)}] {path.stem[:40]:40s} {len(smap.objects):5d} objects, "
                   f"{r['frames']:6d} frames: " + "; ".join(line), file=sys.stderr, flush=True)
@@ -241,6 +263,9 @@ def main() -> int:
               f"| {frames} | {t.false_removals}/{t.removals} | {t.once} | {t.detections / t.seconds:,.0f} "
               f"| {t.frames / t.seconds:,.0f} |")
     t = tallies["target"]
+    if t.missed_looks:
+        print(f"\ntarget level, changes not corrected in their first look pass ({len(t.missed_looks)}):")
+        print("\n".join(f"  {line}" for line in t.missed_looks))
     print()
     print(f"target level, read from the JSON Lines file and mapped: {t.detections / (t.seconds + t.read_seconds):,.0f} "
           f"detections/s, {t.frames / (t.seconds + t.read_seconds):,.0f} frames/s ({t.detections} detections, "
