@@ -114,7 +114,7 @@ def inside_view(sensor, point) -> float:
 
 
 def run_floor(smap, tour, level, moves: int, seed: int, tmp: Path, tally: Tally, *, via_file: bool,
-              name: str = "") -> dict:
+              name: str) -> dict:
     _, sigma, miss, fp, confusion = level
     sim = simulate(smap, tour=tour, noise=NoiseModel(sigma, miss, fp, confusion),
                    changes=Changes(count=moves, at=0.5), seed=seed)
