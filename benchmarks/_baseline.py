@@ -13,7 +13,7 @@ import math
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from intellimove.geodesic import region_graph
+from intellimove.core.geodesic import region_graph
 
 
 class GridBaseline:

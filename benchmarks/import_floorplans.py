@@ -14,8 +14,8 @@ import sys
 import time
 from pathlib import Path
 
-from intellimove.floorplan import rasterise_floorplan
-from intellimove.graph import build_graph
+from intellimove.graph.edges import build_graph
+from intellimove.importers.floorplan import rasterise_floorplan
 from intellimove.io.floorplan_xml import read_floorplan_xml
 from intellimove.objects.furnish import furnish
 
@@ -47,7 +47,7 @@ def main() -> int:
         print(f"{path.stem[:44]:44s} {len(smap.rooms):5d} {len(smap.doors):5d} {ok:4d}/{n:<4d} {closed:6d} "
               f"{t1 - t0:8.2f} {t2 - t1:7.2f}")
         if args.render:
-            from intellimove.render import render_map
+            from intellimove.exporters.render import render_map
 
             args.render.mkdir(parents=True, exist_ok=True)
             render_map(smap, args.render / f"{path.stem}.png", title=path.stem)

@@ -4,7 +4,7 @@
                                         [--data ../shared/data]
 
 For every shared office/school floor (synthetic furniture, seed 0, 0.05 m cells) and every
-noise level, ``intellimove.objects.simulate`` drives the robot twice through every room it can
+noise level, ``intellimove.evaluation.detections`` drives the robot twice through every room it can
 reach (planner paths, 0.5 m/s, a 4 Hz camera with a 90 degree field of view and 4 m range,
 a full turn at every room anchor, the second pass back the other way). At the start of the
 second pass ``--moves`` objects change: half are moved to a free place in a room that may hold
@@ -58,10 +58,10 @@ from pathlib import Path
 
 import numpy as np
 
+from intellimove.evaluation.detections import Changes, NoiseModel, RouteModel, plan_route, simulate
+from intellimove.evaluation.objects import MATCH_RADIUS, match_objects
 from intellimove.io.detections import read_detections, write_detections
-from intellimove.objects.evaluate import MATCH_RADIUS, match_objects
 from intellimove.objects.mapper import EventKind, ObjectMapper
-from intellimove.objects.simulate import Changes, NoiseModel, RouteModel, plan_route, simulate
 from intellimove.pipeline import import_floorplan
 from intellimove.planning import SemanticPlanner
 

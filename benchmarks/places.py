@@ -31,7 +31,9 @@ from collections import Counter, defaultdict
 from pathlib import Path
 
 import numpy as np
+from intellimove.places.lexicon import normal_form
 
+from intellimove.core.semantic_map import Room
 from intellimove.places.build import HOUSEKEEP_ROOMS, PROCTHOR_ROOMS, r2v_maps
 from intellimove.places.categorise import (
     labelled_rooms,
@@ -40,10 +42,8 @@ from intellimove.places.categorise import (
     room_features,
     train_categoriser,
 )
-from intellimove.places.lexicon import normal_form
 from intellimove.places.priors import shipped_tables
 from intellimove.places.rankers import CATEGORY_PHRASE, EmbeddingRanker, PriorsRanker
-from intellimove.semantic_map import Room
 
 
 def _rooms(categories):

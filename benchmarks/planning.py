@@ -50,12 +50,13 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _baseline import GridBaseline
-from intellimove.errors import GoalNotFound, NoPathError
-from intellimove.graph import object_reach
-from intellimove.grid import COST_INSCRIBED
+from intellimove.core.errors import GoalNotFound, NoPathError
+from intellimove.core.grid import COST_INSCRIBED
+from intellimove.core.semantic_map import parse_node
+from intellimove.graph.edges import object_reach
 from intellimove.pipeline import example_office_path, import_floorplan
-from intellimove.planning import FurnishingRanker, SemanticPlanner
-from intellimove.semantic_map import parse_node
+from intellimove.places.rankers import FurnishingRanker
+from intellimove.planning import SemanticPlanner
 
 
 def pct(values, q):

@@ -11,7 +11,7 @@ maps). Time is the segmentation alone (grid in memory -> labels and doors), medi
 ``--repeat`` runs.
 
 Importer floors (``../shared/data/floorplans/offices/*.xml``): each floor is rasterised by
-``intellimove.floorplan.rasterise_floorplan`` at 0.05 m; the occupancy grid is segmented and
+``intellimove.importers.floorplan.rasterise_floorplan`` at 0.05 m; the occupancy grid is segmented and
 scored against the importer's room labels, with two choices made for fairness: (1) the cells of
 opened walls (door cells: free cells next to another room's cell) are left out of both the
 ground truth and the prediction, because they belong to both rooms; (2) spaces the plan joins by
@@ -30,13 +30,13 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from intellimove.floorplan import rasterise_floorplan
-from intellimove.grid import OccupancyGrid
+from intellimove.core.grid import OccupancyGrid
+from intellimove.core.semantic_map import DoorKind
+from intellimove.evaluation.rooms import rooms_from_ground_truth, score
+from intellimove.importers.floorplan import rasterise_floorplan
 from intellimove.io.floorplan_xml import read_floorplan_xml
 from intellimove.io.image_map import load_image_map, read_grey_image
 from intellimove.rooms import METHODS, segment_rooms
-from intellimove.rooms.evaluation import rooms_from_ground_truth, score
-from intellimove.semantic_map import DoorKind
 
 REPO = Path(__file__).resolve().parents[1]
 DATA = (REPO / ".." / "shared" / "data").resolve()

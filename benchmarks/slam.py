@@ -5,7 +5,7 @@
 
 The shared ``intel.gfs.log`` holds GMapping-corrected poses and no raw odometry, so for each
 noise level ``T:R`` (T % translation, R degrees per metre rotation; see
-``intellimove.mapping.simulate.OdometryNoise.level`` and docs/slam.md) odometry is derived
+``intellimove.evaluation.odometry.OdometryNoise.level`` and docs/slam.md) odometry is derived
 from consecutive stored poses with seeded noise and drift, then three trajectories are scored
 on ``intel.relations``:
 
@@ -38,14 +38,14 @@ from pathlib import Path
 
 import numpy as np
 
+from intellimove.core.recording import Recording, Trajectory
+from intellimove.evaluation.odometry import OdometryNoise, noisy_odometry
+from intellimove.evaluation.slam import RelationScore, match_times, score_relations
 from intellimove.io.carmen import read_carmen
 from intellimove.io.relations import read_relations
-from intellimove.mapping.evaluation import RelationScore, match_times, score_relations
-from intellimove.mapping.scan_matching import PointMap, align
-from intellimove.mapping.simulate import OdometryNoise, noisy_odometry
-from intellimove.mapping.slam import SlamConfig
 from intellimove.pipeline import map_recording
-from intellimove.recording import Recording, Trajectory
+from intellimove.slam.scan_matching import PointMap, align
+from intellimove.slam.slam import SlamConfig
 
 INTEL_CLOCK_OFFSET = 976052857.337284   # acquisition - logger time for every Intel record (data README)
 TOLERANCE = 0.01
@@ -161,7 +161,7 @@ def main() -> int:
         good, rest = sc.subset(keep), sc.subset(~keep)
         print(f"  {name:40s} {fmt(good):>16s} m   (on the {int(bad.sum())} contradicted: {fmt(rest)} m)")
     if args.picture and last_result is not None:
-        from intellimove.render import render_occupancy
+        from intellimove.exporters.render import render_occupancy
 
         s = last_result.stats
         render_occupancy(last_result.grid, args.picture, trajectory=last_result.trajectory.poses,

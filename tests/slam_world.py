@@ -9,9 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
-from intellimove.mapping.se2 import wrap
-from intellimove.mapping.simulate import OdometryNoise, noisy_odometry, simulate_scan
-from intellimove.recording import LaserScan, Recording
+from intellimove.core.recording import LaserScan, Recording
+from intellimove.core.se2 import wrap
+from intellimove.evaluation.odometry import OdometryNoise, noisy_odometry, simulate_scan
 
 
 def _box(x0, y0, x1, y1):

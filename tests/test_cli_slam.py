@@ -7,7 +7,7 @@ import pytest
 
 from intellimove.io.mapserver import load_map
 from intellimove.io.trajectory import read_trajectory
-from intellimove.mapping.pose_graph import gtsam_available
+from intellimove.slam.pose_graph import gtsam_available
 from slam_world import loop_poses, simulate_recording, write_carmen
 from test_cli import assert_one_line_error, run
 

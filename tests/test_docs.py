@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from intellimove.categories import label_table
+from intellimove.core.vocabulary import label_table
 from intellimove.objects.furnish import FURNISHING
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"

@@ -5,9 +5,9 @@ from pathlib import Path
 
 import pytest
 
-from intellimove.mapping.loop_closure import LoopClosureConfig
-from intellimove.mapping.occupancy import OccupancyConfig
-from intellimove.mapping.slam import SlamConfig
+from intellimove.slam.loop_closure import LoopClosureConfig
+from intellimove.slam.occupancy import OccupancyConfig
+from intellimove.slam.slam import SlamConfig
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "slam.md"
 

@@ -3,11 +3,11 @@ import numpy as np
 import pytest
 
 from conftest import TINY_PORTALS, TINY_SPACES, floorplan_xml, needs_floors, shared_floors
-from intellimove.categories import VOCABULARY
-from intellimove.errors import MapFormatError
-from intellimove.floorplan import rasterise_floorplan
+from intellimove.core.errors import MapFormatError
+from intellimove.core.semantic_map import DoorKind
+from intellimove.core.vocabulary import VOCABULARY
+from intellimove.importers.floorplan import rasterise_floorplan
 from intellimove.io.floorplan_xml import read_floorplan_xml
-from intellimove.semantic_map import DoorKind
 
 
 def free_components(smap, rooms):

@@ -2,7 +2,7 @@ import math
 from collections import Counter
 
 from conftest import needs_floors, shared_floors
-from intellimove.floorplan import rasterise_floorplan
+from intellimove.importers.floorplan import rasterise_floorplan
 from intellimove.io.floorplan_xml import read_floorplan_xml
 from intellimove.objects.furnish import FURNISHING, categories_holding, furnish
 

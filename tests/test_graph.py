@@ -6,10 +6,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from intellimove.geodesic import distance_fields, region_graph
-from intellimove.graph import build_graph, door_reach, object_reach
-from intellimove.grid import OccupancyGrid, inflate
-from intellimove.semantic_map import Door, ObjectInstance, Room, SemanticMap
+from intellimove.core.geodesic import distance_fields, region_graph
+from intellimove.core.grid import OccupancyGrid, inflate
+from intellimove.core.semantic_map import Door, ObjectInstance, Room, SemanticMap
+from intellimove.graph.edges import build_graph, door_reach, object_reach
 
 
 def brute_geodesic(mask, sources, res):

@@ -3,8 +3,8 @@ import math
 import numpy as np
 import pytest
 
-from intellimove.errors import MapValueError
-from intellimove.grid import (
+from intellimove.core.errors import MapValueError
+from intellimove.core.grid import (
     COST_INSCRIBED,
     COST_LETHAL,
     COST_UNKNOWN,

@@ -11,9 +11,9 @@ import math
 
 import numpy as np
 
-from intellimove.grid import OccupancyGrid
-from intellimove.objects.detections import Detection, Frame, Sensor
-from intellimove.semantic_map import Door, Room, SemanticMap
+from intellimove.core.detections import Detection, Frame, Sensor
+from intellimove.core.grid import OccupancyGrid
+from intellimove.core.semantic_map import Door, Room, SemanticMap
 
 RES = 0.1
 

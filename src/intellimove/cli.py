@@ -17,7 +17,7 @@ import click
 from rich.console import Console
 from rich.table import Table
 
-from .errors import IntelliMoveError
+from .core.errors import IntelliMoveError
 
 out = Console(highlight=False, soft_wrap=True)
 err = Console(stderr=True, highlight=False, soft_wrap=True)
@@ -60,7 +60,7 @@ def import_floorplan_cmd(floorplan: Path, output: Path, resolution: float, robot
                          furnish: bool, seed: int, categorize: bool, pixels_per_metre: float | None) -> None:
     """Convert FLOORPLAN (office/school XML, R2V text or a Matterport3D .house, told apart by
     content) into a bundle (map.yaml, map.pgm, rooms.png, semantic.json)."""
-    from .floorplan import FloorplanRaster
+    from .importers.floorplan import FloorplanRaster
     from .io.bundle import save_bundle
     from .pipeline import import_floorplan
 
@@ -158,9 +158,9 @@ def import_dsg_cmd(graph: Path, output: Path, resolution: float, robot_radius: f
 @click.option("-o", "--output", type=PATH, required=True, help="Spark-DSG JSON file to write.")
 def export_dsg_cmd(bundle: Path, output: Path) -> None:
     """Write BUNDLE as a Spark-DSG scene graph (JSON, the encoding spark_dsg 1.1 saves)."""
+    from .importers.dsg import map_to_dsg
     from .io.bundle import load_bundle
     from .io.dsg import write_dsg_json
-    from .scenegraph import map_to_dsg
 
     if output.suffix.lower() != ".json":
         raise IntelliMoveError(f"{output}: the output must be a .json file (Spark-DSG's JSON encoding)")
@@ -184,9 +184,9 @@ def export_dsg_cmd(bundle: Path, output: Path) -> None:
 @click.option("--json", "as_json", is_flag=True, help='Print [{"room": ..., "score": ...}, ...].')
 def rank_rooms(obj: str, rooms: str, ranker_name: str, as_json: bool) -> None:
     """Rank ROOMS by how likely they hold OBJECT, best first."""
-    from .categories import normalise_label
+    from .core.semantic_map import Room
+    from .core.vocabulary import normalise_label
     from .places import make_ranker
-    from .semantic_map import Room
 
     names = [n.strip() for n in rooms.split(",") if n.strip()]
     if not names:
@@ -301,8 +301,8 @@ def info(bundle: Path, as_json: bool) -> None:
 @click.option("--graph/--no-graph", default=True, show_default=True, help="Draw the room graph.")
 def render(bundle: Path, output: Path, objects: bool, graph: bool) -> None:
     """Draw BUNDLE: grid, rooms by category, doors, objects and the room graph."""
+    from .exporters.render import render_map
     from .io.bundle import load_bundle
-    from .render import render_map
 
     smap = load_bundle(bundle)
     render_map(smap, output, title=bundle.name, show_objects=objects, show_graph=graph)
@@ -359,7 +359,8 @@ def plan(bundle: Path, start: str | None, start_xy: tuple[float, float] | None, 
          picture: Path | None, ranker_name: str, ros_bag: Path | None) -> None:
     """Plan in BUNDLE from a start to a goal: semantic path and collision-free metric path."""
     from .io.bundle import load_bundle
-    from .planning import FurnishingRanker, SemanticPlanner
+    from .places.rankers import FurnishingRanker
+    from .planning import SemanticPlanner
 
     if (start is None) == (not start_xy):
         raise click.UsageError("give exactly one of --from and --from-xy")
@@ -382,11 +383,11 @@ def plan(bundle: Path, start: str | None, start_xy: tuple[float, float] | None, 
     costs = planner.cost_model(cost, avoid=avoid, forbid=forbid, closed_doors=closed)
     result = planner.plan(tuple(start_xy) if start_xy else start, goal, costs=costs)
     if picture:
-        from .render import render_map
+        from .exporters.render import render_map
 
         render_map(smap, picture, title=f"{bundle.name}: {goal}", paths=[(result.waypoints, goal)])
     if ros_bag is not None:
-        from .io.ros_export import write_ros_bag
+        from .exporters.ros import write_ros_bag
 
         write_ros_bag(smap, ros_bag, waypoints=result.waypoints)
     if as_json:
@@ -408,8 +409,8 @@ def plan(bundle: Path, start: str | None, start_xy: tuple[float, float] | None, 
 @click.option("-o", "--output", type=PATH, required=True, help="ROS 2 bag folder to write (must not exist).")
 def export_ros(bundle: Path, output: Path) -> None:
     """Write BUNDLE as a ROS 2 bag: /map (OccupancyGrid), /rooms, /doors, /objects (MarkerArray)."""
+    from .exporters.ros import write_ros_bag
     from .io.bundle import load_bundle
-    from .io.ros_export import write_ros_bag
 
     smap = load_bundle(bundle)
     counts = write_ros_bag(smap, output)
@@ -423,10 +424,10 @@ def export_ros(bundle: Path, output: Path) -> None:
               help="Folder for the demo's files.")
 def demo(output: Path) -> None:
     """Import and furnish the bundled example office, plan one plan of each mode, draw it all."""
+    from .exporters.render import render_map
     from .io.bundle import save_bundle
     from .pipeline import example_office_path, import_floorplan
     from .planning import SemanticPlanner
-    from .render import render_map
 
     t0 = time.perf_counter()
     smap, raster = import_floorplan(example_office_path(), furnished=True, seed=0)
@@ -507,10 +508,10 @@ def simulate_detections(bundle: Path, output: Path, fov: float, max_range: float
                         truth: Path | None) -> None:
     """Drive a simulated robot through BUNDLE and write what its camera detects (BUNDLE's objects
     are the truth) to a detections file."""
+    from .evaluation.detections import CameraModel, Changes, NoiseModel, RouteModel, simulate
     from .io.atomic import atomic_file
     from .io.bundle import load_bundle
     from .io.detections import write_detections
-    from .objects.simulate import CameraModel, Changes, NoiseModel, RouteModel, simulate
     from .planning import SemanticPlanner
 
     smap = load_bundle(bundle)
@@ -574,8 +575,8 @@ def map_objects(bundle: Path, detections: Path, output: Path, fresh: bool, skip_
     """Fuse DETECTIONS (JSON Lines) into BUNDLE's object layer and write the result to a new bundle,
     printing what was added, merged, moved and removed."""
 
-    from .errors import DetectionFormatError
-    from .graph import build_graph
+    from .core.errors import DetectionFormatError
+    from .graph.edges import build_graph
     from .io.bundle import load_bundle, save_bundle
     from .io.detections import read_detections
     from .objects.existence import ExistenceModel
@@ -721,8 +722,8 @@ def build(source: Path, output: Path, method: str, robot_radius: float, resoluti
         from dataclasses import asdict
 
         from .io.recording import read_recording
-        from .mapping.occupancy import OccupancyConfig
-        from .mapping.slam import SlamConfig
+        from .slam.occupancy import OccupancyConfig
+        from .slam.slam import SlamConfig
 
         if not (resolution > 0):
             raise IntelliMoveError(f"--resolution must be > 0 metres, got {resolution}")
@@ -763,8 +764,8 @@ def slam(recording: Path, output: Path, trajectory_path: Path | None, picture: P
     from .io.mapserver import save_map
     from .io.recording import read_recording
     from .io.trajectory import write_trajectory
-    from .mapping.occupancy import OccupancyConfig
-    from .mapping.slam import SlamConfig
+    from .slam.occupancy import OccupancyConfig
+    from .slam.slam import SlamConfig
 
     if not (resolution > 0):
         raise IntelliMoveError(f"--resolution must be > 0 metres, got {resolution}")
@@ -804,7 +805,7 @@ def slam(recording: Path, output: Path, trajectory_path: Path | None, picture: P
               f"{int(g.free.sum()) * g.resolution ** 2:.0f} m^2 free")
     out.print(f"  trajectory   : {trajectory_path}")
     if picture is not None:
-        from .render import render_occupancy
+        from .exporters.render import render_occupancy
 
         picture.parent.mkdir(parents=True, exist_ok=True)
         n_links = s.loop_closures + s.refine_closures
@@ -819,8 +820,8 @@ def slam(recording: Path, output: Path, trajectory_path: Path | None, picture: P
 
 
 def _need_gtsam() -> None:
-    from .errors import MissingExtraError
-    from .mapping.pose_graph import gtsam_available
+    from .core.errors import MissingExtraError
+    from .slam.pose_graph import gtsam_available
 
     if not gtsam_available():
         raise MissingExtraError("loop closure needs GTSAM: install the 'slam' extra (pip install 'intellimove[slam]'), "

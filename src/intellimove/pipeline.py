@@ -13,27 +13,27 @@ from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from .errors import MapValueError
-from .floorplan import FloorplanRaster, rasterise_floorplan
-from .graph import build_graph
-from .grid import OccupancyGrid
+from .core.errors import MapValueError
+from .core.grid import OccupancyGrid
+from .core.recording import Recording, Trajectory
+from .core.semantic_map import DoorKind, ObjectInstance, SemanticMap
+from .core.vocabulary import canonical_object_label
+from .graph.edges import build_graph
+from .importers.floorplan import FloorplanRaster, rasterise_floorplan
+from .importers.r2v import WallplanReport, rasterise_wallplan
 from .io.floorplan_r2v import looks_like_r2v, read_r2v
 from .io.floorplan_xml import read_floorplan_xml
 from .io.mapserver import load_map
 from .io.mp3d_house import looks_like_house, read_house
 from .io.recording import read_recording
-from .mapping.occupancy import OccupancyConfig, integrate_scans
-from .mapping.pose_graph import EdgeKind
-from .mapping.slam import SlamConfig, SlamStats, run_slam
 from .objects.furnish import furnish
-from .planning.goals import canonical_object_label
-from .recording import Recording, Trajectory
 from .rooms import DEFAULT_METHOD, room_layer, segment_rooms
-from .semantic_map import DoorKind, ObjectInstance, SemanticMap
-from .wallplan import WallplanReport, rasterise_wallplan
+from .slam.occupancy import OccupancyConfig, integrate_scans
+from .slam.pose_graph import EdgeKind
+from .slam.slam import SlamConfig, SlamStats, run_slam
 
 if TYPE_CHECKING:
-    from .scenegraph import DsgImport
+    from .importers.dsg import DsgImport
 
 DEFAULT_RESOLUTION = 0.05
 DEFAULT_ROBOT_RADIUS = 0.2
@@ -161,11 +161,11 @@ def import_dsg(
     categorize: bool = True,
 ) -> tuple[SemanticMap, DsgImport]:
     """Spark-DSG scene graph (Hydra; ``.json``, or ``.sparkdsg``/``.bson`` with the ``dsg``
-    extra) -> semantic map with graph; also returns the :class:`~intellimove.scenegraph.DsgImport`
+    extra) -> semantic map with graph; also returns the :class:`~intellimove.importers.dsg.DsgImport`
     report. Places become the metric layer cut at ``slice_height`` metres above the floor
-    (``floor_z``, estimated when ``None``); see :mod:`intellimove.scenegraph`."""
+    (``floor_z``, estimated when ``None``); see :mod:`intellimove.importers.dsg`."""
+    from .importers.dsg import DEFAULT_SLICE_HEIGHT, dsg_to_map
     from .io.dsg import read_dsg
-    from .scenegraph import DEFAULT_SLICE_HEIGHT, dsg_to_map
 
     report = dsg_to_map(read_dsg(path), resolution=resolution,
                         slice_height=DEFAULT_SLICE_HEIGHT if slice_height is None else slice_height,

@@ -9,7 +9,7 @@ from click.testing import CliRunner
 
 from conftest import SHARED_DATA
 from intellimove.cli import app
-from intellimove.errors import IntelliMoveError
+from intellimove.core.errors import IntelliMoveError
 
 GRAPHS = SHARED_DATA / "scene_graphs"
 APARTMENT = GRAPHS / "apartment_dsg.json"

@@ -5,11 +5,11 @@ import json
 import pytest
 
 from conftest import SHARED_DATA
-from intellimove.errors import MapFormatError
+from intellimove.core.errors import MapFormatError
+from intellimove.importers.dsg import dsg_to_map, map_to_dsg
 from intellimove.io.dsg import node_symbol, parse_dsg_json, read_dsg, symbol_value, write_dsg_json
 from intellimove.pipeline import import_dsg, import_house
 from intellimove.planning import SemanticPlanner
-from intellimove.scenegraph import dsg_to_map, map_to_dsg
 
 GRAPHS = SHARED_DATA / "scene_graphs"
 APARTMENT = GRAPHS / "apartment_dsg.json"
@@ -215,7 +215,7 @@ def test_bad_graphs_name_the_fault(tmp_path):
 def test_binary_graphs_without_the_extra_say_which_to_install(tmp_path, monkeypatch):
     import sys
 
-    from intellimove.errors import MissingExtraError
+    from intellimove.core.errors import MissingExtraError
 
     monkeypatch.setitem(sys.modules, "spark_dsg", None)    # import spark_dsg now raises ImportError
     (tmp_path / "g.sparkdsg").write_bytes(b"\x00")

@@ -3,7 +3,7 @@
 import pytest
 
 from conftest import SHARED_DATA
-from intellimove.errors import MapFormatError, MapValueError
+from intellimove.core.errors import MapFormatError, MapValueError
 from intellimove.io.mp3d_house import read_house
 from intellimove.pipeline import floorplan_format, import_floorplan, import_house
 from intellimove.planning import SemanticPlanner

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from conftest import TINY_PORTALS, TINY_SPACES, floorplan_xml
-from intellimove.errors import MapFormatError
-from intellimove.io.ros_export import write_ros_bag
+from intellimove.core.errors import MapFormatError
+from intellimove.exporters.ros import write_ros_bag
 from intellimove.pipeline import import_floorplan
 from intellimove.planning import SemanticPlanner
 
@@ -85,7 +85,7 @@ def test_bag_without_plan_and_existing_folder(tiny, tmp_path):
 def test_without_rosbags_the_error_names_the_extra(tiny, tmp_path, monkeypatch):
     import sys
 
-    from intellimove.errors import MissingExtraError
+    from intellimove.core.errors import MissingExtraError
 
     monkeypatch.setitem(sys.modules, "rosbags.rosbag2", None)
     with pytest.raises(MissingExtraError, match=r"writing ROS bags needs the 'ros' extra"):

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from intellimove.errors import MapFormatError
+from intellimove.core.errors import MapFormatError
 from intellimove.io import bundle as bundle_io
 from intellimove.io.bundle import load_bundle, save_bundle
 from intellimove.pipeline import import_floorplan

@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from intellimove.errors import RecordingFormatError
+from intellimove.core.errors import RecordingFormatError
 from intellimove.io.carmen import read_carmen
 from intellimove.io.recording import read_recording
 

@@ -3,9 +3,9 @@ import math
 
 import pytest
 
-from intellimove.errors import DetectionFormatError
+from intellimove.core.detections import Detection, Frame, Sensor
+from intellimove.core.errors import DetectionFormatError
 from intellimove.io.detections import POSITION_MODES, read_detections, write_detections
-from intellimove.objects.detections import Detection, Frame, Sensor
 
 SENSOR = {"x": 1.0, "y": 2.0, "yaw": math.pi / 2, "fov": 1.5708, "range": 4.0}
 

@@ -4,12 +4,12 @@ import math
 
 import pytest
 
-from intellimove.errors import MapFormatError
-from intellimove.grid import FREE, OCCUPIED
+from intellimove.core.errors import MapFormatError
+from intellimove.core.grid import FREE, OCCUPIED
+from intellimove.core.semantic_map import DoorKind
+from intellimove.importers.r2v import rasterise_wallplan
 from intellimove.io.floorplan_r2v import estimate_scale, looks_like_r2v, read_r2v
 from intellimove.pipeline import floorplan_format
-from intellimove.semantic_map import DoorKind
-from intellimove.wallplan import rasterise_wallplan
 
 # A 4 m x 3 m flat at 50 px/m: a bedroom (left) and a restroom (right) split by a wall with
 # a 0.8 m door; a front door on the bedroom's outer wall; a toilet (0.8 m) in the restroom.

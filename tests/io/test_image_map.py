@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from intellimove.errors import MapFormatError, MapValueError
-from intellimove.grid import FREE, OCCUPIED
+from intellimove.core.errors import MapFormatError, MapValueError
+from intellimove.core.grid import FREE, OCCUPIED
 from intellimove.io.image_map import load_image_map, read_grey_image
 
 

@@ -3,8 +3,8 @@ import pytest
 import yaml
 from PIL import Image
 
-from intellimove.errors import MapFormatError
-from intellimove.grid import OccupancyGrid
+from intellimove.core.errors import MapFormatError
+from intellimove.core.grid import OccupancyGrid
 from intellimove.io.mapserver import load_map, save_map
 
 GREYS = [0, 50, 128, 205, 254, 255]

@@ -1,10 +1,10 @@
 import numpy as np
 import pytest
 
-from intellimove.errors import RecordingFormatError
+from intellimove.core.errors import RecordingFormatError
+from intellimove.core.recording import Trajectory
 from intellimove.io.relations import read_relations
 from intellimove.io.trajectory import read_trajectory, write_trajectory
-from intellimove.recording import Trajectory
 
 
 def test_relations_file(tmp_path):

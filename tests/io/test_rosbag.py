@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from intellimove.errors import RecordingFormatError
+from intellimove.core.errors import RecordingFormatError
 from intellimove.io.recording import is_bag, read_recording
 
 rosbags = pytest.importorskip("rosbags", reason="rosbags not installed (pip install 'intellimove[ros]')")
@@ -145,10 +145,10 @@ def test_not_a_bag(tmp_path):
 
 def test_slam_from_a_ros2_bag_with_an_offset_laser(tmp_path):
     """A laser mounted 0.3 m ahead of the base: the trajectory is the base's, not the laser's."""
-    from intellimove.mapping.se2 import compose
-    from intellimove.mapping.simulate import simulate_scan
-    from intellimove.mapping.slam import SlamConfig
+    from intellimove.core.se2 import compose
+    from intellimove.evaluation.odometry import simulate_scan
     from intellimove.pipeline import slam_recording
+    from intellimove.slam.slam import SlamConfig
     from slam_world import WALLS, loop_poses
 
     truth = loop_poses()[:40]

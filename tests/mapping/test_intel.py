@@ -6,14 +6,14 @@ import numpy as np
 import pytest
 
 from conftest import SHARED_DATA
+from intellimove.core.recording import Recording, Trajectory
+from intellimove.core.se2 import between
+from intellimove.evaluation.odometry import OdometryNoise, noisy_odometry
+from intellimove.evaluation.slam import score_relations
 from intellimove.io.carmen import read_carmen
 from intellimove.io.relations import read_relations
-from intellimove.mapping.evaluation import score_relations
-from intellimove.mapping.pose_graph import gtsam_available
-from intellimove.mapping.se2 import between
-from intellimove.mapping.simulate import OdometryNoise, noisy_odometry
 from intellimove.pipeline import map_recording
-from intellimove.recording import Recording, Trajectory
+from intellimove.slam.pose_graph import gtsam_available
 
 INTEL = SHARED_DATA / "slam" / "intel.gfs.log"
 RELATIONS = SHARED_DATA / "slam" / "intel.relations"

@@ -3,8 +3,8 @@ import math
 import numpy as np
 import pytest
 
-from intellimove.mapping.occupancy import LogOddsGrid, OccupancyConfig, integrate_scans, logit
-from intellimove.recording import LaserScan
+from intellimove.core.recording import LaserScan
+from intellimove.slam.occupancy import LogOddsGrid, OccupancyConfig, integrate_scans, logit
 
 
 def beam(ranges, angles_deg, *, range_max=10.0, offset=(0.0, 0.0, 0.0)):

@@ -3,8 +3,8 @@ import math
 import numpy as np
 import pytest
 
-from intellimove.mapping.pose_graph import Edge, EdgeKind, PoseGraph, gtsam_available
-from intellimove.mapping.se2 import between, compose
+from intellimove.core.se2 import between, compose
+from intellimove.slam.pose_graph import Edge, EdgeKind, PoseGraph, gtsam_available
 
 pytestmark = pytest.mark.skipif(not gtsam_available(),
                                 reason="GTSAM not installed (pip install 'intellimove[slam]')")

@@ -3,9 +3,9 @@ import math
 import numpy as np
 import pytest
 
-from intellimove.mapping.scan_matching import LikelihoodField, PointMap, align, correlative_search
-from intellimove.mapping.se2 import transform_points
-from intellimove.mapping.simulate import simulate_scan
+from intellimove.core.se2 import transform_points
+from intellimove.evaluation.odometry import simulate_scan
+from intellimove.slam.scan_matching import LikelihoodField, PointMap, align, correlative_search
 
 # a rectangular room with a box in it, so that every direction is constrained
 ROOM = np.array([[0, 0, 8, 0], [8, 0, 8, 5], [8, 5, 0, 5], [0, 5, 0, 0],

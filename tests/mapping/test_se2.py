@@ -4,7 +4,7 @@ import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 
-from intellimove.mapping.se2 import between, compose, inverse, transform_points, wrap
+from intellimove.core.se2 import between, compose, inverse, transform_points, wrap
 
 pose = st.tuples(st.floats(-50, 50), st.floats(-50, 50), st.floats(-math.pi, math.pi)).map(np.array)
 

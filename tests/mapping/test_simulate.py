@@ -2,8 +2,8 @@ import math
 
 import numpy as np
 
-from intellimove.mapping.se2 import between
-from intellimove.mapping.simulate import OdometryNoise, noisy_odometry, simulate_scan
+from intellimove.core.se2 import between
+from intellimove.evaluation.odometry import OdometryNoise, noisy_odometry, simulate_scan
 
 SQUARE = np.array([[0, 0, 4, 0], [4, 0, 4, 4], [4, 4, 0, 4], [0, 4, 0, 0]], float)
 

@@ -1,11 +1,11 @@
 import numpy as np
 import pytest
 
-from intellimove.errors import SlamError
-from intellimove.mapping.pose_graph import gtsam_available
-from intellimove.mapping.simulate import OdometryNoise
-from intellimove.mapping.slam import GraphSlam, SlamConfig, run_slam
+from intellimove.core.errors import SlamError
+from intellimove.evaluation.odometry import OdometryNoise
 from intellimove.pipeline import map_recording
+from intellimove.slam.pose_graph import gtsam_available
+from intellimove.slam.slam import GraphSlam, SlamConfig, run_slam
 from slam_world import loop_poses, simulate_recording
 
 needs_gtsam = pytest.mark.skipif(not gtsam_available(), reason="GTSAM not installed (pip install 'intellimove[slam]')")
@@ -65,8 +65,8 @@ def test_no_scans_is_an_error():
 def test_a_featureless_corridor_leaves_the_along_corridor_motion_to_odometry():
     import math
 
-    from intellimove.mapping.simulate import noisy_odometry, simulate_scan
-    from intellimove.recording import LaserScan, Recording
+    from intellimove.core.recording import LaserScan, Recording
+    from intellimove.evaluation.odometry import noisy_odometry, simulate_scan
 
     walls = np.array([[-100, -1.5, 100, -1.5], [-100, 1.5, 100, 1.5]], float)
     truth = np.column_stack([np.arange(60) * 0.5, np.zeros(60), np.zeros(60)])
@@ -88,7 +88,7 @@ def test_a_featureless_corridor_leaves_the_along_corridor_motion_to_odometry():
 
 
 def test_fuse_keeps_constrained_directions_and_takes_odometry_in_weak_ones():
-    from intellimove.mapping.slam import fuse
+    from intellimove.slam.slam import fuse
 
     measured = np.array([1.0, 2.0, 0.0])
     predicted = np.array([1.3, 2.1, 0.02])

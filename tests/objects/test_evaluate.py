@@ -2,8 +2,8 @@ import math
 
 import pytest
 
-from intellimove.objects.evaluate import match_objects
-from intellimove.semantic_map import ObjectInstance as O
+from intellimove.core.semantic_map import ObjectInstance as O
+from intellimove.evaluation.objects import match_objects
 
 
 def test_matching_is_per_label_one_to_one_and_within_the_radius():

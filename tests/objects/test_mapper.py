@@ -3,10 +3,10 @@ import math
 import numpy as np
 import pytest
 
-from intellimove.errors import MapValueError
+from intellimove.core.errors import MapValueError
+from intellimove.core.semantic_map import ObjectInstance
 from intellimove.objects.existence import ExistenceModel
 from intellimove.objects.mapper import EventKind, MapperConfig, ObjectMapper, summarise
-from intellimove.semantic_map import ObjectInstance
 from tinymaps import Clock, det, sensor, two_rooms
 
 EX = ExistenceModel()

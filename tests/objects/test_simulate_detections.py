@@ -3,8 +3,8 @@ import math
 import numpy as np
 import pytest
 
-from intellimove.errors import MapValueError
-from intellimove.objects.simulate import CONFUSABLE, Changes, NoiseModel, RouteModel, simulate
+from intellimove.core.errors import MapValueError
+from intellimove.evaluation.detections import CONFUSABLE, Changes, NoiseModel, RouteModel, simulate
 from intellimove.pipeline import import_floorplan
 
 EXACT = NoiseModel(position_sigma=0.0, miss_rate=0.0, false_positive_rate=0.0)

@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from intellimove.objects.detections import Sensor
+from intellimove.core.detections import Sensor
 from intellimove.objects.visibility import LineOfSight, in_view, view_probability
 from tinymaps import two_rooms
 

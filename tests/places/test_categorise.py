@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from intellimove.errors import MapFormatError
-from intellimove.floorplan import rasterise_floorplan
+from intellimove.core.errors import MapFormatError
+from intellimove.importers.floorplan import rasterise_floorplan
+from intellimove.importers.r2v import rasterise_wallplan
 from intellimove.io.floorplan_r2v import read_r2v
 from intellimove.io.floorplan_xml import read_floorplan_xml
 from intellimove.places.categorise import (
@@ -16,7 +17,6 @@ from intellimove.places.categorise import (
     shipped_models,
     train_categoriser,
 )
-from intellimove.wallplan import rasterise_wallplan
 
 LABELLED = [
     "0\t0\t200\t0\twall\t1\t1", "200\t0\t200\t150\twall\t1\t1", "200\t150\t0\t150\twall\t1\t1",

@@ -8,10 +8,10 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 import pytest
 
-from intellimove.errors import IntelliMoveError
+from intellimove.core.errors import IntelliMoveError
+from intellimove.core.semantic_map import Room
 from intellimove.places.llm import LLMRanker, parse_answer
 from intellimove.places.rankers import PriorsRanker
-from intellimove.semantic_map import Room
 
 ROOMS = [Room(1, "kitchen 1", "kitchen", (0.0, 0.0), 10.0), Room(2, "bathroom 1", "bathroom", (0.0, 0.0), 5.0),
          Room(3, "bedroom 1", "bedroom", (0.0, 0.0), 12.0)]

@@ -10,7 +10,7 @@ import pytest
 pytest.importorskip("tokenizers", reason="tokenizers is not installed (pip install '.[test]')")
 pytest.importorskip("safetensors", reason="safetensors is not installed (pip install '.[test]')")
 
-from intellimove.errors import MapFormatError
+from intellimove.core.errors import MapFormatError
 from intellimove.places.minilm import MiniLMEncoder
 
 WORDS = ["coffee", "mug", "toilet", "kitchen", "bath", "##room", "a", "the"]

@@ -1,6 +1,6 @@
 import pytest
 
-from intellimove.errors import MapFormatError
+from intellimove.core.errors import MapFormatError
 from intellimove.places.priors import PriorTables, Source, shipped_document, shipped_tables, tables_from_document
 
 

@@ -1,12 +1,13 @@
 import numpy as np
 import pytest
 
-from intellimove.errors import IntelliMoveError
+from intellimove.core.errors import IntelliMoveError
+from intellimove.core.semantic_map import Room
+from intellimove.places.backends import make_ranker
 from intellimove.places.priors import PriorTables, Source
-from intellimove.places.rankers import FLOOR, UNCOVERED, PriorsRanker, make_ranker, scores_for_rooms
+from intellimove.places.rankers import FLOOR, UNCOVERED, PriorsRanker, RoomRanker, scores_for_rooms
 from intellimove.places.static_vectors import StaticVectors
-from intellimove.planning import RoomRanker, SemanticPlanner
-from intellimove.semantic_map import Room
+from intellimove.planning import SemanticPlanner
 
 ROOMS = [Room(i + 1, f"{c} 1", c, (0.0, 0.0), 10.0) for i, c in enumerate(("kitchen", "bathroom", "bedroom"))]
 

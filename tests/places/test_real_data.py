@@ -22,8 +22,8 @@ def test_shipped_priors_are_what_the_build_script_makes_of_the_data():
 
 @needs_data
 def test_r2v_plans_import_and_fixtures_land_in_their_rooms():
+    from intellimove.importers.r2v import rasterise_wallplan
     from intellimove.io.floorplan_r2v import read_r2v
-    from intellimove.wallplan import rasterise_wallplan
 
     plans = sorted(R2V.glob("*.txt"))[:10]
     toilets = in_bath = 0

@@ -1,11 +1,12 @@
 import pytest
 
 from conftest import TINY_PORTALS, TINY_SPACES, floorplan_xml
-from intellimove.errors import GoalNotFound
+from intellimove.core.errors import GoalNotFound
+from intellimove.core.semantic_map import ObjectInstance
 from intellimove.pipeline import import_floorplan
-from intellimove.planning import FurnishingRanker, Goal, GoalResolver
+from intellimove.places.rankers import FurnishingRanker
+from intellimove.planning import Goal, GoalResolver
 from intellimove.planning.goals import normalise
-from intellimove.semantic_map import ObjectInstance
 
 
 @pytest.fixture

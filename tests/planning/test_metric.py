@@ -4,8 +4,8 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from intellimove.grid import COST_INSCRIBED, COST_LETHAL, Costmap
-from intellimove.planning.metric import _sight, segments_clear, simplify
+from intellimove.core.grid import COST_INSCRIBED, COST_LETHAL, Costmap
+from intellimove.graph.metric import _sight, segments_clear, simplify
 
 
 def costmap(data: np.ndarray) -> Costmap:

@@ -10,14 +10,15 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from conftest import floorplan_xml, needs_floors, shared_floors
-from intellimove.errors import GoalNotFound, NoPathError
-from intellimove.geodesic import region_graph
-from intellimove.graph import object_reach
-from intellimove.grid import COST_INSCRIBED
+from intellimove.core.errors import GoalNotFound, NoPathError
+from intellimove.core.geodesic import region_graph
+from intellimove.core.grid import COST_INSCRIBED
+from intellimove.core.semantic_map import ObjectInstance, parse_node
+from intellimove.graph.edges import object_reach
+from intellimove.graph.metric import polyline_length, segments_clear
 from intellimove.pipeline import example_office_path, import_floorplan
-from intellimove.planning import FurnishingRanker, SemanticPlanner, visiting_order
-from intellimove.planning.metric import polyline_length, segments_clear
-from intellimove.semantic_map import ObjectInstance, parse_node
+from intellimove.places.rankers import FurnishingRanker
+from intellimove.planning import SemanticPlanner, visiting_order
 
 # Two routes from office 1 (left) to office 2 (right): through the kitchen (top, short) or
 # the corridor (bottom); image pixels at 0.09 m each.

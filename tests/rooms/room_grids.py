@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from intellimove.grid import FREE, OCCUPIED, OccupancyGrid
+from intellimove.core.grid import FREE, OCCUPIED, OccupancyGrid
 
 RES = 0.05
 

@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 from room_grids import RES, blank, carve, two_rooms
 
-from intellimove.errors import MapValueError
-from intellimove.grid import OccupancyGrid
+from intellimove.core.errors import MapValueError
+from intellimove.core.grid import OccupancyGrid
+from intellimove.core.semantic_map import DoorKind
 from intellimove.rooms import find_doors
-from intellimove.semantic_map import DoorKind
 
 
 def test_one_stretch_of_contact_is_one_door():

@@ -1,10 +1,10 @@
 import pytest
 from room_grids import RES, corridor_with_rooms, two_rooms
 
-from intellimove.errors import MapValueError
+from intellimove.core.errors import MapValueError
+from intellimove.core.semantic_map import EdgeKind
 from intellimove.pipeline import build_from_grid
 from intellimove.rooms import room_layer, segment_rooms
-from intellimove.semantic_map import EdgeKind
 
 
 def test_room_layer_has_rooms_doors_and_anchors_inside():

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from intellimove.errors import MapValueError
-from intellimove.rooms.evaluation import rooms_from_ground_truth, score
+from intellimove.core.errors import MapValueError
+from intellimove.evaluation.rooms import rooms_from_ground_truth, score
 
 
 def halves():

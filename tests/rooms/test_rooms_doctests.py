@@ -2,8 +2,8 @@ import doctest
 
 import pytest
 
+import intellimove.evaluation.rooms as evaluation
 import intellimove.rooms as rooms
-import intellimove.rooms.evaluation as evaluation
 
 
 @pytest.mark.parametrize("module", [rooms, evaluation])

@@ -4,9 +4,9 @@ from pathlib import Path
 
 import pytest
 
+from intellimove.evaluation.rooms import rooms_from_ground_truth, score
 from intellimove.io.image_map import load_image_map, read_grey_image
 from intellimove.rooms import METHODS, segment_rooms
-from intellimove.rooms.evaluation import rooms_from_ground_truth, score
 
 BENCH = (Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "room_segmentation").resolve()
 needs_benchmark = pytest.mark.skipif(not (BENCH / "lab_d_scan.png").is_file(),

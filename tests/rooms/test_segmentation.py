@@ -7,8 +7,8 @@ from hypothesis import strategies as st
 from room_grids import RES, blank, carve, corridor_with_rooms, furnished_room, two_rooms, wide_opening
 
 import intellimove.rooms as rooms
-from intellimove.errors import MapValueError
-from intellimove.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+from intellimove.core.errors import MapValueError
+from intellimove.core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from intellimove.rooms import METHODS, segment_rooms
 
 

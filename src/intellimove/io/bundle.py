@@ -25,9 +25,9 @@ from typing import Any
 import numpy as np
 from PIL import Image, UnidentifiedImageError
 
-from ..categories import VOCABULARY
-from ..errors import MapFormatError, MapValueError
-from ..semantic_map import Door, Edge, ObjectInstance, Room, SemanticMap
+from ..core.errors import MapFormatError, MapValueError
+from ..core.semantic_map import Door, Edge, ObjectInstance, Room, SemanticMap
+from ..core.vocabulary import VOCABULARY
 from .atomic import atomic_directory
 from .mapserver import load_map, save_map
 

@@ -37,8 +37,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import RecordingFormatError
-from ..recording import LaserScan, OdometryPose, Recording, finish_recording
+from ..core.errors import RecordingFormatError
+from ..core.recording import LaserScan, OdometryPose, Recording, finish_recording
 
 FLASER_MAX_RANGE = 81.83
 LASER_PRIORITY = ("ROBOTLASER1", "FLASER", "RAWLASER1")
@@ -155,12 +155,12 @@ def _rawlaser(line: _Line, offset: float) -> LaserScan:
 
 def read_carmen(path: str | os.PathLike, *, flaser_max_range: float = FLASER_MAX_RANGE,
                 gap_seconds: float | None = None) -> Recording:
-    """Read a CARMEN log into a :class:`~intellimove.recording.Recording`.
+    """Read a CARMEN log into a :class:`~intellimove.core.recording.Recording`.
 
     Scans and odometry are sorted by time (reordering is reported in the warnings, as are
     gaps between scans longer than ``gap_seconds``; see
-    :func:`~intellimove.recording.finish_recording`). Raises
-    :class:`~intellimove.errors.RecordingFormatError` naming the file and line for a missing
+    :func:`~intellimove.core.recording.finish_recording`). Raises
+    :class:`~intellimove.core.errors.RecordingFormatError` naming the file and line for a missing
     file, an unknown message type, a malformed line, or a log without laser scans.
     """
     path = Path(path)

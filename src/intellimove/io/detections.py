@@ -10,7 +10,7 @@
 
 Lines that share a ``frame`` number (or, in files without frame numbers, a ``time``) form one
 frame; a line without a ``label`` declares a frame in which nothing was detected. Every
-malformed line raises :class:`~intellimove.errors.DetectionFormatError` naming the file, the
+malformed line raises :class:`~intellimove.core.errors.DetectionFormatError` naming the file, the
 line number and the field — or, with ``skip_invalid=True``, is skipped and listed in
 :attr:`DetectionLog.skipped`, so a run never drops a line without saying so.
 """
@@ -27,8 +27,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import DetectionFormatError, MapValueError
-from ..objects.detections import Detection, Frame, Sensor, rotate_cov
+from ..core.detections import Detection, Frame, Sensor, rotate_cov
+from ..core.errors import DetectionFormatError, MapValueError
 from .atomic import atomic_file
 
 FORMAT = "intellimove-detections"

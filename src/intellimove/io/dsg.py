@@ -31,7 +31,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-from ..errors import MapFormatError, MissingExtraError
+from ..core.errors import MapFormatError, MissingExtraError
 from .atomic import atomic_file
 from .quaternion import quaternion_yaw
 
@@ -273,7 +273,7 @@ def box_of(attrs: dict) -> tuple[tuple[float, float, float], tuple[float, float,
 
 # --- writing -------------------------------------------------------------------------
 def write_dsg_json(doc: dict[str, Any], path: str | os.PathLike) -> Path:
-    """Write a Spark-DSG JSON document (see :func:`intellimove.scenegraph.map_to_dsg`) to
+    """Write a Spark-DSG JSON document (see :func:`intellimove.importers.dsg.map_to_dsg`) to
     ``path`` atomically: a temporary file renamed into place."""
     path = Path(path)
     if path.is_dir():

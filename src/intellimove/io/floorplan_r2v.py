@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import MapFormatError
+from ..core.errors import MapFormatError
 
 #: Room-label categories of the R2V vocabulary (the original loader's list).
 ROOM_LABELS: frozenset[str] = frozenset({

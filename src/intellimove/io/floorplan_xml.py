@@ -3,7 +3,7 @@
 The format is described in ``docs/floorplans.md`` (and in the shared data's README): one
 ``<building>`` with a ``<scale>`` (``N pixel = 90 cm``), spaces with a label and a
 ``bounding_polygon`` in image pixels (y down), and portals naming a PORTAL line segment and
-the two spaces it joins. The reader returns a :class:`~intellimove.floorplan.FloorPlan` in
+the two spaces it joins. The reader returns a :class:`~intellimove.io.floorplan.FloorPlan` in
 the map frame: metres, x right, y up, with the plan's lower-left corner at (0, 0).
 """
 
@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import MapFormatError
-from ..floorplan import FloorPlan, PlanPortal, PlanSpace
+from ..core.errors import MapFormatError
+from .floorplan import FloorPlan, PlanPortal, PlanSpace
 
 _UNITS_M = {"m": 1.0, "cm": 0.01, "mm": 0.001, "dm": 0.1, "in": 0.0254, "ft": 0.3048}
 

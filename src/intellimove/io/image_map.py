@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, UnidentifiedImageError
 
-from ..errors import MapFormatError, MapValueError
-from ..grid import FREE, OCCUPIED, OccupancyGrid
+from ..core.errors import MapFormatError, MapValueError
+from ..core.grid import FREE, OCCUPIED, OccupancyGrid
 
 #: Images larger than this (pixels) are refused before decoding (~1.6 GB as 8-bit grey).
 MAX_PIXELS = 1_600_000_000

@@ -35,8 +35,8 @@ import numpy as np
 import yaml
 from PIL import Image, UnidentifiedImageError
 
-from ..errors import MapFormatError, MapValueError
-from ..grid import OccupancyGrid
+from ..core.errors import MapFormatError, MapValueError
+from ..core.grid import OccupancyGrid
 from .atomic import atomic_file
 
 MODES = ("trinary", "scale", "raw")

@@ -32,8 +32,8 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
-from ..errors import MapFormatError
-from ..floorplan import FloorPlan, PlanPortal, PlanSpace
+from ..core.errors import MapFormatError
+from .floorplan import FloorPlan, PlanPortal, PlanSpace
 
 #: Matterport3D region category codes -> (MP3D name, IntelliMove category).
 REGION_CODES: dict[str, tuple[str, str]] = {

@@ -6,8 +6,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from ..errors import RecordingFormatError
-from ..recording import Recording
+from ..core.errors import RecordingFormatError
+from ..core.recording import Recording
 from .carmen import read_carmen
 from .rosbag import BAG_SUFFIXES, read_bag
 

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import RecordingFormatError
-from ..mapping.evaluation import Relations
+from ..core.errors import RecordingFormatError
+from ..core.recording import Relations
 
 FIELDS = ("t1", "t2", "x", "y", "z", "roll", "pitch", "yaw")
 

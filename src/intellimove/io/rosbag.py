@@ -12,7 +12,7 @@ Read from a bag (a ROS 1 ``.bag`` file, or a ROS 2 bag folder / ``.db3`` / ``.mc
 
 Times are the messages' ``header.stamp`` (the bag's receive time when a stamp is zero).
 Orientation quaternions become yaw ``atan2(2(wz + xy), 1 - 2(y² + z²))``. A missing topic, an
-ambiguous choice or an unreadable bag raises :class:`~intellimove.errors.RecordingFormatError`
+ambiguous choice or an unreadable bag raises :class:`~intellimove.core.errors.RecordingFormatError`
 naming what was expected and what the bag holds.
 """
 
@@ -25,8 +25,8 @@ from types import ModuleType
 
 import numpy as np
 
-from ..errors import MissingExtraError, RecordingFormatError
-from ..recording import LaserScan, OdometryPose, Recording, finish_recording
+from ..core.errors import MissingExtraError, RecordingFormatError
+from ..core.recording import LaserScan, OdometryPose, Recording, finish_recording
 from .quaternion import quaternion_yaw
 
 SCAN = "sensor_msgs/msg/LaserScan"
@@ -75,7 +75,7 @@ def _pick(kind: str, wanted: str | None, conns: list, option: str, where: str, t
 
 def _chain(static: dict[tuple[str, str], np.ndarray], start: str, goal: str) -> np.ndarray | None:
     """Pose of frame ``goal`` in frame ``start`` through static transforms (either direction)."""
-    from ..mapping.se2 import compose, inverse
+    from ..core.se2 import compose, inverse
 
     edges: dict[str, list[tuple[str, np.ndarray]]] = {}
     for (parent, child), t in static.items():
@@ -97,7 +97,7 @@ def _chain(static: dict[tuple[str, str], np.ndarray], start: str, goal: str) -> 
 def read_bag(path: str | os.PathLike, *, scan_topic: str | None = None, odom_topic: str | None = None,
              odom_frame: str = "odom", base_frame: str | None = None,
              gap_seconds: float | None = None) -> Recording:
-    """Read scans and odometry from a ROS 1/ROS 2 bag into a :class:`~intellimove.recording.Recording`."""
+    """Read scans and odometry from a ROS 1/ROS 2 bag into a :class:`~intellimove.core.recording.Recording`."""
     rosbags = import_rosbags("reading ROS bags")
     AnyReader, Stores, get_typestore = rosbags.highlevel.AnyReader, rosbags.typesys.Stores, \
         rosbags.typesys.get_typestore

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import RecordingFormatError
-from ..recording import Trajectory
+from ..core.errors import RecordingFormatError
+from ..core.recording import Trajectory
 from .atomic import atomic_file
 
 

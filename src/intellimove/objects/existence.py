@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import MapValueError
+from ..core.errors import MapValueError
 
 
 @dataclass(frozen=True)

@@ -27,8 +27,8 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
-from ..grid import FREE
-from ..semantic_map import ObjectInstance, SemanticMap
+from ..core.grid import FREE
+from ..core.semantic_map import ObjectInstance, SemanticMap
 
 
 @dataclass(frozen=True)

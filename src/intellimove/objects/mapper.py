@@ -24,7 +24,7 @@ The semantic map — and, when given, the :class:`~intellimove.planning.Semantic
 on it — is updated in place as instances are added, removed, moved, or their fused position
 drifts by more than ``sync_distance``; :meth:`ObjectMapper.flush` writes the final fused
 values. Edges of objects that were removed or moved are dropped from ``smap.edges``
-(:func:`intellimove.graph.build_graph` recomputes them).
+(:func:`intellimove.graph.edges.build_graph` recomputes them).
 """
 
 from __future__ import annotations
@@ -37,10 +37,10 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import MapValueError
-from ..semantic_map import ObjectInstance, SemanticMap, object_node
+from ..core.detections import Frame
+from ..core.errors import MapValueError
+from ..core.semantic_map import ObjectInstance, SemanticMap, object_node
 from .association import CHI2_2_95, CHI2_2_99, assign, association_costs, inverse2
-from .detections import Frame
 from .existence import ExistenceModel
 from .rooms import ROOM_SEARCH, assign_room
 from .visibility import LineOfSight, view_probability

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from ..semantic_map import SemanticMap
+from ..core.semantic_map import SemanticMap
 
 #: How far (m) from a point to look for a room cell when the point itself is in none
 #: (an estimate that fell on a wall cell or just outside the labelled area).

@@ -3,7 +3,7 @@
 Used both ways round: the simulator asks which objects a camera sees, the mapper how likely a
 frame had an instance in view (to weigh a miss when none was detected: :func:`view_probability`). Everything
 is in the map frame (metres, radians); the grid is indexed ``(row, col)`` as in
-:mod:`intellimove.grid`.
+:mod:`intellimove.core.grid`.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ import cv2
 import numpy as np
 from scipy.special import ndtr
 
-from ..grid import OccupancyGrid
-from .detections import Sensor
+from ..core.detections import Sensor
+from ..core.grid import OccupancyGrid
 
 
 def in_view(sensor: Sensor, points: np.ndarray) -> np.ndarray:

@@ -17,7 +17,8 @@ from typing import Any
 _EXPORTS = {
     "categorise": "categorise", "categorize_rooms": "categorise", "room_features": "categorise",
     "train_categoriser": "categorise", "PriorTables": "priors", "shipped_tables": "priors",
-    "RANKER_NAMES": "rankers", "EmbeddingRanker": "rankers", "PriorsRanker": "rankers", "make_ranker": "rankers",
+    "RANKER_NAMES": "backends", "make_ranker": "backends", "EmbeddingRanker": "rankers", "PriorsRanker": "rankers",
+    "FurnishingRanker": "rankers", "RoomRanker": "rankers",
 }
 __all__ = sorted(_EXPORTS)
 

@@ -24,9 +24,8 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from ..categories import normalise_label
-from ..errors import MapFormatError
-from .lexicon import normal_form
+from ..core.errors import MapFormatError
+from ..core.vocabulary import normal_form, normalise_label
 from .priors import SCHEMA_VERSION
 
 #: Housekeep room type -> vocabulary category (several onto one: the largest value wins).
@@ -107,8 +106,8 @@ def housekeep_table(path: Path) -> dict[str, dict[str, float]]:
 
 def r2v_maps(folder: Path) -> list[Any]:
     """Every R2V plan of ``folder`` rasterised (semantic maps without graph edges)."""
+    from ..importers.r2v import rasterise_wallplan
     from ..io.floorplan_r2v import read_r2v
-    from ..wallplan import rasterise_wallplan
 
     return [rasterise_wallplan(read_r2v(p))[0] for p in sorted(folder.glob("*.txt"))]
 
@@ -164,7 +163,7 @@ def build_priors(data: Path, r2v: list[Any] | None = None) -> dict[str, Any]:
     }
     return {"schema_version": SCHEMA_VERSION,
             "built_by": "python -m intellimove.places.build ../shared/data",
-            "note": "object keys are intellimove.places.lexicon.normal_form labels; values in [0, 1]",
+            "note": "object keys are intellimove.core.vocabulary.normal_form labels; values in [0, 1]",
             "sources": sources}
 
 

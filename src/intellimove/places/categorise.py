@@ -1,6 +1,6 @@
 """Room categorisation: a probability per category from objects, geometry and neighbours.
 
-For each room of a :class:`~intellimove.semantic_map.SemanticMap` the model combines, as a
+For each room of a :class:`~intellimove.core.semantic_map.SemanticMap` the model combines, as a
 multinomial (conditional) logit,
 
 * **geometry and topology** -- log area, its square, elongation (1 - sqrt of the ratio of
@@ -36,10 +36,10 @@ import cv2
 import numpy as np
 from scipy import ndimage, optimize
 
-from ..errors import IntelliMoveError, MapFormatError
-from ..grid import UNKNOWN
-from ..semantic_map import DoorKind, Room, SemanticMap
-from .lexicon import normal_form
+from ..core.errors import IntelliMoveError, MapFormatError
+from ..core.grid import UNKNOWN
+from ..core.semantic_map import DoorKind, Room, SemanticMap
+from ..core.vocabulary import normal_form
 
 GEOMETRY = ("log_area", "log_area_sq", "elongation", "log_width", "doors", "one_door", "opening",
             "exposure")
@@ -443,7 +443,7 @@ def office_maps(data) -> list[SemanticMap]:
     """The office/school floors of the shared data, rasterised (no graph)."""
     from pathlib import Path
 
-    from ..floorplan import rasterise_floorplan
+    from ..importers.floorplan import rasterise_floorplan
     from ..io.floorplan_xml import read_floorplan_xml
 
     folder = Path(data) / "floorplans" / "offices"

@@ -28,9 +28,9 @@ import urllib.error
 import urllib.request
 from collections.abc import Sequence
 
-from ..errors import IntelliMoveError
-from ..semantic_map import Room
-from .lexicon import words
+from ..core.errors import IntelliMoveError
+from ..core.semantic_map import Room
+from ..core.vocabulary import words
 
 SYSTEM_PROMPT = (
     "You help a mobile robot find objects in a building. Given an object and the rooms of a map "

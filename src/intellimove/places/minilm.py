@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import MapFormatError, MissingExtraError
+from ..core.errors import MapFormatError, MissingExtraError
 
 _EXTRA = "embed"
 _LOCK = threading.Lock()

@@ -29,8 +29,8 @@ from functools import cache
 from importlib import resources
 from typing import Any
 
-from ..errors import MapFormatError
-from .lexicon import normal_form
+from ..core.errors import MapFormatError
+from ..core.vocabulary import normal_form
 
 SCHEMA_VERSION = 1
 #: Weight of the base-rate pseudo-source in :meth:`PriorTables.plausibility`.
@@ -51,7 +51,7 @@ class Source:
 
 @dataclass(frozen=True)
 class PriorTables:
-    """The sources, merged on demand. Keys are :func:`~.lexicon.normal_form` labels."""
+    """The sources, merged on demand. Keys are :func:`~intellimove.core.vocabulary.normal_form` labels."""
 
     sources: tuple[Source, ...]
     shrink: float = SHRINK

@@ -22,13 +22,13 @@ from __future__ import annotations
 import math
 import threading
 from collections.abc import Mapping, Sequence
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from ..categories import VOCABULARY
-from ..errors import IntelliMoveError
-from ..semantic_map import Room
-from .lexicon import candidates, normal_form, words
+from ..core.semantic_map import Room
+from ..core.vocabulary import VOCABULARY, candidates, normal_form, words
+from ..objects.furnish import FURNISHING
 from .priors import PriorTables, shipped_tables
 
 #: Score every room keeps whatever the evidence (so a search tour still visits it last).
@@ -36,7 +36,6 @@ FLOOR = 0.01
 #: Plausibility of a category no source covers for the label (e.g. ``stairs`` for a mug).
 UNCOVERED = 0.05
 _STOP = frozenset({"a", "an", "the", "of", "for", "and", "with", "in", "on", "to", "set", "box", "item"})
-RANKER_NAMES = ("priors", "embedding", "llm")
 #: What the embedding ranker compares an unseen label with, per category: the question it
 #: answers. MiniLM similarity of object name to this phrase picks the best ProcTHOR room for
 #: 73 % of its objects, to the bare category name for 63.5 % (``benchmarks/places.py``).
@@ -245,14 +244,43 @@ def _vectors(encoder, texts: Sequence[str]) -> np.ndarray:
         return np.stack([_VEC_CACHE[(id(encoder), t)] for t in texts]) if texts else np.zeros((0, 0))
 
 
-def make_ranker(name: str = "priors", **options):
-    """The ranker called ``name`` (``priors``, ``embedding`` or ``llm``)."""
-    if name == "priors":
-        return PriorsRanker(**options)
-    if name == "embedding":
-        return EmbeddingRanker(**options)
-    if name == "llm":
-        from .llm import LLMRanker
+@runtime_checkable
+class RoomRanker(Protocol):
+    """Scores rooms for how likely they hold an object."""
 
-        return LLMRanker(**options)
-    raise IntelliMoveError(f"unknown ranker {name!r} (expected one of {', '.join(RANKER_NAMES)})")
+    name: str
+
+    def knows(self, label: str) -> bool:
+        """Whether the ranker can say anything about ``label`` (else: unknown word)."""
+        ...
+
+    def rank(self, label: str, rooms: Sequence[Room]) -> list[tuple[int, float]]:
+        """``(room id, score)`` for every room, best first; scores in [0, 1] summing to 1
+        over rooms with any chance (rooms with no chance score 0)."""
+        ...
+
+
+def _expected_count(label: str, room: Room) -> float:
+    for item in FURNISHING.get(room.category, ()):
+        if item.label == label:
+            return float(min(item.max_count, item.fixed + math.floor(room.area * item.per_m2)))
+    return 0.0
+
+
+class FurnishingRanker:
+    """Scores rooms by the synthetic-furnishing table (see module docstring)."""
+
+    name = "furnishing-table"
+
+    def __init__(self) -> None:
+        self._labels = {f.label for items in FURNISHING.values() for f in items}
+
+    def knows(self, label: str) -> bool:
+        return label in self._labels
+
+    def rank(self, label: str, rooms: Sequence[Room]) -> list[tuple[int, float]]:
+        counts = np.array([_expected_count(label, r) for r in rooms])
+        total = counts.sum()
+        scores = counts / total if total > 0 else np.zeros(len(rooms))
+        order = sorted(range(len(rooms)), key=lambda i: (-scores[i], rooms[i].id))
+        return [(rooms[i].id, float(scores[i])) for i in order]

@@ -16,8 +16,8 @@ from importlib import resources
 
 import numpy as np
 
-from ..errors import MapFormatError
-from .lexicon import words
+from ..core.errors import MapFormatError
+from ..core.vocabulary import words
 
 
 class StaticVectors:

@@ -14,56 +14,9 @@ the plumbing on synthetically furnished maps.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
-from typing import Protocol, runtime_checkable
 
 import numpy as np
-
-from ..objects.furnish import FURNISHING
-from ..semantic_map import Room
-
-
-@runtime_checkable
-class RoomRanker(Protocol):
-    """Scores rooms for how likely they hold an object."""
-
-    name: str
-
-    def knows(self, label: str) -> bool:
-        """Whether the ranker can say anything about ``label`` (else: unknown word)."""
-        ...
-
-    def rank(self, label: str, rooms: Sequence[Room]) -> list[tuple[int, float]]:
-        """``(room id, score)`` for every room, best first; scores in [0, 1] summing to 1
-        over rooms with any chance (rooms with no chance score 0)."""
-        ...
-
-
-def _expected_count(label: str, room: Room) -> float:
-    for item in FURNISHING.get(room.category, ()):
-        if item.label == label:
-            return float(min(item.max_count, item.fixed + math.floor(room.area * item.per_m2)))
-    return 0.0
-
-
-class FurnishingRanker:
-    """Scores rooms by the synthetic-furnishing table (see module docstring)."""
-
-    name = "furnishing-table"
-
-    def __init__(self) -> None:
-        self._labels = {f.label for items in FURNISHING.values() for f in items}
-
-    def knows(self, label: str) -> bool:
-        return label in self._labels
-
-    def rank(self, label: str, rooms: Sequence[Room]) -> list[tuple[int, float]]:
-        counts = np.array([_expected_count(label, r) for r in rooms])
-        total = counts.sum()
-        scores = counts / total if total > 0 else np.zeros(len(rooms))
-        order = sorted(range(len(rooms)), key=lambda i: (-scores[i], rooms[i].id))
-        return [(rooms[i].id, float(scores[i])) for i in order]
 
 
 def visiting_order(rooms: Sequence[int], scores: np.ndarray, start_cost: np.ndarray, between: np.ndarray, *,

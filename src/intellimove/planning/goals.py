@@ -5,10 +5,11 @@ A goal (string or :class:`Goal`) resolves to candidate nodes, tried in this orde
 1. a node id: ``object:desk#2``, ``room:3``, ``door:7`` — or an object id alone, ``desk#2``;
 2. ``X in Y``: objects labelled X inside the rooms Y names (a room name or a category);
 3. a room name: ``office 3``;
-4. an object label: ``desk``, ``Desks``, ``couch`` (case, plurals and :data:`SYNONYMS`);
-   a label matches itself and labels whose last word it is (``chair`` -> ``office chair``);
+4. an object label: ``desk``, ``Desks``, ``couch`` (case, plurals and the synonyms of
+   :mod:`intellimove.core.vocabulary`); a label matches itself, labels whose last word it is
+   (``chair`` -> ``office chair``) and its :data:`~intellimove.core.vocabulary.KINDS`;
 5. a room category: ``kitchen``, ``a conference room``, ``meeting rooms``
-   (:data:`CATEGORY_SYNONYMS`);
+   (:data:`~intellimove.core.vocabulary.CATEGORY_SYNONYMS`);
 6. an object label the map lacks but the discovery ranker knows -> discovery.
 
 Leading verbs and articles ("go to the", "find a") are ignored. Anything else raises
@@ -18,68 +19,12 @@ Leading verbs and articles ("go to the", "find a") are ignored. Anything else ra
 from __future__ import annotations
 
 import difflib
-import functools
 import re
 from dataclasses import dataclass, field
 
-from ..categories import VOCABULARY
-from ..errors import GoalNotFound
-from ..semantic_map import NodeKind, SemanticMap, door_node, object_node, room_node
-
-#: Object-label synonyms: canonical label -> other words for it.
-SYNONYMS: dict[str, tuple[str, ...]] = {
-    "sofa": ("couch", "settee"),
-    "trash can": ("bin", "trash bin", "garbage can", "garbage bin", "rubbish bin", "waste basket",
-                  "wastebasket", "litter bin", "dustbin"),
-    "refrigerator": ("fridge",),
-    "television": ("tv", "telly"),
-    "monitor": ("display", "computer screen"),
-    "computer": ("pc", "workstation"),
-    "projector": ("beamer",),
-    "plant": ("potted plant", "houseplant"),
-    "bookcase": ("bookshelf", "book shelf"),
-    "cabinet": ("cupboard",),
-    "coffee machine": ("coffee maker", "espresso machine"),
-    "microwave": ("microwave oven",),
-    "sink": ("basin", "washbasin", "washing basin", "wash basin"),
-    "toilet": ("wc",),
-    "fire extinguisher": ("extinguisher",),
-    "water fountain": ("drinking fountain", "water dispenser"),
-    "office chair": ("desk chair", "swivel chair"),
-    "armchair": ("easy chair",),
-    "conference table": ("meeting table",),
-}
-
-
-
-@functools.cache
-def synonym_table() -> dict[str, str]:
-    """Other word -> canonical label, from :data:`SYNONYMS` (built once; do not mutate)."""
-    return {alt: canon for canon, alts in SYNONYMS.items() for alt in alts}
-
-
-def canonical_object_label(label: str) -> str:
-    """The planner's canonical word for an object label (``tv`` -> ``television``, ``couch``
-    -> ``sofa``; :data:`SYNONYMS`), else the label itself."""
-    return synonym_table().get(label, label)
-
-
-#: Room-category synonyms: category -> other words for it.
-CATEGORY_SYNONYMS: dict[str, tuple[str, ...]] = {
-    "conference room": ("meeting room", "conference", "boardroom"),
-    "bathroom": ("restroom", "washroom", "toilets", "lavatory", "wc room"),
-    "kitchen": ("kitchenette",),
-    "corridor": ("hallway", "hall way", "passage", "passageway"),
-    "lobby": ("entrance", "reception", "foyer", "hall", "entrance hall"),
-    "stairs": ("staircase", "stairwell", "stair"),
-    "elevator": ("lift",),
-    "storage": ("storeroom", "store room", "storage room", "closet"),
-    "utility room": ("service room", "server room"),
-    "dining room": ("canteen", "cafeteria"),
-    "classroom": ("class room",),
-    "lab": ("laboratory",),
-    "gym": ("gymnasium",),
-}
+from ..core.errors import GoalNotFound
+from ..core.semantic_map import NodeKind, SemanticMap, door_node, object_node, room_node
+from ..core.vocabulary import KINDS, category_table, synonym_table
 
 _LEADING = re.compile(r"^(?:(?:please|go|navigate|drive|move|head|get|take me|bring me|find|search for|"
                       r"look for|fetch|to|towards|the|a|an|any|some|nearest|closest)\s+)+")
@@ -160,8 +105,7 @@ class GoalResolver:
         self.by_category: dict[str, list[int]] = {}
         for r in smap.rooms.values():
             self.by_category.setdefault(r.category, []).append(r.id)
-        self.category_of = {c: c for c in VOCABULARY}
-        self.category_of.update({alt: c for c, alts in CATEGORY_SYNONYMS.items() for alt in alts})
+        self.category_of = category_table()
 
     # --- pieces -------------------------------------------------------------------------
     def canonical_label(self, phrase: str) -> tuple[str, list[str]] | None:
@@ -171,7 +115,8 @@ class GoalResolver:
             canon = self.synonym_of.get(cand, cand)
             if canon in self.labels:
                 return canon, list(self.labels[canon])
-            heads = [lab for lab in self.labels if lab.endswith(" " + canon)]
+            kinds = KINDS.get(canon, ())
+            heads = [lab for lab in self.labels if lab.endswith(" " + canon) or lab in kinds]
             if heads:
                 return canon, [i for lab in sorted(heads) for i in self.labels[lab]]
         for cand in _singulars(phrase):

@@ -29,10 +29,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import GoalNotFound, MapValueError, NoPathError
-from ..objects.rooms import assign_room
-from ..places.rankers import PriorsRanker
-from ..semantic_map import (
+from ..core.errors import GoalNotFound, MapValueError, NoPathError
+from ..core.semantic_map import (
     NodeKind,
     ObjectInstance,
     SemanticMap,
@@ -41,11 +39,13 @@ from ..semantic_map import (
     parse_node,
     room_node,
 )
-from .costs import CostModel
-from .discovery import RoomRanker, visiting_order
+from ..graph.costs import CostModel
+from ..graph.metric import first_in_sight, grid_point, line_of_sight, polyline_length, simplify, traced_cells
+from ..graph.navgraph import PlannerData, Target, precompute
+from ..objects.rooms import assign_room
+from ..places.rankers import PriorsRanker, RoomRanker
+from .discovery import visiting_order
 from .goals import Goal, GoalResolver, ResolvedGoal
-from .metric import first_in_sight, grid_point, line_of_sight, polyline_length, simplify, traced_cells
-from .precompute import PlannerData, Target, precompute
 
 Point = tuple[float, float]
 SNAP_RADIUS = 0.5  # metres a start may lie off walkable cells

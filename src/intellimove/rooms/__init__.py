@@ -23,9 +23,9 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import MapValueError
-from ..grid import OccupancyGrid
-from ..semantic_map import Door, Room, SemanticMap
+from ..core.errors import MapValueError
+from ..core.grid import OccupancyGrid
+from ..core.semantic_map import Door, Room, SemanticMap
 from . import constriction, distance, morphological, voronoi
 from ._common import clearance
 from .doors import find_doors
@@ -179,5 +179,5 @@ def room_layer(grid: OccupancyGrid, seg: RoomSegmentation, *, robot_radius: floa
     return SemanticMap(grid, labels, rooms, doors, robot_radius=robot_radius, provenance=prov)
 
 
-__all__ = ["DEFAULT_METHOD", "METHODS", "RoomSegmentation", "find_doors", "method_parameters", "room_anchor_area",
-           "room_layer", "segment_rooms"]
+__all__ = ["DEFAULT_METHOD", "METHODS", "RoomSegmentation", "clearance", "find_doors", "method_parameters",
+           "room_anchor_area", "room_layer", "segment_rooms"]

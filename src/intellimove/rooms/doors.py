@@ -15,9 +15,9 @@ import math
 import cv2
 import numpy as np
 
-from ..errors import MapValueError
-from ..grid import OccupancyGrid
-from ..semantic_map import Door, DoorKind
+from ..core.errors import MapValueError
+from ..core.grid import OccupancyGrid
+from ..core.semantic_map import Door, DoorKind
 
 #: Contacts wider than this (m) are open cuts between spaces (``DoorKind.OPENING``), not doorways.
 OPENING_WIDTH = 2.0

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import MapValueError
+from .errors import MapValueError
 
 #: A 2x2 covariance as ``(var_x, cov_xy, var_y)`` (m^2, map frame).
 Cov2 = tuple[float, float, float]

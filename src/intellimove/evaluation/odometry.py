@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .se2 import between, compose, wrap
+from ..core.se2 import between, compose, wrap
 
 
 def simulate_scan(segments: np.ndarray, pose: np.ndarray, angles: np.ndarray, *,

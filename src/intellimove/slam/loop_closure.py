@@ -21,8 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.se2 import transform_points
 from .scan_matching import Alignment, LikelihoodField, PointMap, align, correlative_search
-from .se2 import transform_points
 
 
 @dataclass(frozen=True)

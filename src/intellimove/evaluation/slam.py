@@ -19,20 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..recording import Trajectory
-from .se2 import between, wrap
-
-
-@dataclass(frozen=True, eq=False)
-class Relations:
-    """Ground-truth relative poses: ``t1``, ``t2`` (N,) in seconds, ``delta`` (N, 3) ``x y yaw``."""
-
-    t1: np.ndarray
-    t2: np.ndarray
-    delta: np.ndarray
-
-    def __len__(self) -> int:
-        return int(self.t1.shape[0])
+from ..core.recording import Relations, Trajectory
+from ..core.se2 import between, wrap
 
 
 @dataclass(frozen=True, eq=False)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from ..semantic_map import ObjectInstance
+from ..core.semantic_map import ObjectInstance
 
 #: Default distance (m) within which a mapped instance can match a truth object.
 MATCH_RADIUS = 0.5

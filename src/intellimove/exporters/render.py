@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .categories import VOCABULARY
-from .io.atomic import atomic_file
-from .semantic_map import DoorKind, SemanticMap
+from ..core.semantic_map import DoorKind, SemanticMap
+from ..core.vocabulary import VOCABULARY
+from ..io.atomic import atomic_file
 
 _MARKERS = "osD^vP*Xph<>8d"
 _PATH_COLOURS = ("#d6336c", "#1971c2", "#2f9e44", "#f08c00", "#7048e8")
@@ -165,7 +165,7 @@ def render_occupancy(
     title: str | None = None,
     dpi: int = 150,
 ) -> Path:
-    """Draw an :class:`~intellimove.grid.OccupancyGrid` (black occupied, white free, grey
+    """Draw an :class:`~intellimove.core.grid.OccupancyGrid` (black occupied, white free, grey
     unknown) with an optional trajectory (``(N, 2+)`` map-frame metres) and line segments
     ``links`` (pairs of map-frame points, e.g. loop closures). Returns the path written."""
     import matplotlib

@@ -1,7 +1,7 @@
 """Sensor recordings as one typed stream: timed 2D laser scans and wheel odometry.
 
 Readers in :mod:`intellimove.io` (CARMEN logs, ROS bags) produce a :class:`Recording`; the
-mapper in :mod:`intellimove.mapping` consumes it. Nothing here reads files.
+mapper in :mod:`intellimove.slam` consumes it. Nothing here reads files.
 
 Frames and units:
 
@@ -251,3 +251,15 @@ class Trajectory:
         if len(self) < 2:
             return 0.0
         return float(np.linalg.norm(np.diff(self.poses[:, :2], axis=0), axis=1).sum())
+
+
+@dataclass(frozen=True, eq=False)
+class Relations:
+    """Ground-truth relative poses: ``t1``, ``t2`` (N,) in seconds, ``delta`` (N, 3) ``x y yaw``."""
+
+    t1: np.ndarray
+    t2: np.ndarray
+    delta: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.t1.shape[0])

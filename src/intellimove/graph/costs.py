@@ -13,7 +13,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-from ..errors import MapValueError
+from ..core.errors import MapValueError
 
 #: Cruise speed in m/s per room category, for ``kind="time"``: fast in open circulation,
 #: slower where people sit or work. Chosen by hand; override per request.

@@ -31,12 +31,12 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from ..errors import SlamError
-from ..recording import Recording, Trajectory
+from ..core.errors import SlamError
+from ..core.recording import Recording, Trajectory
+from ..core.se2 import between, compose, transform_points
 from .loop_closure import Closure, LoopClosureConfig, candidate_visits, submap_points, verify_closure
 from .pose_graph import Edge, EdgeKind, PoseGraph
 from .scan_matching import LikelihoodField, PointMap, align, correlative_search
-from .se2 import between, compose, transform_points
 
 
 @dataclass(frozen=True)

@@ -21,9 +21,9 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
-from .geodesic import RegionGraph, distance_fields, region_graph
-from .grid import COST_INSCRIBED, Costmap, inflate
-from .semantic_map import Edge, EdgeKind, SemanticMap
+from ..core.geodesic import RegionGraph, distance_fields, region_graph
+from ..core.grid import COST_INSCRIBED, Costmap, inflate
+from ..core.semantic_map import Edge, EdgeKind, SemanticMap
 
 #: How far (m) beyond its half-size a robot may stop from an object to count as at it.
 OBJECT_REACH = 1.0

@@ -43,11 +43,11 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import MapFormatError
-from ..semantic_map import SemanticMap
-from .atomic import atomic_directory
-from .quaternion import yaw_quaternion
-from .rosbag import import_rosbags
+from ..core.errors import MapFormatError
+from ..core.semantic_map import SemanticMap
+from ..io.atomic import atomic_directory
+from ..io.quaternion import yaw_quaternion
+from ..io.rosbag import import_rosbags
 
 MAP_TOPIC, PLAN_TOPIC, ROOMS_TOPIC, DOORS_TOPIC, OBJECTS_TOPIC = "/map", "/plan", "/rooms", "/doors", "/objects"
 OCCUPANCY_GRID, PATH, MARKER_ARRAY = "nav_msgs/msg/OccupancyGrid", "nav_msgs/msg/Path", \

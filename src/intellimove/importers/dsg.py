@@ -18,7 +18,7 @@
   the nearest disk. A graph with no room nodes (or none reached by any place) falls back to
   segmenting the metric layer (``intellimove.rooms``, ``constriction``), with a warning.
   Room names come from the room layer's label space, else an informative ``name`` attribute;
-  categories from :func:`~intellimove.categories.normalise_label` (``room`` when unknown).
+  categories from :func:`~intellimove.core.vocabulary.normalise_label` (``room`` when unknown).
 * **Doors.** A place named ``door:N`` (what :func:`map_to_dsg` writes) is that door. Other
   place–place edges whose two places lie in different rooms are grouped per room pair and
   chained within 1 m; each group is one door at its widest crossing (width = twice the smaller
@@ -52,10 +52,11 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial.distance import pdist, squareform
 
-from .categories import VOCABULARY, normalise_label
-from .errors import MapFormatError, MapValueError
-from .grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
-from .io.dsg import (
+from ..core.errors import MapFormatError, MapValueError
+from ..core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+from ..core.semantic_map import Door, ObjectInstance, Room, SemanticMap
+from ..core.vocabulary import VOCABULARY, canonical_object_label, normalise_label
+from ..io.dsg import (
     OBJECTS_LAYER,
     PLACES_LAYER,
     ROOMS_LAYER,
@@ -68,12 +69,9 @@ from .io.dsg import (
     symbol_value,
     vector,
 )
-from .io.quaternion import yaw_quaternion
-from .planning.goals import canonical_object_label
-from .rooms import room_anchor_area
-from .rooms._common import clearance
-from .semantic_map import Door, ObjectInstance, Room, SemanticMap
-from .wallplan import MAX_CELLS
+from ..io.quaternion import yaw_quaternion
+from ..rooms import clearance, room_anchor_area
+from .r2v import MAX_CELLS
 
 #: Default height (m) above the floor of the plane that cuts the places' spheres.
 DEFAULT_SLICE_HEIGHT = 0.5
@@ -331,7 +329,7 @@ def _anchor_area(grid: OccupancyGrid, labels: np.ndarray, rid: int) -> tuple[tup
 def _segmented_rooms(cut: _Slice, labels: dict[int, str] | None) -> DsgImport:
     """Rooms and doors segmented from the metric layer (no room node holds a place on the
     slice); objects in the room under their parent place or themselves."""
-    from .rooms import room_layer, segment_rooms
+    from ..rooms import room_layer, segment_rooms
 
     cut.warnings.append("rooms: no room node holds a place on the floor slice; rooms were segmented from the "
                         "metric layer (constriction)")

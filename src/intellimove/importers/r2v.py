@@ -33,11 +33,11 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
-from .categories import normalise_label
-from .errors import MapFormatError
-from .grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
-from .io.floorplan_r2v import R2VPlan
-from .semantic_map import Door, DoorKind, ObjectInstance, Room, SemanticMap
+from ..core.errors import MapFormatError
+from ..core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+from ..core.semantic_map import Door, DoorKind, ObjectInstance, Room, SemanticMap
+from ..core.vocabulary import normalise_label
+from ..io.floorplan_r2v import R2VPlan
 
 #: Largest grid :func:`rasterise_wallplan` makes (a dwelling at 0.05 m needs well under 1 M cells).
 MAX_CELLS = 25_000_000

@@ -29,7 +29,7 @@ import cv2
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .se2 import wrap
+from ..core.se2 import wrap
 
 UNUSED, LINE, POINT = 0, 1, 2
 

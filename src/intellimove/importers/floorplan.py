@@ -27,46 +27,10 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
-from .categories import OPEN_AREA, normalise_label
-from .grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
-from .semantic_map import Door, DoorKind, Room, SemanticMap
-
-
-@dataclass(frozen=True)
-class PlanSpace:
-    """A space of a floor plan: its polygon in the map frame (metres, y up). ``category``,
-    when given, is used instead of the category normalised from ``label``."""
-
-    id: str
-    label: str
-    polygon: tuple[tuple[float, float], ...]
-    kind: str = ""
-    category: str | None = None
-
-
-@dataclass(frozen=True)
-class PlanPortal:
-    """A passage between two spaces; ``point`` (map frame, m) is ``None`` when unknown;
-    ``width`` (m), when given, replaces the rasteriser's ``door_width`` for this portal."""
-
-    id: str
-    spaces: tuple[str, str]
-    point: tuple[float, float] | None
-    implicit: bool = False
-    width: float | None = None
-
-
-@dataclass(frozen=True)
-class FloorPlan:
-    """A parsed floor plan in the map frame (metres, x right, y up)."""
-
-    name: str
-    building_type: str
-    spaces: tuple[PlanSpace, ...]
-    portals: tuple[PlanPortal, ...]
-    metres_per_source_unit: float
-    source: str = ""
-    warnings: tuple[str, ...] = ()
+from ..core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+from ..core.semantic_map import Door, DoorKind, Room, SemanticMap
+from ..core.vocabulary import OPEN_AREA, normalise_label
+from ..io.floorplan import FloorPlan, PlanPortal, PlanSpace
 
 
 @dataclass(frozen=True)

@@ -29,11 +29,11 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import shortest_path
 
-from ..geodesic import distance_fields, skip_links, trace
-from ..graph import RoomSpace, door_passable, door_reach, object_reach, room_spaces
-from ..grid import COST_INSCRIBED, Costmap, inflate
-from ..semantic_map import ObjectInstance, SemanticMap, object_node, room_node
+from ..core.geodesic import distance_fields, skip_links, trace
+from ..core.grid import COST_INSCRIBED, Costmap, inflate
+from ..core.semantic_map import ObjectInstance, SemanticMap, object_node, room_node
 from .costs import CostModel
+from .edges import RoomSpace, door_passable, door_reach, object_reach, room_spaces
 from .metric import grid_point, segments_clear, simplify
 
 _SQRT2 = math.sqrt(2.0)
@@ -385,7 +385,7 @@ def precompute(smap: SemanticMap, *, robot_radius: float | None = None, opening_
 
 def skip_table(space: RoomSpace, pred: np.ndarray) -> np.ndarray:
     """The ``jump`` links of one room's fields: the longest of :data:`TRACE_STRIDES` moves
-    back (:func:`~intellimove.geodesic.skip_links`) for which every cell within
+    back (:func:`~intellimove.core.geodesic.skip_links`) for which every cell within
     ``stride * sqrt(2) + 1`` cells of the node is walkable room, so the straight chord to where
     it jumps touches only walkable cells; one move back (``pred``) where none is, or where
     the seeds are nearer than the stride."""

@@ -14,11 +14,11 @@ from typing import TYPE_CHECKING
 import cv2
 import numpy as np
 
-from ..geodesic import trace
-from ..grid import COST_INSCRIBED, Costmap
+from ..core.geodesic import trace
+from ..core.grid import COST_INSCRIBED, Costmap
 
 if TYPE_CHECKING:
-    from .precompute import RoomField
+    from .navgraph import RoomField
 
 
 def grid_point(costmap: Costmap, p: tuple[float, float]) -> tuple[float, float]:
@@ -34,7 +34,7 @@ def _grid_points(costmap: Costmap, points: np.ndarray) -> np.ndarray:
 
 
 def _cells(costmap: Costmap, u, v):
-    """Grid-axis metres (:meth:`~intellimove.grid.Costmap.world_to_grid_metres`) to
+    """Grid-axis metres (:meth:`~intellimove.core.grid.Costmap.world_to_grid_metres`) to
     continuous ``(row, col)``."""
     return costmap.height - v / costmap.resolution - 0.5, u / costmap.resolution - 0.5
 
@@ -83,7 +83,7 @@ def first_in_sight(costmap: Costmap, p: tuple[float, float], qs: np.ndarray) -> 
 def segments_clear(data: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """For each segment ``a[i]``-``b[i]`` (``(n, 2)`` continuous ``(row, col)`` cell
     coordinates, a cell's centre at whole numbers): whether every cell it touches has a cost
-    below :data:`~intellimove.grid.COST_INSCRIBED` -- so the robot's centre, anywhere on it,
+    below :data:`~intellimove.core.grid.COST_INSCRIBED` -- so the robot's centre, anywhere on it,
     is more than the robot radius from every obstacle.
 
     Samples at most half a cell apart along each axis leave every point of the segment within

@@ -31,12 +31,12 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from ..errors import MapValueError, NoPathError
-from ..grid import FREE
-from ..semantic_map import ObjectInstance, SemanticMap, room_node
-from .detections import Detection, Frame, Sensor
-from .furnish import GAP, categories_holding
-from .visibility import LineOfSight
+from ..core.detections import Detection, Frame, Sensor
+from ..core.errors import MapValueError, NoPathError
+from ..core.grid import FREE
+from ..core.semantic_map import ObjectInstance, SemanticMap, room_node
+from ..objects.furnish import GAP, categories_holding
+from ..objects.visibility import LineOfSight
 
 _FP_TRIES = 50
 

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ..errors import MapValueError
+from ..core.errors import MapValueError
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,7 @@ without a return (or with one beyond ``max_range``) marks nothing and clears the
 same idea, with the same default of 5 m): the space in front of the laser was free, but an
 arbitrarily long ray through a window would open the map to the outside.
 
-The result converts to an :class:`~intellimove.grid.OccupancyGrid` either as probabilities
+The result converts to an :class:`~intellimove.core.grid.OccupancyGrid` either as probabilities
 (0..100, −1 where no ray passed) or *trinary* like ROS ``map_saver``: 100 where
 ``p >= occupied_threshold``, 0 where ``p <= free_threshold``, −1 otherwise. The grid's origin
 is the lower-left corner of its lower-left cell (``map_server`` convention) and its axes are
@@ -27,9 +27,9 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ..grid import OccupancyGrid
-from ..recording import LaserScan
-from .se2 import compose
+from ..core.grid import OccupancyGrid
+from ..core.recording import LaserScan
+from ..core.se2 import compose
 
 _SHIFT = 4  # OpenCV sub-pixel bits: coordinates in 1/16 cell
 

@@ -9,7 +9,7 @@ less. Huber is convex: a right closure far from the current estimate (drift) sti
 graph all the way, with a bounded force; Cauchy ignores large errors, right or wrong.
 
 GTSAM (``pip install 'intellimove[slam]'``) is imported only here, inside the functions that
-need it; without it they raise :class:`~intellimove.errors.MissingExtraError`.
+need it; without it they raise :class:`~intellimove.core.errors.MissingExtraError`.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import MissingExtraError
+from ..core.errors import MissingExtraError
 
 
 class EdgeKind(enum.Enum):
@@ -168,7 +168,7 @@ class PoseGraph:
 
     def residuals(self, kind: EdgeKind | None = None) -> np.ndarray:
         """Whitened error norm (Mahalanobis distance) of every edge (of ``kind``) at the current poses."""
-        from .se2 import between, wrap
+        from ..core.se2 import between, wrap
 
         out = []
         for e in self.edges:
