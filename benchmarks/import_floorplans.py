@@ -14,7 +14,7 @@ import sys
 import time
 from pathlib import Path
 
-from intellimove.graph.edges import build_graph
+from intellimove.graph import build_graph
 from intellimove.importers.floorplan import rasterise_floorplan
 from intellimove.io.floorplan_xml import read_floorplan_xml
 from intellimove.objects.furnish import furnish

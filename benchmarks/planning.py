@@ -53,7 +53,7 @@ from _baseline import GridBaseline
 from intellimove.core.errors import GoalNotFound, NoPathError
 from intellimove.core.grid import COST_INSCRIBED
 from intellimove.core.semantic_map import parse_node
-from intellimove.graph.edges import object_reach
+from intellimove.graph import object_reach
 from intellimove.pipeline import example_office_path, import_floorplan
 from intellimove.places.rankers import FurnishingRanker
 from intellimove.planning import SemanticPlanner

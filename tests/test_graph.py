@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from intellimove.core.geodesic import distance_fields, region_graph
 from intellimove.core.grid import OccupancyGrid, inflate
 from intellimove.core.semantic_map import Door, ObjectInstance, Room, SemanticMap
-from intellimove.graph.edges import build_graph, door_reach, object_reach
+from intellimove.graph import build_graph, door_reach, object_reach
 
 
 def brute_geodesic(mask, sources, res):

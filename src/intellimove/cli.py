@@ -576,7 +576,7 @@ def map_objects(bundle: Path, detections: Path, output: Path, fresh: bool, skip_
     printing what was added, merged, moved and removed."""
 
     from .core.errors import DetectionFormatError
-    from .graph.edges import build_graph
+    from .graph import build_graph
     from .io.bundle import load_bundle, save_bundle
     from .io.detections import read_detections
     from .objects.existence import ExistenceModel

@@ -18,7 +18,7 @@ from .core.grid import OccupancyGrid
 from .core.recording import Recording, Trajectory
 from .core.semantic_map import DoorKind, ObjectInstance, SemanticMap
 from .core.vocabulary import canonical_object_label
-from .graph.edges import build_graph
+from .graph import build_graph
 from .importers.floorplan import FloorplanRaster, rasterise_floorplan
 from .importers.r2v import WallplanReport, rasterise_wallplan
 from .io.floorplan_r2v import looks_like_r2v, read_r2v

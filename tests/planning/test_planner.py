@@ -14,7 +14,7 @@ from intellimove.core.errors import GoalNotFound, NoPathError
 from intellimove.core.geodesic import region_graph
 from intellimove.core.grid import COST_INSCRIBED
 from intellimove.core.semantic_map import ObjectInstance, parse_node
-from intellimove.graph.edges import object_reach
+from intellimove.graph import object_reach
 from intellimove.graph.metric import polyline_length, segments_clear
 from intellimove.pipeline import example_office_path, import_floorplan
 from intellimove.places.rankers import FurnishingRanker

@@ -17,11 +17,19 @@ For a map and a robot radius:
 * **Portal graph**: portal-portal distances inside each room. Per cost model (distance, time,
   avoided/forbidden rooms, closed doors) its all-pairs shortest paths are computed once (a few
   ms) and cached; a plan then reads the best door sequence off the matrix.
+* **Semantic-graph sources**: per room, the fields from the room's anchor and its door centres
+  that weigh the semantic graph's edges (:func:`~intellimove.graph.edges.semantic_edges`), so
+  the map's graph and the planner's are read off one computation.
+
+:func:`navgraph` builds a :class:`NavGraph` once per map and robot radius and keeps it while the
+map is unchanged; :class:`~intellimove.graph.editor.MapEditor` keeps it current under edits.
 """
 
 from __future__ import annotations
 
 import math
+import weakref
+from collections.abc import Hashable
 from dataclasses import dataclass, field
 
 import cv2
@@ -33,8 +41,8 @@ from ..core.geodesic import distance_fields, skip_links, trace
 from ..core.grid import COST_INSCRIBED, Costmap, inflate
 from ..core.semantic_map import ObjectInstance, SemanticMap, object_node, room_node
 from .costs import CostModel
-from .edges import RoomSpace, door_passable, door_reach, object_reach, room_spaces
 from .metric import grid_point, segments_clear, simplify
+from .spaces import RoomSpace, door_passable, door_reach, object_reach, room_spaces
 
 _SQRT2 = math.sqrt(2.0)
 #: Grid moves a traced path skips at once where the room is open enough for each
@@ -65,9 +73,21 @@ class RoomField:
     points: np.ndarray  # (k, 2) source positions, map frame
     dist: np.ndarray  # (k, N) float32
     pred: np.ndarray  # (k, N) int32
-    jump: np.ndarray  # (k, N) int32
     portal_rows: dict[int, int]  # portal index -> row
     anchor_row: int | None
+    # the semantic graph's sources: node ids, their seeds (empty: unreachable) and, for those
+    # with seeds, one float64 field row each (``edge_dist``), in the same order
+    edge_nodes: list[str] = field(default_factory=list)
+    edge_seeds: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
+    edge_dist: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    _jump: np.ndarray | None = None
+
+    @property
+    def jump(self) -> np.ndarray:
+        """``(k, N)`` int32 skip links for tracing paths (:func:`skip_table`, made on first use)."""
+        if self._jump is None:
+            self._jump = skip_table(self.space, self.pred)
+        return self._jump
 
     @property
     def portal_indices(self) -> np.ndarray:
@@ -109,8 +129,10 @@ class Routing:
 
 
 @dataclass(eq=False)
-class PlannerData:
-    """Everything a query needs (see module docstring)."""
+class NavGraph:
+    """Everything a query needs (see module docstring). Positions are map frame (m); ``hops``
+    are portal-to-portal metres inside one room; ``closed_by_radius`` the doors too narrow
+    for the robot."""
 
     smap: SemanticMap
     costmap: Costmap
@@ -119,12 +141,32 @@ class PlannerData:
     fields: dict[int, RoomField]
     targets: dict[str, Target]
     hops: dict[tuple[int, int, int], tuple[float, int]]  # (i, j, room) -> (metres, seed node of i)
-    hop_paths: dict[tuple[int, int, int], np.ndarray]  # (i, j, room) -> (row, col) cell coords from portal i to j
     closed_by_radius: list[int]
     warnings: list[str] = field(default_factory=list)
     _routing: dict[tuple, Routing] = field(default_factory=dict)
+    _hop_paths: dict[tuple[int, int, int], np.ndarray] = field(default_factory=dict)
 
     # --- look-ups -----------------------------------------------------------------------
+    def hop_path(self, i: int, j: int, room: int) -> np.ndarray:
+        """``(row, col)`` cell coordinates (continuous, simplified) of the path from portal ``i``
+        to portal ``j`` inside ``room`` (traced on first use, then kept)."""
+        if (i, j, room) not in self.hops:
+            return self.hop_path(j, i, room)[::-1]
+        path = self._hop_paths.get((i, j, room))
+        if path is None:
+            rf = self.fields[room]
+            row = rf.portal_rows[j]
+            nodes = trace(rf.pred[row], self.hops[(i, j, room)][1], jump=rf.jump[row])
+            cells = rf.space.graph.cells[nodes] + [rf.space.window[0].start, rf.space.window[1].start]
+            ends = [grid_point(self.costmap, self.portals[k].point) for k in (i, j)]
+            path = self._hop_paths[(i, j, room)] = simplify(self.costmap, np.vstack([[ends[0]], cells, [ends[1]]]))
+        return path
+
+    def trace_all(self) -> None:
+        """Make every skip table and portal-to-portal path now, so no plan pays for them."""
+        for i, j, room in self.hops:
+            self.hop_path(i, j, room)
+
     def door_portals(self, door_id: int) -> list[int]:
         return [p.index for p in self.portals if p.door == door_id]
 
@@ -285,9 +327,10 @@ def reflex_corners(mask: np.ndarray, resolution: float, *, window: float = 0.35,
     return np.array(out, dtype=np.int64).reshape(-1, 2)
 
 
-def precompute(smap: SemanticMap, *, robot_radius: float | None = None, opening_spacing: float = 0.5,
-               corners: bool = True) -> PlannerData:
-    """Portals, fields, targets and the portal graph for ``smap`` (see module docstring).
+def build_navgraph(smap: SemanticMap, *, robot_radius: float | None = None, opening_spacing: float = 0.5,
+                   corners: bool = True) -> NavGraph:
+    """Portals, fields, targets and the portal graph for ``smap`` (see module docstring);
+    :func:`navgraph` is the same, kept while the map does not change.
 
     ``robot_radius`` (m) defaults to the map's; ``opening_spacing`` (m) is the distance between
     crossing points along doorways and openings; ``corners`` adds reflex corners as field sources.
@@ -326,10 +369,13 @@ def precompute(smap: SemanticMap, *, robot_radius: float | None = None, opening_
         points: list[tuple[float, float]] = []
         seeds = []
         portal_rows: dict[int, int] = {}
+        narrow_anchor = None
         for kind, point, reach, joins, index in wanted:
             if kind == "anchor" and "anchor" in kinds:
                 continue  # the wider anchor reach is only a fall-back
             s = space.seeds(costmap, smap.room_labels, point[0], point[1], reach, joins)
+            if narrow_anchor is None and kind == "anchor":
+                narrow_anchor = s  # the semantic graph's anchor: two cells' reach, no fall-back
             if kind == "portal":  # a path steps straight from a seed to the crossing point
                 s = _in_sight(costmap, space, point, s)
             if len(s[0]) == 0:
@@ -341,8 +387,14 @@ def precompute(smap: SemanticMap, *, robot_radius: float | None = None, opening_
             seeds.append(s)
         anchor_row = 0 if kinds and kinds[0] == "anchor" else None
         dist, pred = distance_fields(space.graph, seeds, return_predecessors=True)
+        edge_nodes = [room.node_id] + [d.node_id for d in smap.doors_of(rid) if d.id not in closed]
+        edge_seeds = [narrow_anchor] + [space.seeds(costmap, smap.room_labels, *d.center, door_reach(d.width, res),
+                                                    d.rooms) for d in smap.doors_of(rid) if d.id not in closed]
+        anchor_rows = dist[:1] if len(narrow_anchor[0]) else np.zeros((0, space.graph.n))
+        door_rows = distance_fields(space.graph, [s for s in edge_seeds[1:] if len(s[0])])
         fields[rid] = RoomField(rid, space, kinds, np.array(points).reshape(-1, 2), dist.astype(np.float32),
-                                pred, skip_table(space, pred), portal_rows, anchor_row)
+                                pred, portal_rows, anchor_row, edge_nodes, edge_seeds,
+                                np.vstack([anchor_rows, door_rows]))
 
     targets: dict[str, Target] = {}
     for rid, rf in fields.items():
@@ -372,15 +424,7 @@ def precompute(smap: SemanticMap, *, robot_radius: float | None = None, opening_
                 d = float(t.via[row_j])
                 if math.isfinite(d):
                     hops[(i, j, rid)] = (d, int(t.seed_of[row_j]))
-    hop_paths = {}
-    for (i, j, rid), (_, seed) in hops.items():
-        rf = fields[rid]
-        row = rf.portal_rows[j]
-        nodes = trace(rf.pred[row], seed, jump=rf.jump[row])
-        cells = rf.space.graph.cells[nodes] + [rf.space.window[0].start, rf.space.window[1].start]
-        pts = np.vstack([[grid_point(costmap, portals[i].point)], cells, [grid_point(costmap, portals[j].point)]])
-        hop_paths[(i, j, rid)] = simplify(costmap, pts)
-    return PlannerData(smap, costmap, radius, portals, fields, targets, hops, hop_paths, closed, warnings)
+    return NavGraph(smap, costmap, radius, portals, fields, targets, hops, closed, warnings)
 
 
 def skip_table(space: RoomSpace, pred: np.ndarray) -> np.ndarray:
@@ -399,3 +443,36 @@ def skip_table(space: RoomSpace, pred: np.ndarray) -> np.ndarray:
         moves = stride
         jump = np.where((clearance > stride * _SQRT2 + 1.0)[None, :] & (links >= 0), links, jump)
     return jump
+
+
+_CACHE: weakref.WeakKeyDictionary[SemanticMap, dict[tuple[float, float], tuple[Hashable, NavGraph]]] = \
+    weakref.WeakKeyDictionary()
+
+
+def layers_signature(smap: SemanticMap) -> Hashable:
+    """What a :class:`NavGraph` depends on: the grid and room layer (by identity), the doors'
+    geometry and the objects' places (not the graph's edges, nor whether doors are open)."""
+    return (id(smap.grid), id(smap.room_labels), tuple(sorted(smap.rooms)),
+            tuple((d.id, d.center, d.width, d.rooms) for d in smap.doors.values()),
+            tuple((o.id, o.x, o.y, o.size, o.room) for o in smap.objects.values()))
+
+
+def navgraph(smap: SemanticMap, *, robot_radius: float | None = None, opening_spacing: float = 0.5) -> NavGraph:
+    """The :class:`NavGraph` of ``smap`` for ``robot_radius`` metres (default: the map's),
+    built on first use and kept, per map object, while :func:`layers_signature` stays the same."""
+    radius = smap.robot_radius if robot_radius is None else float(robot_radius)
+    per_map = _CACHE.setdefault(smap, {})
+    signature = layers_signature(smap)
+    hit = per_map.get((radius, opening_spacing))
+    if hit is None or hit[0] != signature:
+        hit = (signature, build_navgraph(smap, robot_radius=radius, opening_spacing=opening_spacing))
+        per_map[(radius, opening_spacing)] = hit
+    return hit[1]
+
+
+def remember(nav: NavGraph, smap: SemanticMap, opening_spacing: float = 0.5) -> None:
+    """Keep ``nav`` as the :class:`NavGraph` of ``smap`` (a map with the same layers as the one
+    it was built for, e.g. a copy with new edges, or the same map after an edit that ``nav``
+    already reflects)."""
+    nav.smap = smap
+    _CACHE.setdefault(smap, {})[(nav.robot_radius, opening_spacing)] = (layers_signature(smap), nav)

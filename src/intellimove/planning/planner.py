@@ -1,7 +1,7 @@
 """The semantic planner: targeted, multi-target and discovery plans with metric paths.
 
-:class:`SemanticPlanner` precomputes (:mod:`.precompute`) once per map and robot radius; a
-plan is then: resolve the goal (:mod:`.goals`), read the start's distance to every source of
+:class:`SemanticPlanner` plans on the map's navigation graph
+(:func:`intellimove.graph.navgraph`, built once per map and robot radius); a plan is then: resolve the goal (:mod:`.goals`), read the start's distance to every source of
 its room off the fields, combine with the cached all-pairs portal distances to pick the
 cheapest target and door sequence, and read the metric path off the same fields.
 
@@ -23,26 +23,18 @@ from __future__ import annotations
 import itertools
 import math
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Hashable, Iterable, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, Literal, TypeVar
 
 import numpy as np
 
 from ..core.errors import GoalNotFound, MapValueError, NoPathError
-from ..core.semantic_map import (
-    NodeKind,
-    ObjectInstance,
-    SemanticMap,
-    door_node,
-    object_node,
-    parse_node,
-    room_node,
-)
+from ..core.semantic_map import NodeKind, ObjectInstance, SemanticMap, door_node, parse_node, room_node
 from ..graph.costs import CostModel
+from ..graph.editor import ChangeKind, MapChange, MapEditor
 from ..graph.metric import first_in_sight, grid_point, line_of_sight, polyline_length, simplify, traced_cells
-from ..graph.navgraph import PlannerData, Target, precompute
-from ..objects.rooms import assign_room
+from ..graph.navgraph import NavGraph, Routing, Target
 from ..places.rankers import PriorsRanker, RoomRanker
 from .discovery import visiting_order
 from .goals import Goal, GoalResolver, ResolvedGoal
@@ -135,7 +127,7 @@ class _Tables:
     col: np.ndarray
     by_room: dict[int, _RoomTable]
 
-    def add(self, target: Target, data: PlannerData) -> None:
+    def add(self, target: Target, data: NavGraph) -> None:
         """Append a target: one new column, its portal entries, its room's table."""
         c = len(self.targets)
         self.targets.append(target)
@@ -156,7 +148,7 @@ def _room_table(targets: list[Target], cols: np.ndarray) -> _RoomTable:
         np.repeat(np.arange(len(ts)), [len(t.sample) for t in ts]), np.concatenate([t.sample for t in ts]))
 
 
-def _tables(data: PlannerData) -> _Tables:
+def _tables(data: NavGraph) -> _Tables:
     targets = list(data.targets.values())
     portal, val, col = [], [], []
     for c, t in enumerate(targets):
@@ -181,36 +173,80 @@ def _octile_many(p: Point, q: np.ndarray) -> np.ndarray:
     return np.maximum(dx, dy) + (math.sqrt(2.0) - 1.0) * np.minimum(dx, dy)
 
 
+K = TypeVar("K", bound=Hashable)
+V = TypeVar("V")
+
+
+class _Bounded(dict[K, V]):
+    """A cache that empties itself when full, before it takes a new key."""
+
+    def __init__(self, size: int) -> None:
+        super().__init__()
+        self.size = size
+
+    def put(self, key: K, value: V) -> V:
+        if key not in self and len(self) >= self.size:
+            self.clear()
+        self[key] = value
+        return value
+
+
+#: A goal a plan may end at: a target (object or room anchor) or a door id.
+Spec = Target | int
+
+
 @dataclass
 class _Route:
+    """The cheapest way found to a spec: ``via`` portals (leaving the start room by portal
+    ``ps``, entering the goal's by ``pg``), ``direct`` along the start room's field row
+    ``row``, a straight ``los`` step to reach cell ``row`` of the target, or to a ``door``."""
+
     cost: float
-    spec: Any  # Target or door id
-    kind: str  # "via" | "direct" | "los" | "door"
+    spec: Spec
+    kind: Literal["via", "direct", "los", "door"]
     ps: int = -1
     pg: int = -1
     row: int = -1
 
 
 class SemanticPlanner:
-    """Plans on one semantic map for one robot radius (metres, default the map's)."""
+    """Plans on one semantic map for one robot radius (metres, default the map's).
 
-    def __init__(self, smap: SemanticMap, *, robot_radius: float | None = None,
+    ``smap`` is the map, or the :class:`~intellimove.graph.editor.MapEditor` that owns its
+    changes (the planner then plans on the editor's navigation graph and follows its edits);
+    for a map, the planner makes its own editor (:attr:`editor`).
+    """
+
+    def __init__(self, smap: SemanticMap | MapEditor, *, robot_radius: float | None = None,
                  ranker: RoomRanker | None = None, opening_spacing: float = 0.5) -> None:
         t0 = time.perf_counter()
-        self.smap = smap
-        self.data: PlannerData = precompute(smap, robot_radius=robot_radius, opening_spacing=opening_spacing)
+        if isinstance(smap, MapEditor):
+            if robot_radius is not None and float(robot_radius) != smap.robot_radius:
+                raise MapValueError(f"robot radius {robot_radius} m differs from the editor's {smap.robot_radius} m")
+            self.editor = smap
+        else:
+            self.editor = MapEditor(smap, robot_radius=robot_radius, opening_spacing=opening_spacing)
+        self.smap = self.editor.smap
+        self.data: NavGraph = self.editor.navgraph
+        self.data.trace_all()
         self.ranker: RoomRanker = ranker or PriorsRanker()
-        self.resolver = GoalResolver(smap, self.ranker.knows)
-        self.closed = {d.id for d in smap.doors.values() if not d.is_open}
-        self._anchor_cache: dict[tuple, np.ndarray] = {}
+        self.resolver = GoalResolver(self.smap, self.ranker.knows)
+        self.closed = {d.id for d in self.smap.doors.values() if not d.is_open}
         self._all: _Tables | None = None
-        self._cand_cache: dict[tuple, tuple[np.ndarray, list[int]]] = {}
-        self._resolve_cache: dict[str, ResolvedGoal] = {}
+        self._anchor_cache: _Bounded[tuple, np.ndarray] = _Bounded(9)
+        self._cand_cache: _Bounded[tuple, tuple[np.ndarray, list[int]]] = _Bounded(512)
+        self._resolve_cache: _Bounded[str, ResolvedGoal] = _Bounded(1024)
+        self.editor.subscribe(self._follow)
         # the default cost model's tables, ready before the first plan
         default = CostModel(closed_doors=frozenset(self.closed))
         self._candidates([])
         self._anchor_costs(default, self.data.routing(default))
         self.build_seconds = time.perf_counter() - t0
+
+    @property
+    def navgraph(self) -> NavGraph:
+        """The navigation graph plans are read off (shared with :attr:`editor`)."""
+        return self.data
 
     @property
     def robot_radius(self) -> float:
@@ -256,9 +292,7 @@ class SemanticPlanner:
             return self.resolver.resolve(goal)
         resolved = self._resolve_cache.get(goal)
         if resolved is None:
-            if len(self._resolve_cache) >= 1024:
-                self._resolve_cache.clear()
-            resolved = self._resolve_cache[goal] = self.resolver.resolve(goal)
+            resolved = self._resolve_cache.put(goal, self.resolver.resolve(goal))
         return resolved
 
     def plan(self, start: Point | str | Goal, goal: str | Goal, *, costs: CostModel | None = None) -> Plan:
@@ -324,52 +358,39 @@ class SemanticPlanner:
                 best = (route, st, st_node)
         return best
 
-    # --- a changing world -----------------------------------------------------------------
+    # --- a changing world: edits go through the editor, which tells the planner ---------------
     def close_door(self, door_id: int) -> None:
         """Close a door: plans stop using it until :meth:`open_door`."""
-        self._set_door(door_id, False)
+        self.editor.close_door(door_id)
 
     def open_door(self, door_id: int) -> None:
-        self._set_door(door_id, True)
-
-    def _set_door(self, door_id: int, is_open: bool) -> None:
-        door = self.smap.door(door_id)
-        self.smap.doors[door_id] = replace(door, is_open=is_open)
-        (self.closed.discard if is_open else self.closed.add)(door_id)
-        self.smap.invalidate_graph()
+        self.editor.open_door(door_id)
 
     def add_object(self, obj: ObjectInstance) -> ObjectInstance:
         """Add (or replace) an object; its room is found from its position when not given."""
-        if obj.room is None:
-            obj = replace(obj, room=assign_room(self.smap, obj.x, obj.y))
-        self.smap.objects[obj.id] = obj
-        self._drop_target(object_node(obj.id))
-        target = self.data.target_for_object(obj)
-        if target is not None:
-            self.data.targets[target.node] = target
-            if self._all is not None:
-                self._all.add(target, self.data)
-        self.resolver.refresh()
-        self.smap.invalidate_graph()
-        return obj
+        return self.editor.add_object(obj)
 
     def move_object(self, object_id: str, x: float, y: float, yaw: float | None = None) -> ObjectInstance:
         """Move an object to map point ``(x, y)`` (m); it changes room if it crossed one."""
-        obj = self.smap.object(object_id)
-        moved = replace(obj, x=float(x), y=float(y), yaw=obj.yaw if yaw is None else float(yaw), room=None)
-        return self.add_object(moved)
+        return self.editor.move_object(object_id, x, y, yaw)
 
     def remove_object(self, object_id: str) -> None:
-        self.smap.object(object_id)
-        del self.smap.objects[object_id]
-        self._drop_target(object_node(object_id))
-        self.resolver.refresh()
-        self.smap.invalidate_graph()
+        self.editor.remove_object(object_id)
 
-    def _drop_target(self, node: str) -> None:
-        """Forget a target (the tables keep its column, which no goal can name any more, until
+    def _follow(self, change: MapChange) -> None:
+        """Bring the planner's tables up to date after an edit of the map."""
+        if change.kind is ChangeKind.DOOR:
+            door = self.smap.door(int(change.node.removeprefix("door:")))
+            (self.closed.discard if door.is_open else self.closed.add)(door.id)
+            return
+        self._drop_column(change.node)
+        if change.target is not None and self._all is not None:
+            self._all.add(change.target, self.data)
+        self.resolver.refresh()
+
+    def _drop_column(self, node: str) -> None:
+        """Forget a target's column (the tables keep it, which no goal can name any more, until
         stale columns outnumber live ones)."""
-        self.data.targets.pop(node, None)
         if self._all is not None:
             self._all.column.pop(node, None)
             if len(self._all.targets) > 2 * len(self._all.column) + 64:
@@ -439,9 +460,9 @@ class SemanticPlanner:
         raise NoPathError(f"start ({point[0]:.2f}, {point[1]:.2f}) is not on free space: no cell a robot of "
                           f"radius {self.robot_radius} m can stand on within {SNAP_RADIUS} m")
 
-    def _specs(self, resolved: ResolvedGoal) -> list[Any]:
+    def _specs(self, resolved: ResolvedGoal) -> list[Spec]:
         targets = self.data.targets
-        specs: list[Any] = [int(n[5:]) if n.startswith("door:") else targets[n] for n in resolved.nodes
+        specs: list[Spec] = [int(n[5:]) if n.startswith("door:") else targets[n] for n in resolved.nodes
                             if n.startswith("door:") or n in targets]
         if not specs:
             raise NoPathError(f"goal {resolved.text!r}: none of its {len(resolved.nodes)} place(s) can be reached "
@@ -469,7 +490,7 @@ class SemanticPlanner:
             self._all = _tables(self.data)
         return self._all
 
-    def _candidates(self, specs: Sequence[Any]) -> tuple[np.ndarray, list[int]]:
+    def _candidates(self, specs: Sequence[Spec]) -> tuple[np.ndarray, list[int]]:
         """Target specs as a boolean mask over all targets, and the door specs (cached per
         target set until objects change)."""
         key = tuple(s.node if isinstance(s, Target) else s for s in specs)
@@ -478,9 +499,7 @@ class SemanticPlanner:
             table = self._table
             mask = np.zeros(len(table.targets), bool)
             mask[[table.column[s.node] for s in specs if isinstance(s, Target)]] = True
-            if len(self._cand_cache) >= 512:
-                self._cand_cache.clear()
-            cached = self._cand_cache[key] = (mask, [s for s in specs if isinstance(s, int)])
+            cached = self._cand_cache.put(key, (mask, [s for s in specs if isinstance(s, int)]))
         return cached
 
     def _portal_costs(self, st: _Start, costs: CostModel, routing) -> tuple[np.ndarray, np.ndarray]:
@@ -515,7 +534,7 @@ class SemanticPlanner:
             np.minimum.at(out, room.cols, direct)
         return out[cols]
 
-    def _best(self, st: _Start, specs: Sequence[Any], costs: CostModel, routing) -> _Route | None:
+    def _best(self, st: _Start, specs: Sequence[Spec], costs: CostModel, routing: Routing) -> _Route | None:
         data = self.data
         rf_s = data.fields[st.room]
         f_s = self._factor(costs, st.room, leaving=True)
@@ -645,7 +664,7 @@ class SemanticPlanner:
                 cells = traced_cells(rf_s, rf_s.portal_rows[chain[0]], st.node, costmap=cm, sees=first.point)
                 add(np.vstack([cells, cell(first.point)]))
             for i, j in itertools.pairwise(chain):
-                add(self._hop_points(i, j, routing.hop_room[(i, j)]))
+                add(self.data.hop_path(i, j, routing.hop_room[(i, j)]))
             if isinstance(spec, Target):
                 rf_g = data.fields[spec.room]
                 row = rf_g.portal_rows[chain[-1]]
@@ -657,12 +676,6 @@ class SemanticPlanner:
         waypoints = np.stack([x, y], axis=1)
         waypoints[0] = st.point  # exactly, not through cell coordinates and back
         return waypoints
-
-    def _hop_points(self, i: int, j: int, room: int) -> np.ndarray:
-        """``(row, col)`` cell coordinates from portal i to portal j inside ``room``."""
-        if (i, j, room) in self.data.hop_paths:
-            return self.data.hop_paths[(i, j, room)]
-        return self.data.hop_paths[(j, i, room)][::-1]
 
     # --- discovery ---------------------------------------------------------------------------
     def _anchor_costs(self, costs: CostModel, routing) -> tuple[list[int], np.ndarray]:
@@ -688,9 +701,7 @@ class SemanticPlanner:
                 for b, (ib, db, _, enter) in enumerate(exits):
                     if a != b and len(ib) and math.isfinite(enter):
                         out[a, b] = float((reach[ib] + enter * db).min())
-            if len(self._anchor_cache) > 8:
-                self._anchor_cache.clear()
-            self._anchor_cache[key] = out
+            self._anchor_cache.put(key, out)
         return rooms, self._anchor_cache[key]
 
     def _visiting_order(self, st: _Start, ranked: list[RankedRoom], costs: CostModel, routing) -> list[int]:

@@ -1,0 +1,103 @@
+"""One owner of map edits: after any edits the map saves, loads, and plans like a fresh map."""
+
+import numpy as np
+import pytest
+
+from conftest import floorplan_xml
+from intellimove.core.semantic_map import ObjectInstance
+from intellimove.graph import MapEditor, build_graph, navgraph
+from intellimove.io.bundle import load_bundle, save_bundle
+from intellimove.pipeline import example_office_path, import_floorplan
+from intellimove.planning import SemanticPlanner
+
+SPACES = [
+    ("a", "OFFICE", [(0, 0), (40, 0), (40, 40), (0, 40)]),
+    ("k", "KITCHEN", [(40, 0), (80, 0), (80, 18), (40, 18)]),
+    ("c", "CORRIDOR", [(40, 22), (80, 22), (80, 40), (40, 40)]),
+    ("d", "OFFICE", [(80, 0), (120, 0), (120, 40), (80, 40)]),
+]
+PORTALS = [("ak", "a", "k", (40, 9), "EXPLICIT"), ("kd", "k", "d", (80, 9), "EXPLICIT"),
+           ("ac", "a", "c", (40, 31), "EXPLICIT"), ("cd", "c", "d", (80, 31), "EXPLICIT")]
+GOALS = ["desk", "desk#2", "printer", "sink in kitchen", "office 2", "corridor", "lamp", "door:1"]
+STARTS = [(1.5, 1.5), (9.5, 3.0), (5.5, 3.0)]
+
+
+@pytest.fixture
+def smap(tmp_path):
+    path = tmp_path / "two_routes.xml"
+    path.write_text(floorplan_xml(SPACES, PORTALS))
+    smap, _ = import_floorplan(path)
+    smap = smap.with_objects([
+        ObjectInstance("desk#1", "desk", 10.0, 2.5, size=(1.2, 0.6, 0.75), room=4),
+        ObjectInstance("desk#2", "desk", 1.0, 1.0, size=(1.2, 0.6, 0.75), room=1),
+        ObjectInstance("bookcase#1", "bookcase", 0.6, 2.8, room=1),
+        ObjectInstance("sink#1", "sink", 5.4, 3.0, room=2),
+    ])
+    return build_graph(smap)
+
+
+def plans(planner):
+    out = []
+    for start in STARTS:
+        for goal in GOALS:
+            p = planner.plan(start, goal)
+            out.append((p.mode, p.target, p.semantic_path, round(p.cost, 6), np.round(p.waypoints, 6).tolist()))
+    return out
+
+
+def edges(smap):
+    return sorted((e.u, e.v, e.kind.value, e.weight) for e in smap.edges)
+
+
+def test_every_edit_saves_loads_and_plans_like_a_fresh_map(smap, tmp_path):
+    planner = SemanticPlanner(smap)
+    planner.add_object(ObjectInstance("lamp#1", "lamp", 2.0, 3.0))  # room found from its place
+    planner.move_object("desk#1", 6.0, 3.2)  # office 2 -> kitchen
+    planner.remove_object("bookcase#1")
+    planner.close_door(2)
+    planner.open_door(2)
+    planner.close_door(3)
+    assert smap.objects["lamp#1"].room == 1 and smap.objects["desk#1"].room == 2
+    after = plans(planner)
+
+    save_bundle(smap, tmp_path / "edited")
+    loaded = load_bundle(tmp_path / "edited")
+    assert edges(loaded) == edges(smap) == edges(build_graph(loaded))
+    assert plans(SemanticPlanner(loaded)) == after
+    assert not loaded.doors[3].is_open and loaded.doors[2].is_open
+
+
+def test_remove_object_then_save_loads(tmp_path):
+    """The issue's repro: removing an object through the planner left edges naming it."""
+    smap, _ = import_floorplan(example_office_path(), furnished=True)
+    planner = SemanticPlanner(smap)
+    gone = next(iter(smap.objects))
+    planner.remove_object(gone)
+    save_bundle(smap, tmp_path / "out")
+    loaded = load_bundle(tmp_path / "out")
+    assert gone not in loaded.objects
+    assert not [e for e in loaded.edges if gone in (e.u, e.v)]
+
+
+def test_editor_without_navgraph_defers_edges(smap):
+    editor = MapEditor(smap)
+    editor.add_object(ObjectInstance("lamp#1", "lamp", 2.0, 3.0))
+    assert not [e for e in smap.edges if "object:lamp#1" in (e.u, e.v)]  # waiting for the navigation graph
+    editor.complete_edges()
+    assert edges(smap) == edges(build_graph(smap))
+
+
+def test_the_planner_plans_on_the_graph_the_map_was_built_with(smap):
+    assert SemanticPlanner(smap).navgraph is navgraph(smap)  # computed once, by build_graph
+
+
+def test_listeners_hear_every_change(smap):
+    heard = []
+    editor = MapEditor(smap)
+    editor.subscribe(lambda change: heard.append((change.kind.value, change.node)))
+    editor.add_object(ObjectInstance("lamp#1", "lamp", 2.0, 3.0))
+    editor.move_object("lamp#1", 3.0, 3.0)
+    editor.remove_object("lamp#1")
+    editor.close_door(1)
+    assert heard == [("object added", "object:lamp#1"), ("object added", "object:lamp#1"),
+                     ("object removed", "object:lamp#1"), ("door", "door:1")]
