@@ -1,9 +1,11 @@
 """The semantic planner: targeted, multi-target and discovery plans with metric paths.
 
 :class:`SemanticPlanner` plans on the map's navigation graph
-(:func:`intellimove.graph.navgraph`, built once per map and robot radius); a plan is then: resolve the goal (:mod:`.goals`), read the start's distance to every source of
-its room off the fields, combine with the cached all-pairs portal distances to pick the
-cheapest target and door sequence, and read the metric path off the same fields.
+(:func:`intellimove.graph.navgraph`, built once per map and robot radius); a plan is then:
+resolve the goal (:mod:`.goals`), read the start's distance to every source of its room off
+the fields, combine with the cached all-pairs portal distances to pick the cheapest target and
+door sequence, and read the metric path off the same fields. Edits of the map go through its
+:class:`~intellimove.graph.editor.MapEditor`, which the planner follows.
 
 Modes, chosen from the resolution as the reference system does:
 
