@@ -38,6 +38,7 @@ includes time the host gave to other guests).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import gc
 import math
 import random
@@ -111,8 +112,11 @@ def random_goal(rng: random.Random, smap) -> str:
 
 
 def run_map(name: str, path: Path, queries: int, seed: int, furnished: bool = True, repeats: int = 3) -> dict:
-    smap, _ = import_floorplan(path, furnished=furnished, seed=0)
-    planner = SemanticPlanner(smap)
+    imported, _ = import_floorplan(path, furnished=furnished, seed=0)
+    # a copy of the map object, so that the build is timed whole: the import's own navigation
+    # graph (kept for the imported map) is not reused
+    planner = SemanticPlanner(dataclasses.replace(imported))
+    smap = planner.smap
     baseline = GridBaseline(planner.data.costmap, smap.room_labels)
     rng = random.Random(seed)
     free = np.argwhere(planner.data.costmap.traversable & (smap.room_labels > 0))
