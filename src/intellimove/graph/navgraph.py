@@ -369,7 +369,7 @@ def build_navgraph(smap: SemanticMap, *, robot_radius: float | None = None, open
         points: list[tuple[float, float]] = []
         seeds = []
         portal_rows: dict[int, int] = {}
-        narrow_anchor = None
+        narrow_anchor: tuple[np.ndarray, np.ndarray] | None = None
         for kind, point, reach, joins, index in wanted:
             if kind == "anchor" and "anchor" in kinds:
                 continue  # the wider anchor reach is only a fall-back
@@ -387,6 +387,7 @@ def build_navgraph(smap: SemanticMap, *, robot_radius: float | None = None, open
             seeds.append(s)
         anchor_row = 0 if kinds and kinds[0] == "anchor" else None
         dist, pred = distance_fields(space.graph, seeds, return_predecessors=True)
+        assert narrow_anchor is not None  # the first source wanted is the anchor
         edge_nodes = [room.node_id] + [d.node_id for d in smap.doors_of(rid) if d.id not in closed]
         edge_seeds = [narrow_anchor] + [space.seeds(costmap, smap.room_labels, *d.center, door_reach(d.width, res),
                                                     d.rooms) for d in smap.doors_of(rid) if d.id not in closed]
@@ -405,8 +406,8 @@ def build_navgraph(smap: SemanticMap, *, robot_radius: float | None = None, open
         if t is not None:
             targets[t.node] = t
     for obj in smap.objects.values():
-        t = obj.room in fields and _target(fields[obj.room], costmap, smap.room_labels, object_node(obj.id),
-                                           obj.room, (obj.x, obj.y), object_reach(obj.size))
+        t = _target(fields[obj.room], costmap, smap.room_labels, object_node(obj.id), obj.room, (obj.x, obj.y),
+                    object_reach(obj.size)) if obj.room in fields else None
         if t:
             targets[t.node] = t
         else:

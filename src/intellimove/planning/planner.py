@@ -308,16 +308,17 @@ class SemanticPlanner:
         ranked: list[RankedRoom] = []
         notes: list[str] = []
         routing = self.data.routing(costs)
+        specs: list[Spec]
         if resolved.is_discovery:
             mode, ranked = "discovery", self._rank(resolved)
-            rooms = self._discovery_specs(resolved)
+            anchors = self._discovery_specs(resolved)
             score = {room_node(r.room): r.score for r in ranked}
             levels = sorted({r.score for r in ranked if r.score > 0}, reverse=True)
             if not levels:
                 raise NoPathError(f"goal {resolved.text!r}: no room may hold a {resolved.label}")
             # the best-scoring rooms (the nearest of them); lower scores only if those are unreachable
             for rank, level in enumerate(levels):
-                specs = [t for t in rooms if score.get(t.node, 0.0) == level]
+                specs = [t for t in anchors if score.get(t.node, 0.0) == level]
                 best = self._best_start(starts, specs, costs, routing)
                 if best is not None:
                     if rank:
@@ -352,7 +353,8 @@ class SemanticPlanner:
                        "semantic_cpu": (c1 - c0) * 1e3, "total_cpu": (c2 - c0) * 1e3}, notes=notes,
         )
 
-    def _best_start(self, starts, specs, costs, routing) -> tuple[_Route, _Start, str | None] | None:
+    def _best_start(self, starts: list[tuple[_Start, str | None]], specs: Sequence[Spec], costs: CostModel,
+                    routing: Routing) -> tuple[_Route, _Start, str | None] | None:
         best = None
         for st, st_node in starts:
             route = self._best(st, specs, costs, routing)
@@ -414,7 +416,7 @@ class SemanticPlanner:
         resolved = self.resolve(start)  # type: ignore[arg-type]
         if resolved.is_discovery or not resolved.nodes:
             raise GoalNotFound(f"start {resolved.text!r} names nothing in this map")
-        out = []
+        out: list[tuple[_Start, str | None]] = []
         for node in resolved.nodes:
             kind, key = parse_node(node)
             if kind is NodeKind.DOOR:
@@ -504,7 +506,7 @@ class SemanticPlanner:
             cached = self._cand_cache.put(key, (mask, [s for s in specs if isinstance(s, int)]))
         return cached
 
-    def _portal_costs(self, st: _Start, costs: CostModel, routing) -> tuple[np.ndarray, np.ndarray]:
+    def _portal_costs(self, st: _Start, costs: CostModel, routing: Routing) -> tuple[np.ndarray, np.ndarray]:
         """Cost from the start to every portal, and the start room's portal each leaves by."""
         data = self.data
         rf_s = data.fields[st.room]
@@ -519,7 +521,7 @@ class SemanticPlanner:
         arg = np.argmin(m, axis=0)
         return m[arg, np.arange(n_portals)], pidx[arg]
 
-    def _target_costs(self, st: _Start, nodes: Sequence[str], costs: CostModel, routing) -> np.ndarray:
+    def _target_costs(self, st: _Start, nodes: Sequence[str], costs: CostModel, routing: Routing) -> np.ndarray:
         """Cost from the start to each target node (field routes; ``inf`` if unreachable)."""
         table = self._table
         d_p, _ = self._portal_costs(st, costs, routing)
@@ -571,7 +573,7 @@ class SemanticPlanner:
                          pg=int(table.portal[sel[i]])))
         room = table.by_room.get(st.room)
         here = mask[room.cols] if room is not None else None
-        if here is not None and here.any():
+        if room is not None and here is not None and here.any():
             local = np.flatnonzero(here)
             c = st.dist[:, None] + room.via[:, local]
             k, j = np.unravel_index(int(np.argmin(c)), c.shape)
@@ -585,15 +587,15 @@ class SemanticPlanner:
                 order = order[np.argpartition(bound[order], 16)[:16]]
             order = order[np.argsort(bound[order])]
             if len(order):
-                k = first_in_sight(data.costmap, st.point, room.points[cells[order]])
-                if k is not None:
-                    o = int(order[k])
+                seen = first_in_sight(data.costmap, st.point, room.points[cells[order]])
+                if seen is not None:
+                    o = int(order[seen])
                     i = int(cells[o])
                     offer(_Route(float(bound[o]), table.targets[int(room.cols[room.owner[i]])], "los",
                                  row=int(room.which[i])))
         return best
 
-    def _chain(self, route: _Route, routing) -> list[int]:
+    def _chain(self, route: _Route, routing: Routing) -> list[int]:
         if route.kind in ("direct", "los"):
             return []
         if route.ps == route.pg:
@@ -607,7 +609,7 @@ class SemanticPlanner:
             chain.append(j)
         return chain[::-1]
 
-    def _room_sequence(self, start_room: int, chain: list[int], route: _Route, routing) -> list[int]:
+    def _room_sequence(self, start_room: int, chain: list[int], route: _Route, routing: Routing) -> list[int]:
         rooms = [start_room]
         end_room = route.spec.room if isinstance(route.spec, Target) else None
         for k, p in enumerate(chain):
@@ -640,7 +642,7 @@ class SemanticPlanner:
         return path
 
     # --- metric path --------------------------------------------------------------------------
-    def _metric_path(self, st: _Start, route: _Route, chain: list[int], routing) -> np.ndarray:
+    def _metric_path(self, st: _Start, route: _Route, chain: list[int], routing: Routing) -> np.ndarray:
         """Waypoints (map frame, m) of the route: pieced together and simplified in continuous
         ``(row, col)`` cell coordinates, where the fields' cells already are."""
         data, cm = self.data, self.data.costmap
@@ -653,8 +655,10 @@ class SemanticPlanner:
         rf_s = data.fields[st.room]
         spec = route.spec
         if route.kind == "los":
+            assert isinstance(spec, Target)
             add(cell(spec.points[route.row]))
         elif route.kind == "direct":
+            assert isinstance(spec, Target)
             there = traced_cells(rf_s, route.row, st.node)
             back = traced_cells(rf_s, route.row, int(spec.seed_of[route.row]))[::-1]
             add(np.concatenate([there, back]).astype(float))
@@ -680,7 +684,7 @@ class SemanticPlanner:
         return waypoints
 
     # --- discovery ---------------------------------------------------------------------------
-    def _anchor_costs(self, costs: CostModel, routing) -> tuple[list[int], np.ndarray]:
+    def _anchor_costs(self, costs: CostModel, routing: Routing) -> tuple[list[int], np.ndarray]:
         """Cost from every room anchor to every other under ``costs`` (cached per model)."""
         key = costs.key()
         rooms = [r for r in self.smap.rooms if room_node(r) in self.data.targets]
@@ -706,7 +710,7 @@ class SemanticPlanner:
             self._anchor_cache.put(key, out)
         return rooms, self._anchor_cache[key]
 
-    def _visiting_order(self, st: _Start, ranked: list[RankedRoom], costs: CostModel, routing) -> list[int]:
+    def _visiting_order(self, st: _Start, ranked: list[RankedRoom], costs: CostModel, routing: Routing) -> list[int]:
         rooms, between = self._anchor_costs(costs, routing)
         index = {r: i for i, r in enumerate(rooms)}
         scored = [r for r in ranked if r.score > 0 and r.room in index]
