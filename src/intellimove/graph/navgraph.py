@@ -89,14 +89,6 @@ class RoomField:
             self._jump = skip_table(self.space, self.pred)
         return self._jump
 
-    @property
-    def portal_indices(self) -> np.ndarray:
-        return np.fromiter(self.portal_rows, dtype=np.int64, count=len(self.portal_rows))
-
-    @property
-    def portal_row_array(self) -> np.ndarray:
-        return np.fromiter(self.portal_rows.values(), dtype=np.int64, count=len(self.portal_rows))
-
 
 @dataclass(eq=False)
 class Target:
@@ -203,9 +195,6 @@ class NavGraph:
         for (i, j), (_, room) in best.items():
             hop_room[(i, j)] = hop_room[(j, i)] = room
         return Routing(dist, pred.astype(np.int32), hop_room)
-
-    def invalidate_routing(self) -> None:
-        self._routing.clear()
 
     # --- dynamic objects ------------------------------------------------------------------
     def target_for_object(self, obj: ObjectInstance) -> Target | None:
