@@ -3,9 +3,9 @@ import math
 import numpy as np
 import pytest
 
-from intellimove.core.recording import Trajectory
+from intellimove.core.recording import Relations, Trajectory
 from intellimove.core.se2 import between, compose
-from intellimove.evaluation.slam import Relations, match_times, score_relations
+from intellimove.evaluation.slam import match_times, score_relations
 
 
 def test_metric_on_hand_made_poses():
