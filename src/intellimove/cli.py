@@ -158,7 +158,7 @@ def import_dsg_cmd(graph: Path, output: Path, resolution: float, robot_radius: f
 @click.option("-o", "--output", type=PATH, required=True, help="Spark-DSG JSON file to write.")
 def export_dsg_cmd(bundle: Path, output: Path) -> None:
     """Write BUNDLE as a Spark-DSG scene graph (JSON, the encoding spark_dsg 1.1 saves)."""
-    from .importers.dsg import map_to_dsg
+    from .exporters.dsg import map_to_dsg
     from .io.bundle import load_bundle
     from .io.dsg import write_dsg_json
 

@@ -6,7 +6,8 @@ import pytest
 
 from conftest import SHARED_DATA
 from intellimove.core.errors import MapFormatError
-from intellimove.importers.dsg import dsg_to_map, map_to_dsg
+from intellimove.exporters.dsg import map_to_dsg
+from intellimove.importers.dsg import dsg_to_map
 from intellimove.io.dsg import node_symbol, parse_dsg_json, read_dsg, symbol_value, write_dsg_json
 from intellimove.pipeline import import_dsg, import_house
 from intellimove.planning import SemanticPlanner
