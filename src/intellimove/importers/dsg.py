@@ -49,7 +49,7 @@ from scipy.spatial.distance import pdist, squareform
 
 from ..core.errors import MapFormatError, MapValueError
 from ..core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
-from ..core.semantic_map import Door, ObjectInstance, Room, SemanticMap
+from ..core.semantic_map import Door, DoorKind, ObjectInstance, Room, SemanticMap
 from ..core.vocabulary import VOCABULARY, canonical_object_label, normalise_label
 from ..io.dsg import (
     OBJECTS_LAYER,
@@ -117,8 +117,8 @@ class _Slice:
                 "slice_z": round(self.slice_z, 4), "places": {"total": len(self.places), "used": used},
                 "place_edges": {"on_slice": self.live_edges, "disconnected": self.disconnected},
                 "rooms_from": rooms_from, **(extra or {})}
-        smap = SemanticMap(self.grid, room_labels, rooms, doors, objects, robot_radius=self.robot_radius,
-                           provenance=prov, warnings=self.warnings)
+        smap = SemanticMap(self.grid, room_labels, rooms, doors, {o.id: o for o in objects},
+                           robot_radius=self.robot_radius, provenance=prov, warnings=self.warnings)
         return DsgImport(smap, self.floor_z, self.slice_z, used, len(self.places), self.disconnected, rooms_from,
                          self.warnings)
 
@@ -176,22 +176,22 @@ def dsg_to_map(
                              "information to draw the metric layer from")
     pos, dist = [], []
     for p in places:
-        xyz, d = vector(p.attributes, "position"), p.attributes.get("distance")
+        xyz, given = vector(p.attributes, "position"), p.attributes.get("distance")
         if xyz is None:
             raise MapFormatError(f"{where}: nodes[{p.index}] (place {p.symbol}): attributes.position: expected "
                                  "[x, y, z] in metres")
-        if number(d) is None or d < 0:
+        d = number(given)
+        if d is None or d < 0:
             raise MapFormatError(f"{where}: nodes[{p.index}] (place {p.symbol}): attributes.distance: expected "
-                                 f"a finite number >= 0 (metres to the nearest obstacle), got {d!r}")
+                                 f"a finite number >= 0 (metres to the nearest obstacle), got {given!r}")
         pos.append(xyz)
-        dist.append(float(d))
+        dist.append(d)
     P, D = np.array(pos), np.array(dist)
     warnings: list[str] = []
     if floor_z is None:
-        meta = graph.metadata.get("intellimove") if isinstance(graph.metadata.get("intellimove"), dict) else {}
-        fz = meta.get("floor_z")
-        floor_z = number(fz) if number(fz) is not None else float(
-            np.percentile(P[:, 2] - D, 10))
+        meta = graph.metadata.get("intellimove")
+        fz = number(meta.get("floor_z")) if isinstance(meta, dict) else None
+        floor_z = fz if fz is not None else float(np.percentile(P[:, 2] - D, 10))
     slice_z = floor_z + slice_height
     r2 = D**2 - (P[:, 2] - slice_z) ** 2
     on = r2 > 0
@@ -257,10 +257,10 @@ def dsg_to_map(
         neighbours.setdefault(b, []).append(a)
     queue = deque(int(i) for i in np.flatnonzero(place_room))
     while queue:  # rooms spread to room-less places along place edges (nearest by hops)
-        i = queue.popleft()
-        for j in neighbours.get(i, []):
+        here = queue.popleft()
+        for j in neighbours.get(here, []):
             if not place_room[j]:
-                place_room[j] = place_room[i]
+                place_room[j] = place_room[here]
                 queue.append(j)
 
     cut = _Slice(graph=graph, kinds=kinds, places=places, index=index, P=P, D=D, R=R, on=on, pp_edges=pp_edges,
@@ -298,8 +298,8 @@ def dsg_to_map(
         category = meta.get("category") if meta.get("category") in VOCABULARY else None
         category = category or (normalise_label(label) if label else None) or "room"
         counters[category] += 1
-        name = meta.get("name") if isinstance(meta.get("name"), str) and meta.get("name") else \
-            f"{category} {counters[category]}"
+        given_name = meta.get("name")
+        name = given_name if isinstance(given_name, str) and given_name else f"{category} {counters[category]}"
         anchor, area = _anchor_area(grid, room_labels, rid)
         rooms[rid] = Room(rid, name, category, anchor, area, label=label or "", source_id=node.symbol)
     room_labels[~np.isin(room_labels, list(rooms))] = 0
@@ -354,15 +354,15 @@ def _doors(cut: _Slice, place_room: np.ndarray, rooms: dict[int, Room],
         if len(sides) != 2:
             warnings.append(f"place {p.symbol} ({name}) joins {len(sides)} room(s), not 2; no door made")
             continue
-        width = meta.get("width")
-        width = number(width) if number(width) is not None and width > 0 else max(2 * float(R[i]), grid.resolution)
+        given_width = number(meta.get("width"))
+        width = given_width if given_width is not None and given_width > 0 else max(2 * float(R[i]), grid.resolution)
         yaw = number(meta.get("yaw")) or 0.0
         key = name.removeprefix("door:")
         did = int(key) if key.isdigit() and int(key) not in doors else len(doors) + 1
         while did in doors:
             did += 1
         doors[did] = Door(did, (sides[0], sides[1]), (float(P[i, 0]), float(P[i, 1])), width, yaw,
-                          meta.get("kind", "door") if meta.get("kind") in ("door", "opening") else "door",
+                          DoorKind(meta["kind"]) if meta.get("kind") in ("door", "opening") else DoorKind.DOOR,
                           bool(meta.get("open", True)), p.symbol)
     crossings: dict[tuple[int, int], list[tuple[int, int]]] = {}
     for a, b in pp_edges:

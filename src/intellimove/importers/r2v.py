@@ -37,7 +37,7 @@ from ..core.errors import MapFormatError
 from ..core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from ..core.semantic_map import Door, DoorKind, ObjectInstance, Room, SemanticMap
 from ..core.vocabulary import normalise_label
-from ..io.floorplan_r2v import R2VPlan
+from ..io.floorplan_r2v import R2VBox, R2VPlan, R2VSegment
 
 #: Largest grid :func:`rasterise_wallplan` makes (a dwelling at 0.05 m needs well under 1 M cells).
 MAX_CELLS = 25_000_000
@@ -61,7 +61,8 @@ class _Frame:
     def __init__(self, plan: R2VPlan, resolution: float, margin: float) -> None:
         xs = [v for s in plan.walls for v in (s.x1, s.x2)]
         ys = [v for s in plan.walls for v in (s.y1, s.y2)]
-        for b in (*plan.labels, *plan.icons, *plan.doors):
+        extents: list[R2VBox | R2VSegment] = [*plan.labels, *plan.icons, *plan.doors]
+        for b in extents:
             xs += [b.x1, b.x2]
             ys += [b.y1, b.y2]
         self.ppm = plan.pixels_per_metre
