@@ -38,7 +38,7 @@ def main() -> int:
         t1 = time.perf_counter()
         smap = build_graph(raster.map.with_objects(furnish(raster.map)))
         t2 = time.perf_counter()
-        n, ok = len(raster.portals), sum(p.connected for p in raster.portals)
+        n, ok = len(raster.report.portals), sum(p.connected for p in raster.report.portals)
         closed = sum("too narrow" in w for w in smap.warnings)
         total, connected, closed_total = total + n, connected + ok, closed_total + closed
         t_import.append(t1 - t0)
@@ -57,7 +57,7 @@ def main() -> int:
     print(f"parse + rasterise per floor: median {statistics.median(t_import):.2f} s, max {max(t_import):.2f} s; "
           f"furnish + graph: median {statistics.median(t_graph):.2f} s, max {max(t_graph):.2f} s")
     for name, raster in rows:
-        for p in raster.portals:
+        for p in raster.report.portals:
             if not p.connected:
                 print(f"not connected: {name} portal {p.portal_id} rooms {p.rooms} ({p.method})")
     return 0

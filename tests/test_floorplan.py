@@ -55,8 +55,8 @@ def test_rasterised_tiny_floor(tiny_floor):
     assert door.center[0] == pytest.approx(4.5, abs=0.05) and door.center[1] == pytest.approx(4.05, abs=0.05)
     # the cut opens the whole shared corridor wall (2.7 m minus the corners)
     assert cut.rooms == (2, 3) and cut.kind is DoorKind.OPENING and cut.width > 2.3
-    assert [p.connected for p in result.portals] == [True, True]
-    assert result.connected_fraction == 1.0
+    assert [p.connected for p in result.report.portals] == [True, True]
+    assert result.report.connected_fraction == 1.0
     # rooms joined only where a portal joins them: the kitchen stays walled off
     assert room_adjacency(smap) == {(1, 2), (2, 3)}
     comp = free_components(smap, [1, 2, 3, 4])
@@ -73,7 +73,7 @@ def test_portal_with_missing_segment_is_placed_on_the_shared_wall(tmp_path):
     assert plan.portals[0].point is None
     assert any("linesegment is missing" in w for w in plan.warnings)
     result = rasterise_floorplan(plan)
-    assert result.portals[0].connected and result.map.doors[1].rooms == (1, 2)
+    assert result.report.portals[0].connected and result.map.doors[1].rooms == (1, 2)
 
 
 def test_gap_between_polygons_is_bridged(tmp_path):
@@ -82,7 +82,7 @@ def test_gap_between_polygons_is_bridged(tmp_path):
     path = tmp_path / "f.xml"
     path.write_text(floorplan_xml(spaces, [("p", "a", "b", (41, 15), "EXPLICIT")]))
     result = rasterise_floorplan(read_floorplan_xml(path))
-    assert result.portals[0].method == "bridge" and result.portals[0].connected
+    assert result.report.portals[0].method == "bridge" and result.report.portals[0].connected
 
 
 @pytest.mark.parametrize(
@@ -133,10 +133,10 @@ def test_every_shared_floor_imports_with_connected_portals():
         assert smap.rooms, path.name
         assert {r.category for r in smap.rooms.values()} <= set(VOCABULARY)
         assert all(r.label for r in smap.rooms.values())
-        total += len(result.portals)
-        connected += sum(p.connected for p in result.portals)
+        total += len(result.report.portals)
+        connected += sum(p.connected for p in result.report.portals)
         # no two rooms touch unless a portal joins them
-        portal_pairs = {tuple(sorted(p.rooms)) for p in result.portals}
+        portal_pairs = {tuple(sorted(p.rooms)) for p in result.report.portals}
         assert room_adjacency(smap) <= portal_pairs, path.name
         # every door stands on a free cell and joins rooms that exist
         for d in smap.doors.values():

@@ -60,7 +60,7 @@ def import_floorplan_cmd(floorplan: Path, output: Path, resolution: float, robot
                          furnish: bool, seed: int, categorize: bool, pixels_per_metre: float | None) -> None:
     """Convert FLOORPLAN (office/school XML, R2V text or a Matterport3D .house, told apart by
     content) into a bundle (map.yaml, map.pgm, rooms.png, semantic.json)."""
-    from .importers.floorplan import FloorplanRaster
+    from .importers.floorplan import FloorplanReport
     from .io.bundle import save_bundle
     from .pipeline import import_floorplan
 
@@ -73,7 +73,7 @@ def import_floorplan_cmd(floorplan: Path, output: Path, resolution: float, robot
     save_bundle(smap, output)
     dt = time.perf_counter() - t0
     _print_summary(smap, title=f"{floorplan.name} -> {output}/")
-    if isinstance(report, FloorplanRaster):
+    if isinstance(report, FloorplanReport):  # XML plans and houses
         n_ok = sum(p.connected for p in report.portals)
         out.print(f"  portals      : {n_ok}/{len(report.portals)} connect their rooms in the grid")
         for p in report.portals:

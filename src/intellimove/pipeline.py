@@ -19,7 +19,7 @@ from .core.recording import Recording, Trajectory
 from .core.semantic_map import DoorKind, ObjectInstance, SemanticMap
 from .core.vocabulary import canonical_object_label
 from .graph.edges import build_graph
-from .importers.floorplan import FloorplanRaster, rasterise_floorplan
+from .importers.floorplan import FloorplanReport, rasterise_floorplan
 from .importers.r2v import WallplanReport, rasterise_wallplan
 from .io.floorplan_r2v import looks_like_r2v, read_r2v
 from .io.floorplan_xml import read_floorplan_xml
@@ -33,7 +33,7 @@ from .slam.pose_graph import EdgeKind
 from .slam.slam import SlamConfig, SlamStats, run_slam
 
 if TYPE_CHECKING:
-    from .importers.dsg import DsgImport
+    from .importers.dsg import DsgReport
 
 DEFAULT_RESOLUTION = 0.05
 DEFAULT_ROBOT_RADIUS = 0.2
@@ -64,34 +64,30 @@ def import_floorplan(
     seed: int = 0,
     categorize: bool = True,
     pixels_per_metre: float | None = None,
-) -> tuple[SemanticMap, FloorplanRaster | WallplanReport]:
+) -> tuple[SemanticMap, FloorplanReport | WallplanReport]:
     """Floor plan (office/school XML, R2V text or Matterport3D ``.house``, told apart by
-    content) -> semantic map with graph; also returns the rasterisation report.
+    content) -> semantic map with graph; also returns the importer's report.
 
     ``furnished`` adds synthetic furniture (``source="synthetic"``) placed with ``seed``.
     ``categorize`` gives rooms without a known category (``room``) one from
     :func:`intellimove.places.categorize_rooms`. ``pixels_per_metre`` overrides the scale
     estimated for R2V plans.
     """
-    report: FloorplanRaster | WallplanReport
     fmt = floorplan_format(path)
     if fmt == "house":
         if furnished:
             raise MapValueError(f"{path}: a Matterport3D house has its real objects; --furnish is for floor plans")
         return import_house(path, resolution=resolution, robot_radius=robot_radius, categorize=categorize)
-    if fmt == "r2v":
-        smap, report = rasterise_wallplan(read_r2v(path, pixels_per_metre=pixels_per_metre),
-                                          resolution=resolution)
-    else:
-        report = rasterise_floorplan(read_floorplan_xml(path), resolution=resolution)
-        smap = report.map
+    result = (rasterise_wallplan(read_r2v(path, pixels_per_metre=pixels_per_metre), resolution=resolution)
+              if fmt == "r2v" else rasterise_floorplan(read_floorplan_xml(path), resolution=resolution))
+    smap = result.map
     if categorize:
         smap = _categorize_unknown(smap)
     if furnished:
         smap = smap.with_objects(furnish(smap, seed=seed))
         smap.provenance = {**smap.provenance, "furniture": {"synthetic": True, "seed": seed}}
     smap = replace(smap, robot_radius=robot_radius)
-    return build_graph(smap), report
+    return build_graph(smap), result.report
 
 
 def _categorize_unknown(smap: SemanticMap) -> SemanticMap:
@@ -111,7 +107,7 @@ def import_house(
     robot_radius: float = DEFAULT_ROBOT_RADIUS,
     level: int | None = None,
     categorize: bool = True,
-) -> tuple[SemanticMap, FloorplanRaster]:
+) -> tuple[SemanticMap, FloorplanReport]:
     """Matterport3D ``.house`` -> semantic map with graph (see ``docs/interop.md``).
 
     Regions become rooms (category from the region code), their floor polygons the free space
@@ -120,8 +116,8 @@ def import_house(
     objects the object layer (``source="annotated"``), in the room of their region.
     """
     house = read_house(path, level=level)
-    report = rasterise_floorplan(house.plan, resolution=resolution)
-    smap = report.map
+    raster = rasterise_floorplan(house.plan, resolution=resolution)
+    smap = raster.map
     room_of = {r.source_id: r.id for r in smap.rooms.values()}
     counters: dict[str, int] = {}
     objects = []
@@ -147,7 +143,7 @@ def import_house(
     if categorize:
         smap = _categorize_unknown(smap)
     smap = replace(smap, robot_radius=robot_radius)
-    return build_graph(smap), report
+    return build_graph(smap), raster.report
 
 
 def import_dsg(
@@ -159,23 +155,21 @@ def import_dsg(
     floor_z: float | None = None,
     labels: dict[int, str] | None = None,
     categorize: bool = True,
-) -> tuple[SemanticMap, DsgImport]:
+) -> tuple[SemanticMap, DsgReport]:
     """Spark-DSG scene graph (Hydra; ``.json``, or ``.sparkdsg``/``.bson`` with the ``dsg``
-    extra) -> semantic map with graph; also returns the :class:`~intellimove.importers.dsg.DsgImport`
-    report. Places become the metric layer cut at ``slice_height`` metres above the floor
+    extra) -> semantic map with graph; also returns the :class:`~intellimove.importers.dsg.DsgReport`.
+    Places become the metric layer cut at ``slice_height`` metres above the floor
     (``floor_z``, estimated when ``None``); see :mod:`intellimove.importers.dsg`."""
     from .importers.dsg import DEFAULT_SLICE_HEIGHT, dsg_to_map
     from .io.dsg import read_dsg
 
-    report = dsg_to_map(read_dsg(path), resolution=resolution,
+    result = dsg_to_map(read_dsg(path), resolution=resolution,
                         slice_height=DEFAULT_SLICE_HEIGHT if slice_height is None else slice_height,
                         floor_z=floor_z, labels=labels, robot_radius=robot_radius)
-    smap = report.map
+    smap = result.map
     if categorize:
         smap = _categorize_unknown(smap)
-    smap = build_graph(replace(smap, robot_radius=robot_radius))
-    report.map = smap
-    return smap, report
+    return build_graph(replace(smap, robot_radius=robot_radius)), result.report
 
 
 def build_from_grid(

@@ -148,8 +148,8 @@ def two_rooms(with_rooms=True):
 
 
 def test_two_rooms_give_one_door_and_named_objects():
-    report = dsg_to_map(parse_dsg_json(two_rooms(), "two.json"))
-    smap = report.map
+    result = dsg_to_map(parse_dsg_json(two_rooms(), "two.json"))
+    smap = result.map
     assert [(r.name, r.category) for r in smap.rooms.values()] == [("kitchen 1", "kitchen"), ("bedroom 1", "bedroom")]
     (door,) = smap.doors.values()
     assert door.rooms == (1, 2) and door.center[0] == pytest.approx(2.25, abs=0.05)
@@ -157,13 +157,13 @@ def test_two_rooms_give_one_door_and_named_objects():
     labels = {o.label: o.room for o in smap.objects.values()}
     assert labels == {"coffee mug": 1, "label 9": 2}          # 9 is not in the label space
     assert any("O(2): semantic_label 9 is not in the graph's label space" in w for w in smap.warnings)
-    assert report.floor_z == pytest.approx(-0.1) and report.disconnected_edges == 0
+    assert result.report.floor_z == pytest.approx(-0.1) and result.report.disconnected_edges == 0
 
 
 def test_no_rooms_falls_back_to_segmentation(tmp_path):
-    report = dsg_to_map(parse_dsg_json(two_rooms(with_rooms=False), "bare.json"))
-    assert report.rooms_from == "segmentation" and len(report.map.rooms) >= 1
-    assert any("no room node holds a place" in w for w in report.map.warnings)
+    result = dsg_to_map(parse_dsg_json(two_rooms(with_rooms=False), "bare.json"))
+    assert result.report.rooms_from == "segmentation" and len(result.map.rooms) >= 1
+    assert any("no room node holds a place" in w for w in result.warnings)
     path = write_dsg_json(two_rooms(with_rooms=False), tmp_path / "bare.json")
     smap, _ = import_dsg(path)      # build_graph keeps the warning (it drops only its own "graph: ")
     assert "rooms: no room node holds a place on the floor slice; rooms were segmented from the metric layer " \

@@ -51,7 +51,8 @@ def test_scale_is_a_median(tmp_path):
 
 
 def test_rasterised_rooms_doors_and_objects(tmp_path):
-    smap, report = rasterise_wallplan(read_r2v(write(tmp_path, TINY)))
+    result = rasterise_wallplan(read_r2v(write(tmp_path, TINY)))
+    smap, report = result.map, result.report
     assert report.interior_doors == 1 and report.exterior_doors == 1 and report.labels_lost == 0
     assert sorted((r.label, r.category) for r in smap.rooms.values()) == [("bedroom", "bedroom"),
                                                                           ("restroom", "bathroom")]
@@ -74,7 +75,8 @@ def test_rasterised_rooms_doors_and_objects(tmp_path):
 
 def test_open_plan_is_split_between_labels(tmp_path):
     lines = [ln for ln in TINY if not ln.startswith("100\t0\t100\t150\twall") and "\tdoor\t1" not in ln]
-    smap, report = rasterise_wallplan(read_r2v(write(tmp_path, lines)))
+    result = rasterise_wallplan(read_r2v(write(tmp_path, lines)))
+    smap, report = result.map, result.report
     assert len(smap.rooms) == 2 and report.openings == 1
     (cut,) = [d for d in smap.doors.values() if d.kind is DoorKind.OPENING]
     assert cut.width == pytest.approx(3.0, abs=0.3)

@@ -28,7 +28,7 @@ LABELLED = [
 def r2v_map(tmp_path, lines, name):
     p = tmp_path / f"{name}.txt"
     p.write_text("\n".join(lines) + "\n")
-    return rasterise_wallplan(read_r2v(p))[0]
+    return rasterise_wallplan(read_r2v(p)).map
 
 
 def test_room_features_of_the_tiny_floor(tiny_floor):

@@ -28,7 +28,8 @@ def test_r2v_plans_import_and_fixtures_land_in_their_rooms():
     plans = sorted(R2V.glob("*.txt"))[:10]
     toilets = in_bath = 0
     for p in plans:
-        smap, report = rasterise_wallplan(read_r2v(p))
+        result = rasterise_wallplan(read_r2v(p))
+        smap, report = result.map, result.report
         assert report.interior_doors > 0 and 20 <= smap.provenance["pixels_per_metre"] <= 250
         for o in smap.objects.values():
             if o.label == "toilet" and o.room is not None:

@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import math
 from collections import Counter, deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import cv2
@@ -63,7 +63,8 @@ from ..io.dsg import (
     vector,
 )
 from ..rooms import room_anchor_area
-from .r2v import MAX_CELLS
+from .limits import MAX_CELLS
+from .result import ImportResult
 
 #: Default height (m) above the floor of the plane that cuts the places' spheres.
 DEFAULT_SLICE_HEIGHT = 0.5
@@ -71,18 +72,18 @@ DEFAULT_SLICE_HEIGHT = 0.5
 DOOR_CHAIN = 1.0
 
 
-@dataclass
-class DsgImport:
-    """What :func:`dsg_to_map` built and what it noticed."""
+@dataclass(frozen=True)
+class DsgReport:
+    """What :func:`dsg_to_map` noticed: the floor and slice heights (m, graph frame), how many
+    places reach the slice of how many, the place edges the raster split (0 by construction)
+    and where the rooms came from (``"graph"`` or ``"segmentation"``)."""
 
-    map: SemanticMap
     floor_z: float
     slice_z: float
     places_used: int
     places_total: int
     disconnected_edges: int
-    rooms_from: str  # "graph" or "segmentation"
-    warnings: list[str] = field(default_factory=list)
+    rooms_from: str
 
 
 @dataclass
@@ -108,9 +109,9 @@ class _Slice:
     warnings: list[str]
 
     def report(self, rooms: dict[int, Room], room_labels: np.ndarray, doors: dict[int, Door],
-               objects: list[ObjectInstance], rooms_from: str, extra: dict | None = None) -> DsgImport:
-        """The :class:`DsgImport` of a map of these layers; ``rooms_from`` is ``graph`` or
-        ``segmentation``."""
+               objects: list[ObjectInstance], rooms_from: str,
+               extra: dict | None = None) -> ImportResult[DsgReport]:
+        """The import of a map of these layers; ``rooms_from`` is ``graph`` or ``segmentation``."""
         used = int(self.on.sum())
         prov = {"source": self.graph.source, "importer": "spark-dsg", "encoding": self.graph.version,
                 "resolution": self.grid.resolution, "floor_z": round(self.floor_z, 4),
@@ -119,8 +120,8 @@ class _Slice:
                 "rooms_from": rooms_from, **(extra or {})}
         smap = SemanticMap(self.grid, room_labels, rooms, doors, {o.id: o for o in objects},
                            robot_radius=self.robot_radius, provenance=prov, warnings=self.warnings)
-        return DsgImport(smap, self.floor_z, self.slice_z, used, len(self.places), self.disconnected, rooms_from,
-                         self.warnings)
+        report = DsgReport(self.floor_z, self.slice_z, used, len(self.places), self.disconnected, rooms_from)
+        return ImportResult(smap, self.graph.source, "dsg", report, tuple(self.warnings))
 
 
 def _is_generic_name(name: Any) -> bool:
@@ -157,12 +158,13 @@ def dsg_to_map(
     floor_z: float | None = None,
     labels: dict[int, str] | None = None,
     robot_radius: float = 0.2,
-) -> DsgImport:
+) -> ImportResult[DsgReport]:
     """The layers of ``graph`` (see the module docstring): a map without graph edges.
 
     ``resolution`` is the cell size (m), ``slice_height`` the height (m) above the floor of
     the cutting plane, ``floor_z`` the floor's z (m, estimated when ``None``), ``labels`` an
-    object label table ``{semantic_label: name}`` used before the graph's own label space.
+    object label table ``{semantic_label: name}`` used before the graph's own label space,
+    ``robot_radius`` (m) the map's robot radius (also used when the rooms are segmented).
     """
     where = graph.source
     if not (math.isfinite(resolution) and resolution > 0 and math.isfinite(slice_height)
@@ -316,7 +318,7 @@ def _anchor_area(grid: OccupancyGrid, labels: np.ndarray, rid: int) -> tuple[tup
     return room_anchor_area(grid, labels[r0:rows.max() + 1, c0:cols.max() + 1] == rid, (r0, c0))
 
 
-def _segmented_rooms(cut: _Slice, labels: dict[int, str] | None) -> DsgImport:
+def _segmented_rooms(cut: _Slice, labels: dict[int, str] | None) -> ImportResult[DsgReport]:
     """Rooms and doors segmented from the metric layer (no room node holds a place on the
     slice); objects in the room under their parent place or themselves."""
     from ..rooms import room_layer, segment_rooms

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from collections import Counter
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -31,6 +31,7 @@ from ..core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from ..core.semantic_map import Door, DoorKind, Room, SemanticMap
 from ..core.vocabulary import OPEN_AREA, normalise_label
 from ..io.floorplan import FloorPlan, PlanPortal, PlanSpace
+from .result import ImportResult
 
 
 @dataclass(frozen=True)
@@ -44,15 +45,15 @@ class PortalReport:
     connected: bool
 
 
-@dataclass
-class FloorplanRaster:
-    """The result of :func:`rasterise_floorplan`: a map without objects or graph edges."""
+@dataclass(frozen=True)
+class FloorplanReport:
+    """What :func:`rasterise_floorplan` made of the plan's portals, in the plan's order."""
 
-    map: SemanticMap
-    portals: list[PortalReport] = field(default_factory=list)
+    portals: tuple[PortalReport, ...]
 
     @property
     def connected_fraction(self) -> float:
+        """The fraction of portals that connect their two rooms on the grid (1.0 with none)."""
         return sum(p.connected for p in self.portals) / len(self.portals) if self.portals else 1.0
 
 
@@ -127,8 +128,9 @@ def rasterise_floorplan(
     door_width: float = 0.9,
     margin: float = 0.5,
     search_radius: float = 1.5,
-) -> FloorplanRaster:
-    """Occupancy grid, room layer and doors of ``plan``.
+) -> ImportResult[FloorplanReport]:
+    """Occupancy grid, room layer and doors of ``plan`` (no objects, no graph edges), with
+    what became of each portal.
 
     Parameters
     ----------
@@ -231,7 +233,7 @@ def rasterise_floorplan(
                     "methods": dict(methods)},
     }
     smap = SemanticMap(grid, cv.labels, rooms, doors, provenance=provenance, warnings=warnings)
-    return FloorplanRaster(smap, reports)
+    return ImportResult(smap, plan.source, "xml", FloorplanReport(tuple(reports)), tuple(warnings))
 
 
 def _union_box(cv: _Canvas, boxes: list, a: int, b: int, *, intersect: bool) -> tuple[slice, slice] | None:

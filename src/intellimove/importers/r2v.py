@@ -38,9 +38,8 @@ from ..core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from ..core.semantic_map import Door, DoorKind, ObjectInstance, Room, SemanticMap
 from ..core.vocabulary import normalise_label
 from ..io.floorplan_r2v import R2VBox, R2VPlan, R2VSegment
-
-#: Largest grid :func:`rasterise_wallplan` makes (a dwelling at 0.05 m needs well under 1 M cells).
-MAX_CELLS = 25_000_000
+from .limits import MAX_CELLS
+from .result import ImportResult
 
 
 @dataclass(frozen=True)
@@ -116,8 +115,9 @@ def _region_of_box(regions: np.ndarray, fr: _Frame, box, outside: set[int]) -> i
 
 
 def rasterise_wallplan(plan: R2VPlan, *, resolution: float = 0.05, wall_thickness: float = 0.15,
-                       margin: float = 0.5, min_room_area: float = 0.5) -> tuple[SemanticMap, WallplanReport]:
-    """Occupancy grid, rooms, doors and fixture objects of ``plan`` (see module docstring).
+                       margin: float = 0.5, min_room_area: float = 0.5) -> ImportResult[WallplanReport]:
+    """Occupancy grid, rooms, doors and fixture objects of ``plan`` (see module docstring; no
+    graph edges), with the door and label counts.
 
     ``resolution`` is the cell size (m), ``wall_thickness`` the drawn wall width (m),
     ``margin`` the unknown border (m), ``min_room_area`` (m^2) the smallest unlabelled closed
@@ -276,7 +276,7 @@ def rasterise_wallplan(plan: R2VPlan, *, resolution: float = 0.05, wall_thicknes
     }
     smap = SemanticMap(grid, labels, rooms, {d.id: d for d in doors}, {o.id: o for o in objects},
                        provenance=provenance, warnings=warnings)
-    return smap, report
+    return ImportResult(smap, plan.source, "r2v", report, tuple(warnings))
 
 
 def _door_sides(interior: np.ndarray, regions: np.ndarray, outside: set[int], fr: _Frame, d,

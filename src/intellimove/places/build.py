@@ -109,7 +109,7 @@ def r2v_maps(folder: Path) -> list[Any]:
     from ..importers.r2v import rasterise_wallplan
     from ..io.floorplan_r2v import read_r2v
 
-    return [rasterise_wallplan(read_r2v(p))[0] for p in sorted(folder.glob("*.txt"))]
+    return [rasterise_wallplan(read_r2v(p)).map for p in sorted(folder.glob("*.txt"))]
 
 
 def fixture_table(maps: Iterable[Any]) -> tuple[dict[str, dict[str, float]], dict[str, int]]:
