@@ -11,29 +11,24 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from .core.errors import MapValueError
 from .core.grid import OccupancyGrid
 from .core.recording import Recording, Trajectory
-from .core.semantic_map import DoorKind, ObjectInstance, SemanticMap
-from .core.vocabulary import canonical_object_label
+from .core.semantic_map import SemanticMap
 from .graph.edges import build_graph
-from .importers.floorplan import FloorplanReport, rasterise_floorplan
-from .importers.r2v import WallplanReport, rasterise_wallplan
-from .io.floorplan_r2v import looks_like_r2v, read_r2v
-from .io.floorplan_xml import read_floorplan_xml
+from .importers.dsg import DEFAULT_SLICE_HEIGHT, DsgReport, import_dsg_file
+from .importers.floorplan import FloorplanReport
+from .importers.house import HouseReport, import_house_file
+from .importers.r2v import WallplanReport
+from .importers.registry import FLOORPLAN_FORMATS, importer_for
 from .io.mapserver import load_map
-from .io.mp3d_house import looks_like_house, read_house
 from .io.recording import read_recording
 from .objects.furnish import furnish
 from .rooms import DEFAULT_METHOD, room_layer, segment_rooms
 from .slam.occupancy import OccupancyConfig, integrate_scans
 from .slam.pose_graph import EdgeKind
 from .slam.slam import SlamConfig, SlamStats, run_slam
-
-if TYPE_CHECKING:
-    from .importers.dsg import DsgReport
 
 DEFAULT_RESOLUTION = 0.05
 DEFAULT_ROBOT_RADIUS = 0.2
@@ -42,17 +37,9 @@ DEFAULT_ROBOT_RADIUS = 0.2
 def floorplan_format(path: str | os.PathLike) -> str:
     """``"house"``, ``"r2v"`` or ``"xml"``: a Matterport3D house for the ``.house`` suffix or
     an ``ASCII 1.x`` first line; R2V when the content has R2V rows (or the suffix is ``.txt``
-    and the content is not XML), else the office/school XML."""
-    p = Path(path)
-    if looks_like_house(p):
-        return "house"
-    if looks_like_r2v(p):
-        return "r2v"
-    if p.suffix.lower() == ".txt" and p.is_file():
-        with p.open("rb") as f:
-            if not f.read(64).lstrip().startswith(b"<"):
-                return "r2v"
-    return "xml"
+    and the content is not XML), else the office/school XML (see
+    :func:`intellimove.importers.registry.importer_for`)."""
+    return importer_for(path, formats=FLOORPLAN_FORMATS).format
 
 
 def import_floorplan(
@@ -66,38 +53,23 @@ def import_floorplan(
     pixels_per_metre: float | None = None,
 ) -> tuple[SemanticMap, FloorplanReport | WallplanReport]:
     """Floor plan (office/school XML, R2V text or Matterport3D ``.house``, told apart by
-    content) -> semantic map with graph; also returns the importer's report.
+    content) -> semantic map with graph; also returns the importer's report
+    (:class:`~intellimove.importers.house.HouseReport` for a house, a kind of
+    :class:`~intellimove.importers.floorplan.FloorplanReport`).
 
     ``furnished`` adds synthetic furniture (``source="synthetic"``) placed with ``seed``.
     ``categorize`` gives rooms without a known category (``room``) one from
     :func:`intellimove.places.categorize_rooms`. ``pixels_per_metre`` overrides the scale
-    estimated for R2V plans.
+    estimated for R2V plans (the other formats have their own scale and ignore it).
     """
-    fmt = floorplan_format(path)
-    if fmt == "house":
-        if furnished:
-            raise MapValueError(f"{path}: a Matterport3D house has its real objects; --furnish is for floor plans")
-        return import_house(path, resolution=resolution, robot_radius=robot_radius, categorize=categorize)
-    result = (rasterise_wallplan(read_r2v(path, pixels_per_metre=pixels_per_metre), resolution=resolution)
-              if fmt == "r2v" else rasterise_floorplan(read_floorplan_xml(path), resolution=resolution))
-    smap = result.map
-    if categorize:
-        smap = _categorize_unknown(smap)
-    if furnished:
-        smap = smap.with_objects(furnish(smap, seed=seed))
-        smap.provenance = {**smap.provenance, "furniture": {"synthetic": True, "seed": seed}}
-    smap = replace(smap, robot_radius=robot_radius)
-    return build_graph(smap), result.report
-
-
-def _categorize_unknown(smap: SemanticMap) -> SemanticMap:
-    """``smap`` with categories from :func:`intellimove.places.categorize_rooms` when any room
-    is still ``room`` (unknown); unchanged otherwise."""
-    if not any(r.category == "room" for r in smap.rooms.values()):
-        return smap
-    from .places.categorise import categorize_rooms
-
-    return categorize_rooms(smap)
+    importer = importer_for(path, formats=FLOORPLAN_FORMATS)
+    if importer.format == "house" and furnished:
+        raise MapValueError(f"{path}: a Matterport3D house has its real objects; --furnish is for floor plans")
+    scale = {"pixels_per_metre": pixels_per_metre} if importer.format == "r2v" else {}
+    result = importer(path, resolution=resolution, **scale)
+    smap = _compose(result.map, categorize=categorize, robot_radius=robot_radius,
+                    furniture_seed=seed if furnished else None)
+    return smap, result.report
 
 
 def import_house(
@@ -107,43 +79,11 @@ def import_house(
     robot_radius: float = DEFAULT_ROBOT_RADIUS,
     level: int | None = None,
     categorize: bool = True,
-) -> tuple[SemanticMap, FloorplanReport]:
-    """Matterport3D ``.house`` -> semantic map with graph (see ``docs/interop.md``).
-
-    Regions become rooms (category from the region code), their floor polygons the free space
-    (drawn as floor-plan spaces: boundaries are walls), portals (or, when the file has none,
-    door objects between two regions) doors of their own width, and the other non-structural
-    objects the object layer (``source="annotated"``), in the room of their region.
-    """
-    house = read_house(path, level=level)
-    raster = rasterise_floorplan(house.plan, resolution=resolution)
-    smap = raster.map
-    room_of = {r.source_id: r.id for r in smap.rooms.values()}
-    counters: dict[str, int] = {}
-    objects = []
-    for o in house.objects:
-        room = room_of.get(f"region {o.region}")
-        if room is None:
-            room = smap.room_at(o.x, o.y)
-        label = canonical_object_label(o.label)
-        counters[label] = counters.get(label, 0) + 1
-        objects.append(ObjectInstance(f"{label.replace(' ', '_')}#{counters[label]}", label, round(o.x, 4),
-                                      round(o.y, 4), o.yaw, o.size, 1.0, room, "annotated"))
-    # inferred openings have no door leaf: open cuts, crossed anywhere along them
-    doors = {d.id: replace(d, kind=DoorKind.OPENING) if d.source_id.startswith("inferred opening") else d
-             for d in smap.doors.values()}
-    merged = [f"doors: door:{d.id} ({' - '.join(smap.rooms[r].name for r in d.rooms)}) is {len(ids)} door objects "
-              f"(lines {', '.join(i.removeprefix('door object line ') for i in ids)}) close together between the "
-              "same two rooms, merged (a door and its frame?)"
-              for d in doors.values()
-              if len(ids := d.source_id.split(",")) > 1 and all(i.startswith("door object line ") for i in ids)]
-    smap = replace(smap, doors=doors, warnings=[*smap.warnings, *merged]).with_objects(objects)
-    smap.provenance = {**smap.provenance, "importer": "mp3d-house", "level": house.level, "levels": house.levels,
-                       "doors_from": house.portal_source, "objects_skipped": house.skipped}
-    if categorize:
-        smap = _categorize_unknown(smap)
-    smap = replace(smap, robot_radius=robot_radius)
-    return build_graph(smap), raster.report
+) -> tuple[SemanticMap, HouseReport]:
+    """Matterport3D ``.house`` -> semantic map with graph (see ``docs/interop.md`` and
+    :mod:`intellimove.importers.house`); also returns the importer's report."""
+    result = import_house_file(path, resolution=resolution, level=level)
+    return _compose(result.map, categorize=categorize, robot_radius=robot_radius), result.report
 
 
 def import_dsg(
@@ -160,16 +100,33 @@ def import_dsg(
     extra) -> semantic map with graph; also returns the :class:`~intellimove.importers.dsg.DsgReport`.
     Places become the metric layer cut at ``slice_height`` metres above the floor
     (``floor_z``, estimated when ``None``); see :mod:`intellimove.importers.dsg`."""
-    from .importers.dsg import DEFAULT_SLICE_HEIGHT, dsg_to_map
-    from .io.dsg import read_dsg
+    result = import_dsg_file(path, resolution=resolution,
+                             slice_height=DEFAULT_SLICE_HEIGHT if slice_height is None else slice_height,
+                             floor_z=floor_z, labels=labels, robot_radius=robot_radius)
+    return _compose(result.map, categorize=categorize, robot_radius=robot_radius), result.report
 
-    result = dsg_to_map(read_dsg(path), resolution=resolution,
-                        slice_height=DEFAULT_SLICE_HEIGHT if slice_height is None else slice_height,
-                        floor_z=floor_z, labels=labels, robot_radius=robot_radius)
-    smap = result.map
+
+def _compose(smap: SemanticMap, *, categorize: bool, robot_radius: float,
+             furniture_seed: int | None = None) -> SemanticMap:
+    """An importer's layers (no graph) -> categories for rooms still ``room`` (when
+    ``categorize``) -> synthetic furniture placed with ``furniture_seed`` (when given) -> a
+    robot of ``robot_radius`` metres -> the graph."""
     if categorize:
         smap = _categorize_unknown(smap)
-    return build_graph(replace(smap, robot_radius=robot_radius)), result.report
+    if furniture_seed is not None:
+        smap = smap.with_objects(furnish(smap, seed=furniture_seed))
+        smap.provenance = {**smap.provenance, "furniture": {"synthetic": True, "seed": furniture_seed}}
+    return build_graph(replace(smap, robot_radius=robot_radius))
+
+
+def _categorize_unknown(smap: SemanticMap) -> SemanticMap:
+    """``smap`` with categories from :func:`intellimove.places.categorize_rooms` when any room
+    is still ``room`` (unknown); unchanged otherwise."""
+    if not any(r.category == "room" for r in smap.rooms.values()):
+        return smap
+    from .places.categorise import categorize_rooms
+
+    return categorize_rooms(smap)
 
 
 def build_from_grid(

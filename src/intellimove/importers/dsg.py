@@ -28,16 +28,20 @@
   = ``position`` (or the bounding-box centre); size and yaw from the bounding box. The room is
   the room of its parent place, else the room under it.
 
-The way back, a map as a Spark-DSG document, is :func:`intellimove.exporters.dsg.map_to_dsg`;
-the fields it keeps in each node's ``metadata.intellimove`` (door width, object
-id/size/source/confidence, room category) are read back here.
+:func:`import_dsg_file` reads a graph file and does the above: the registry's ``"dsg"``
+importer (:data:`IMPORTER`). The way back, a map as a Spark-DSG document, is
+:func:`intellimove.exporters.dsg.map_to_dsg`; the fields it keeps in each node's
+``metadata.intellimove`` (door width, object id/size/source/confidence, room category) are
+read back here.
 """
 
 from __future__ import annotations
 
 import math
+import os
 from collections import Counter, deque
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import cv2
@@ -52,6 +56,7 @@ from ..core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from ..core.semantic_map import Door, DoorKind, ObjectInstance, Room, SemanticMap
 from ..core.vocabulary import VOCABULARY, canonical_object_label, normalise_label
 from ..io.dsg import (
+    BINARY_SUFFIXES,
     OBJECTS_LAYER,
     PLACES_LAYER,
     ROOMS_LAYER,
@@ -60,11 +65,12 @@ from ..io.dsg import (
     box_of,
     is_int,
     number,
+    read_dsg,
     vector,
 )
 from ..rooms import room_anchor_area
 from .limits import MAX_CELLS
-from .result import ImportResult
+from .result import Importer, ImportResult
 
 #: Default height (m) above the floor of the plane that cuts the places' spheres.
 DEFAULT_SLICE_HEIGHT = 0.5
@@ -484,3 +490,29 @@ def _objects(cut: _Slice, place_room: np.ndarray, smap: SemanticMap,
 def _text(v: Any) -> str | None:
     """``v`` when it is a non-empty string, else ``None``."""
     return v if isinstance(v, str) and v.strip() else None
+
+
+def looks_like_dsg(path: Path) -> bool:
+    """Whether ``path`` is a Spark-DSG scene graph: a ``.json``, ``.sparkdsg`` or ``.bson``
+    suffix, or content that opens a JSON object."""
+    if path.suffix.lower() in (".json", *BINARY_SUFFIXES):
+        return True
+    try:
+        with path.open("rb") as f:
+            return f.read(64).lstrip().startswith(b"{")
+    except OSError:
+        return False
+
+
+def import_dsg_file(path: str | os.PathLike, *, resolution: float = 0.05, slice_height: float = DEFAULT_SLICE_HEIGHT,
+                    floor_z: float | None = None, labels: dict[int, str] | None = None,
+                    robot_radius: float = 0.2) -> ImportResult[DsgReport]:
+    """A Spark-DSG scene graph file (:func:`~intellimove.io.dsg.read_dsg`: ``.json``, or
+    ``.sparkdsg``/``.bson`` with the ``dsg`` extra) as layers (:func:`dsg_to_map`, which says
+    what the options mean)."""
+    return dsg_to_map(read_dsg(path), resolution=resolution, slice_height=slice_height, floor_z=floor_z,
+                      labels=labels, robot_radius=robot_radius)
+
+
+#: The Spark-DSG scene-graph importer.
+IMPORTER = Importer("dsg", looks_like_dsg, import_dsg_file)

@@ -15,13 +15,18 @@
 
 Each portal's result is checked on the grid (free cells of the two rooms around the door
 form one 8-connected piece that reaches both rooms) and reported.
+
+:func:`import_xml_file` reads an office/school XML plan and rasterises it: the registry's
+``"xml"`` importer (:data:`IMPORTER`).
 """
 
 from __future__ import annotations
 
 import math
+import os
 from collections import Counter
 from dataclasses import dataclass
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -31,7 +36,8 @@ from ..core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from ..core.semantic_map import Door, DoorKind, Room, SemanticMap
 from ..core.vocabulary import OPEN_AREA, normalise_label
 from ..io.floorplan import FloorPlan, PlanPortal, PlanSpace
-from .result import ImportResult
+from ..io.floorplan_xml import read_floorplan_xml
+from .result import Importer, ImportResult
 
 
 @dataclass(frozen=True)
@@ -234,6 +240,25 @@ def rasterise_floorplan(
     }
     smap = SemanticMap(grid, cv.labels, rooms, doors, provenance=provenance, warnings=warnings)
     return ImportResult(smap, plan.source, "xml", FloorplanReport(tuple(reports)), tuple(warnings))
+
+
+def looks_like_floorplan_xml(path: Path) -> bool:
+    """Whether ``path`` is a file whose first bytes (after white space) open an XML tag."""
+    try:
+        with path.open("rb") as f:
+            return f.read(64).lstrip().startswith(b"<")
+    except OSError:
+        return False
+
+
+def import_xml_file(path: str | os.PathLike, *, resolution: float = 0.05) -> ImportResult[FloorplanReport]:
+    """An office/school floor-plan XML file (:func:`~intellimove.io.floorplan_xml.read_floorplan_xml`)
+    rasterised at ``resolution`` metres per cell (:func:`rasterise_floorplan`)."""
+    return rasterise_floorplan(read_floorplan_xml(path), resolution=resolution)
+
+
+#: The office/school XML importer; the registry also takes it for files no importer recognises.
+IMPORTER = Importer("xml", looks_like_floorplan_xml, import_xml_file)
 
 
 def _union_box(cv: _Canvas, boxes: list, a: int, b: int, *, intersect: bool) -> tuple[slice, slice] | None:

@@ -21,13 +21,18 @@ on the walls, a small label box inside each room and fixture icons, but no room 
 
 Coordinates: plan pixels are ``x`` right, ``y`` down; the map frame is metres, x right,
 y up, with the plan's lower-left corner (plus ``margin``) at the origin.
+
+:func:`import_r2v_file` reads an R2V text file and rasterises it: the registry's ``"r2v"``
+importer (:data:`IMPORTER`).
 """
 
 from __future__ import annotations
 
 import math
+import os
 from collections import Counter
 from dataclasses import dataclass
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -37,9 +42,9 @@ from ..core.errors import MapFormatError
 from ..core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from ..core.semantic_map import Door, DoorKind, ObjectInstance, Room, SemanticMap
 from ..core.vocabulary import normalise_label
-from ..io.floorplan_r2v import R2VBox, R2VPlan, R2VSegment
+from ..io.floorplan_r2v import R2VBox, R2VPlan, R2VSegment, looks_like_r2v, read_r2v
 from .limits import MAX_CELLS
-from .result import ImportResult
+from .result import Importer, ImportResult
 
 
 @dataclass(frozen=True)
@@ -277,6 +282,30 @@ def rasterise_wallplan(plan: R2VPlan, *, resolution: float = 0.05, wall_thicknes
     smap = SemanticMap(grid, labels, rooms, {d.id: d for d in doors}, {o.id: o for o in objects},
                        provenance=provenance, warnings=warnings)
     return ImportResult(smap, plan.source, "r2v", report, tuple(warnings))
+
+
+def looks_like_r2v_plan(path: Path) -> bool:
+    """Whether ``path`` is an R2V plan: its first lines are R2V rows
+    (:func:`~intellimove.io.floorplan_r2v.looks_like_r2v`), or its suffix is ``.txt`` and its
+    content does not open an XML tag."""
+    if looks_like_r2v(path):
+        return True
+    if path.suffix.lower() == ".txt" and path.is_file():
+        with path.open("rb") as f:
+            return not f.read(64).lstrip().startswith(b"<")
+    return False
+
+
+def import_r2v_file(path: str | os.PathLike, *, resolution: float = 0.05,
+                    pixels_per_metre: float | None = None) -> ImportResult[WallplanReport]:
+    """An R2V text file (:func:`~intellimove.io.floorplan_r2v.read_r2v`; ``pixels_per_metre``
+    overrides the estimated scale) rasterised at ``resolution`` metres per cell
+    (:func:`rasterise_wallplan`)."""
+    return rasterise_wallplan(read_r2v(path, pixels_per_metre=pixels_per_metre), resolution=resolution)
+
+
+#: The R2V wall-plan importer.
+IMPORTER = Importer("r2v", looks_like_r2v_plan, import_r2v_file)
 
 
 def _door_sides(interior: np.ndarray, regions: np.ndarray, outside: set[int], fr: _Frame, d,

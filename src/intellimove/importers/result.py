@@ -1,4 +1,4 @@
-"""What every importer returns.
+"""What every importer returns, and how an importer presents itself to the registry.
 
 An importer turns one file format into the three layers of a :class:`SemanticMap` (metric,
 rooms with doors, objects) and stops there: it never builds the navigation graph. The
@@ -7,8 +7,12 @@ pipeline composes the rest (categorise unknown rooms, furnish, robot radius, gra
 
 from __future__ import annotations
 
+import inspect
+import os
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Generic, TypeVar
+from pathlib import Path
+from typing import Any, Generic, TypeVar
 
 from ..core.errors import MapValueError
 from ..core.semantic_map import SemanticMap
@@ -39,3 +43,29 @@ class ImportResult(Generic[ReportT]):
         if self.map.edges:
             raise MapValueError(f"{self.source}: the {self.format} importer returned {len(self.map.edges)} graph "
                                 "edges; importers return layers only (the pipeline builds the graph)")
+
+
+@dataclass(frozen=True)
+class Importer:
+    """One file format: its ``format`` name, ``looks_like(path)`` (whether a file holds this
+    format, judged by its content or suffix, never raising) and ``load(path, *, options...)``
+    (the file -> :class:`ImportResult`). The options are ``load``'s keyword-only parameters."""
+
+    format: str
+    looks_like: Callable[[Path], bool]
+    load: Callable[..., ImportResult[Any]]
+
+    @property
+    def options(self) -> tuple[str, ...]:
+        """The names of the keyword options ``load`` takes."""
+        params = inspect.signature(self.load).parameters.values()
+        return tuple(p.name for p in params if p.kind is inspect.Parameter.KEYWORD_ONLY)
+
+    def __call__(self, path: str | os.PathLike, **options: Any) -> ImportResult[Any]:
+        """Import ``path`` with ``options``; an option this format does not take is a
+        :class:`MapValueError` naming it and the options it does take."""
+        unknown = [name for name in options if name not in self.options]
+        if unknown:
+            raise MapValueError(f"{path}: the {self.format} importer takes no option "
+                                f"{', '.join(repr(n) for n in unknown)} (it takes {', '.join(self.options)})")
+        return self.load(path, **options)
