@@ -1,5 +1,6 @@
 """The importer registry: one result shape, the format chosen by content, options checked."""
 
+import itertools
 import json
 
 import pytest
@@ -53,7 +54,7 @@ def dsg_json() -> str:
               for k in range(4)]
     room = {"id": symbol_value("R", 0), "layer": 4,
             "attributes": {"type": "RoomNodeAttributes", "position": [0.75, 0.0, 0.0], "semantic_label": 1}}
-    edges = [{"source": a["id"], "target": b["id"]} for a, b in zip(places, places[1:], strict=False)]
+    edges = [{"source": a["id"], "target": b["id"]} for a, b in itertools.pairwise(places)]
     edges += [{"source": room["id"], "target": p["id"]} for p in places]
     return json.dumps({"nodes": [*places, room], "edges": edges,
                        "metadata": {"labelspaces": {"_l4p0": [[1, "kitchen"]]}}})
@@ -101,7 +102,7 @@ def test_suffixes_and_the_fallback(tmp_path):
         import_floorplan(graph)
     with pytest.raises(MapFormatError, match=r"input.dat: not a house or r2v file"):
         importer_for(write(tmp_path, "xml"), formats=("house", "r2v"))
-    with pytest.raises(MapValueError, match="no importer for format.* 'pdf'"):
+    with pytest.raises(MapValueError, match=r"no importer for format\(s\) 'pdf'; the formats are house, dsg, r2v, xml"):
         importer_for(graph, formats=("pdf",))
 
 
