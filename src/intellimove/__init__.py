@@ -31,7 +31,8 @@ if TYPE_CHECKING:
     from .core.grid import Costmap, OccupancyGrid, inflate
     from .core.semantic_map import Door, Edge, ObjectInstance, Room, SemanticMap
     from .graph import CostModel, MapEditor, build_graph
-    from .importers import ImportResult, import_any
+    from .importers.registry import import_any
+    from .importers.result import ImportResult
     from .io.bundle import load_bundle, save_bundle
     from .io.mapserver import load_map, save_map
     from .pipeline import build_from_grid, build_from_map, example_office_path, import_floorplan, slam_recording
@@ -51,7 +52,7 @@ _EXPORTS = {
     "ObjectInstance": "core.semantic_map", "Edge": "core.semantic_map",
     # files
     "load_bundle": "io.bundle", "save_bundle": "io.bundle", "load_map": "io.mapserver", "save_map": "io.mapserver",
-    "import_any": "importers", "ImportResult": "importers",
+    "import_any": "importers.registry", "ImportResult": "importers.result",
     # building maps
     "build_from_grid": "pipeline", "build_from_map": "pipeline", "import_floorplan": "pipeline",
     "slam_recording": "pipeline", "example_office_path": "pipeline", "segment_rooms": "rooms",

@@ -1,4 +1,4 @@
-"""Hydra / Spark-DSG scene graphs <-> semantic maps.
+"""Hydra / Spark-DSG scene graphs turned into the metric, room and object layers.
 
 :func:`dsg_to_map` turns a :class:`~intellimove.io.dsg.DsgGraph` into the three layers:
 
@@ -19,7 +19,7 @@
   segmenting the metric layer (``intellimove.rooms``, ``constriction``), with a warning.
   Room names come from the room layer's label space, else an informative ``name`` attribute;
   categories from :func:`~intellimove.core.vocabulary.normalise_label` (``room`` when unknown).
-* **Doors.** A place named ``door:N`` (what :func:`map_to_dsg` writes) is that door. Other
+* **Doors.** A place named ``door:N`` (what the exporter writes) is that door. Other
   place–place edges whose two places lie in different rooms are grouped per room pair and
   chained within 1 m; each group is one door at its widest crossing (width = twice the smaller
   disk radius there, yaw across the edge).
@@ -28,21 +28,20 @@
   = ``position`` (or the bounding-box centre); size and yaw from the bounding box. The room is
   the room of its parent place, else the room under it.
 
-:func:`map_to_dsg` writes a map as a Spark-DSG v1.1 JSON document: rooms (layer 4), places
-sampled on a 0.3 m lattice of each room's free cells with their clearance as ``distance``
-(layer 3, at ``slice_height`` above a floor at z = 0), one place per door named
-``door:N`` joined to places on both sides, objects (layer 2) under the nearest place of their
-room, and label spaces for objects and room categories. A map keeps no object heights, so
-each object node stands on the floor: centre z = half its height (0 when unknown).
-IntelliMove's own fields (door width, object id/size/source/confidence, room category) ride in
-each node's ``metadata.intellimove`` so a round trip keeps them; other tools ignore them.
+:func:`import_dsg_file` reads a graph file and does the above: the registry's ``"dsg"``
+importer (:data:`IMPORTER`). The way back, a map as a Spark-DSG document, is
+:func:`intellimove.exporters.dsg.map_to_dsg`; the fields it keeps in each node's
+``metadata.intellimove`` (door width, object id/size/source/confidence, room category) are
+read back here.
 """
 
 from __future__ import annotations
 
 import math
+import os
 from collections import Counter, deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import cv2
@@ -54,45 +53,43 @@ from scipy.spatial.distance import pdist, squareform
 
 from ..core.errors import MapFormatError, MapValueError
 from ..core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
-from ..core.semantic_map import Door, ObjectInstance, Room, SemanticMap
+from ..core.semantic_map import Door, DoorKind, ObjectInstance, Room, SemanticMap
 from ..core.vocabulary import VOCABULARY, canonical_object_label, normalise_label
 from ..io.dsg import (
+    BINARY_SUFFIXES,
     OBJECTS_LAYER,
     PLACES_LAYER,
     ROOMS_LAYER,
-    WRITE_VERSION,
     DsgGraph,
     DsgNode,
     box_of,
     is_int,
     number,
-    symbol_value,
+    read_dsg,
     vector,
 )
-from ..io.quaternion import yaw_quaternion
-from ..rooms import clearance, room_anchor_area
-from .r2v import MAX_CELLS
+from ..rooms import room_anchor_area
+from .limits import MAX_CELLS
+from .result import Importer, ImportResult
 
 #: Default height (m) above the floor of the plane that cuts the places' spheres.
 DEFAULT_SLICE_HEIGHT = 0.5
 #: Place–place edges across two rooms within this distance (m) of each other are one door.
 DOOR_CHAIN = 1.0
-#: Lattice spacing (m) of the places :func:`map_to_dsg` writes.
-PLACE_SPACING = 0.3
 
 
-@dataclass
-class DsgImport:
-    """What :func:`dsg_to_map` built and what it noticed."""
+@dataclass(frozen=True)
+class DsgReport:
+    """What :func:`dsg_to_map` noticed: the floor and slice heights (m, graph frame), how many
+    places reach the slice of how many, the place edges the raster split (0 by construction)
+    and where the rooms came from (``"graph"`` or ``"segmentation"``)."""
 
-    map: SemanticMap
     floor_z: float
     slice_z: float
     places_used: int
     places_total: int
     disconnected_edges: int
-    rooms_from: str  # "graph" or "segmentation"
-    warnings: list[str] = field(default_factory=list)
+    rooms_from: str
 
 
 @dataclass
@@ -118,19 +115,19 @@ class _Slice:
     warnings: list[str]
 
     def report(self, rooms: dict[int, Room], room_labels: np.ndarray, doors: dict[int, Door],
-               objects: list[ObjectInstance], rooms_from: str, extra: dict | None = None) -> DsgImport:
-        """The :class:`DsgImport` of a map of these layers; ``rooms_from`` is ``graph`` or
-        ``segmentation``."""
+               objects: list[ObjectInstance], rooms_from: str,
+               extra: dict | None = None) -> ImportResult[DsgReport]:
+        """The import of a map of these layers; ``rooms_from`` is ``graph`` or ``segmentation``."""
         used = int(self.on.sum())
         prov = {"source": self.graph.source, "importer": "spark-dsg", "encoding": self.graph.version,
                 "resolution": self.grid.resolution, "floor_z": round(self.floor_z, 4),
                 "slice_z": round(self.slice_z, 4), "places": {"total": len(self.places), "used": used},
                 "place_edges": {"on_slice": self.live_edges, "disconnected": self.disconnected},
                 "rooms_from": rooms_from, **(extra or {})}
-        smap = SemanticMap(self.grid, room_labels, rooms, doors, objects, robot_radius=self.robot_radius,
-                           provenance=prov, warnings=self.warnings)
-        return DsgImport(smap, self.floor_z, self.slice_z, used, len(self.places), self.disconnected, rooms_from,
-                         self.warnings)
+        smap = SemanticMap(self.grid, room_labels, rooms, doors, {o.id: o for o in objects},
+                           robot_radius=self.robot_radius, provenance=prov, warnings=self.warnings)
+        report = DsgReport(self.floor_z, self.slice_z, used, len(self.places), self.disconnected, rooms_from)
+        return ImportResult(smap, self.graph.source, "dsg", report, tuple(self.warnings))
 
 
 def _is_generic_name(name: Any) -> bool:
@@ -167,12 +164,13 @@ def dsg_to_map(
     floor_z: float | None = None,
     labels: dict[int, str] | None = None,
     robot_radius: float = 0.2,
-) -> DsgImport:
+) -> ImportResult[DsgReport]:
     """The layers of ``graph`` (see the module docstring): a map without graph edges.
 
     ``resolution`` is the cell size (m), ``slice_height`` the height (m) above the floor of
     the cutting plane, ``floor_z`` the floor's z (m, estimated when ``None``), ``labels`` an
-    object label table ``{semantic_label: name}`` used before the graph's own label space.
+    object label table ``{semantic_label: name}`` used before the graph's own label space,
+    ``robot_radius`` (m) the map's robot radius (also used when the rooms are segmented).
     """
     where = graph.source
     if not (math.isfinite(resolution) and resolution > 0 and math.isfinite(slice_height)
@@ -186,22 +184,22 @@ def dsg_to_map(
                              "information to draw the metric layer from")
     pos, dist = [], []
     for p in places:
-        xyz, d = vector(p.attributes, "position"), p.attributes.get("distance")
+        xyz, given = vector(p.attributes, "position"), p.attributes.get("distance")
         if xyz is None:
             raise MapFormatError(f"{where}: nodes[{p.index}] (place {p.symbol}): attributes.position: expected "
                                  "[x, y, z] in metres")
-        if number(d) is None or d < 0:
+        d = number(given)
+        if d is None or d < 0:
             raise MapFormatError(f"{where}: nodes[{p.index}] (place {p.symbol}): attributes.distance: expected "
-                                 f"a finite number >= 0 (metres to the nearest obstacle), got {d!r}")
+                                 f"a finite number >= 0 (metres to the nearest obstacle), got {given!r}")
         pos.append(xyz)
-        dist.append(float(d))
+        dist.append(d)
     P, D = np.array(pos), np.array(dist)
     warnings: list[str] = []
     if floor_z is None:
-        meta = graph.metadata.get("intellimove") if isinstance(graph.metadata.get("intellimove"), dict) else {}
-        fz = meta.get("floor_z")
-        floor_z = number(fz) if number(fz) is not None else float(
-            np.percentile(P[:, 2] - D, 10))
+        meta = graph.metadata.get("intellimove")
+        fz = number(meta.get("floor_z")) if isinstance(meta, dict) else None
+        floor_z = fz if fz is not None else float(np.percentile(P[:, 2] - D, 10))
     slice_z = floor_z + slice_height
     r2 = D**2 - (P[:, 2] - slice_z) ** 2
     on = r2 > 0
@@ -267,10 +265,10 @@ def dsg_to_map(
         neighbours.setdefault(b, []).append(a)
     queue = deque(int(i) for i in np.flatnonzero(place_room))
     while queue:  # rooms spread to room-less places along place edges (nearest by hops)
-        i = queue.popleft()
-        for j in neighbours.get(i, []):
+        here = queue.popleft()
+        for j in neighbours.get(here, []):
             if not place_room[j]:
-                place_room[j] = place_room[i]
+                place_room[j] = place_room[here]
                 queue.append(j)
 
     cut = _Slice(graph=graph, kinds=kinds, places=places, index=index, P=P, D=D, R=R, on=on, pp_edges=pp_edges,
@@ -308,8 +306,8 @@ def dsg_to_map(
         category = meta.get("category") if meta.get("category") in VOCABULARY else None
         category = category or (normalise_label(label) if label else None) or "room"
         counters[category] += 1
-        name = meta.get("name") if isinstance(meta.get("name"), str) and meta.get("name") else \
-            f"{category} {counters[category]}"
+        given_name = meta.get("name")
+        name = given_name if isinstance(given_name, str) and given_name else f"{category} {counters[category]}"
         anchor, area = _anchor_area(grid, room_labels, rid)
         rooms[rid] = Room(rid, name, category, anchor, area, label=label or "", source_id=node.symbol)
     room_labels[~np.isin(room_labels, list(rooms))] = 0
@@ -326,7 +324,7 @@ def _anchor_area(grid: OccupancyGrid, labels: np.ndarray, rid: int) -> tuple[tup
     return room_anchor_area(grid, labels[r0:rows.max() + 1, c0:cols.max() + 1] == rid, (r0, c0))
 
 
-def _segmented_rooms(cut: _Slice, labels: dict[int, str] | None) -> DsgImport:
+def _segmented_rooms(cut: _Slice, labels: dict[int, str] | None) -> ImportResult[DsgReport]:
     """Rooms and doors segmented from the metric layer (no room node holds a place on the
     slice); objects in the room under their parent place or themselves."""
     from ..rooms import room_layer, segment_rooms
@@ -353,7 +351,7 @@ def _doors(cut: _Slice, place_room: np.ndarray, rooms: dict[int, Room],
     for a, b in pp_edges:
         neighbours.setdefault(a, set()).add(b)
         neighbours.setdefault(b, set()).add(a)
-    for i, p in enumerate(places):  # explicit door places (what map_to_dsg writes)
+    for i, p in enumerate(places):  # explicit door places (what the exporter writes)
         name = p.attributes.get("name")
         if not (isinstance(name, str) and name.startswith("door:")):
             continue
@@ -364,15 +362,15 @@ def _doors(cut: _Slice, place_room: np.ndarray, rooms: dict[int, Room],
         if len(sides) != 2:
             warnings.append(f"place {p.symbol} ({name}) joins {len(sides)} room(s), not 2; no door made")
             continue
-        width = meta.get("width")
-        width = number(width) if number(width) is not None and width > 0 else max(2 * float(R[i]), grid.resolution)
+        given_width = number(meta.get("width"))
+        width = given_width if given_width is not None and given_width > 0 else max(2 * float(R[i]), grid.resolution)
         yaw = number(meta.get("yaw")) or 0.0
         key = name.removeprefix("door:")
         did = int(key) if key.isdigit() and int(key) not in doors else len(doors) + 1
         while did in doors:
             did += 1
         doors[did] = Door(did, (sides[0], sides[1]), (float(P[i, 0]), float(P[i, 1])), width, yaw,
-                          meta.get("kind", "door") if meta.get("kind") in ("door", "opening") else "door",
+                          DoorKind(meta["kind"]) if meta.get("kind") in ("door", "opening") else DoorKind.DOOR,
                           bool(meta.get("open", True)), p.symbol)
     crossings: dict[tuple[int, int], list[tuple[int, int]]] = {}
     for a, b in pp_edges:
@@ -421,7 +419,7 @@ def _objects(cut: _Slice, place_room: np.ndarray, smap: SemanticMap,
              labels: dict[int, str] | None) -> list[ObjectInstance]:
     """The object nodes as objects. Label: ``metadata.intellimove.label``, else ``labels``, the
     label space or a ``name``, in the planner's canonical word; id, confidence and source from
-    ``metadata.intellimove`` when present (what :func:`map_to_dsg` writes), else
+    ``metadata.intellimove`` when present (what the exporter writes), else
     ``<label>#<k>``, 1.0 and ``detected``."""
     graph, kinds, index, warnings = cut.graph, cut.kinds, cut.index, cut.warnings
     parent: dict[int, int] = {}
@@ -494,165 +492,27 @@ def _text(v: Any) -> str | None:
     return v if isinstance(v, str) and v.strip() else None
 
 
-# --- export ------------------------------------------------------------------------------
-def _quat(yaw: float) -> dict[str, float]:
-    return dict(zip("wxyz", yaw_quaternion(yaw), strict=True))
+def looks_like_dsg(path: Path) -> bool:
+    """Whether ``path`` is a Spark-DSG scene graph: a ``.json``, ``.sparkdsg`` or ``.bson``
+    suffix, or content that opens a JSON object."""
+    if path.suffix.lower() in (".json", *BINARY_SUFFIXES):
+        return True
+    try:
+        with path.open("rb") as f:
+            return f.read(64).lstrip().startswith(b"{")
+    except OSError:
+        return False
 
 
-def _box(center: tuple[float, float, float] | None, dims: tuple[float, float, float] | None,
-         yaw: float = 0.0) -> dict:
-    if center is None or dims is None or not all(v > 0 for v in dims):
-        return {"dimensions": [0.0, 0.0, 0.0], "type": "INVALID", "world_P_center": [0.0, 0.0, 0.0],
-                "world_R_center": _quat(0.0)}
-    return {"dimensions": [float(v) for v in dims], "type": "OBB" if yaw else "AABB",
-            "world_P_center": [float(v) for v in center], "world_R_center": _quat(yaw)}
+def import_dsg_file(path: str | os.PathLike, *, resolution: float = 0.05, slice_height: float = DEFAULT_SLICE_HEIGHT,
+                    floor_z: float | None = None, labels: dict[int, str] | None = None,
+                    robot_radius: float = 0.2) -> ImportResult[DsgReport]:
+    """A Spark-DSG scene graph file (:func:`~intellimove.io.dsg.read_dsg`: ``.json``, or
+    ``.sparkdsg``/``.bson`` with the ``dsg`` extra) as layers (:func:`dsg_to_map`, which says
+    what the options mean)."""
+    return dsg_to_map(read_dsg(path), resolution=resolution, slice_height=slice_height, floor_z=floor_z,
+                      labels=labels, robot_radius=robot_radius)
 
 
-def _color(rgb: tuple[int, int, int]) -> dict[str, int]:
-    return {"a": 255, "b": rgb[2], "g": rgb[1], "r": rgb[0]}
-
-
-def _common(name: str, position: tuple[float, float, float], label: int, meta: dict, kind: str, box: dict,
-            rgb: tuple[int, int, int] = (0, 0, 0)) -> dict:
-    return {"bounding_box": box, "color": _color(rgb), "is_active": False, "is_predicted": False,
-            "last_update_time_ns": 0, "metadata": {"intellimove": meta}, "name": name,
-            "position": [float(v) for v in position],
-            "semantic_feature": {"cols": 0, "data": None, "rows": 0}, "semantic_label": label, "type": kind}
-
-
-def _place(name: str, position: tuple[float, float, float], distance: float, meta: dict) -> dict:
-    a = _common(name, position, 0, meta, "PlaceNodeAttributes", _box(None, None))
-    a.update({"active_frontier": False, "anti_frontier": False, "deformation_connections": [],
-              "distance": float(distance), "frontier_scale": [0.0, 0.0, 0.0], "mesh_vertex_labels": [],
-              "need_cleanup": False, "num_basis_points": 0, "num_frontier_voxels": 0,
-              "orientation": _quat(0.0), "pcl_mesh_connections": [], "real_place": True,
-              "voxblox_mesh_connections": []})
-    return a
-
-
-def map_to_dsg(smap: SemanticMap, *, slice_height: float = DEFAULT_SLICE_HEIGHT,
-               spacing: float = PLACE_SPACING) -> dict[str, Any]:
-    """``smap`` as a Spark-DSG v1.1 JSON document (see the module docstring).
-
-    Places sit at z = ``slice_height`` above a floor at z = 0 (``metadata.intellimove.floor_z``),
-    so :func:`dsg_to_map` with the same slice height cuts them at their full radius.
-    """
-    g = smap.grid
-    res = g.resolution
-    free = g.free
-    clear = clearance(free) * res - res / 2  # centre of the cell to the edge of the nearest non-free cell
-    step = max(1, round(spacing / res))
-    nodes: list[dict] = []
-    edges: list[tuple[int, int]] = []
-    obj_labels = sorted({o.label for o in smap.objects.values()})
-    obj_label_id = {lab: k for k, lab in enumerate(obj_labels)}
-    cats = [c for c in VOCABULARY]
-    for c in sorted({r.category for r in smap.rooms.values()} - set(cats)):
-        cats.append(c)
-    cat_id = {c: k for k, c in enumerate(cats)}
-
-    def node(symbol: int, layer: int, attrs: dict) -> int:
-        nodes.append({"attributes": attrs, "id": symbol, "layer": layer, "partition": 0})
-        return symbol
-
-    place_index = 0
-    room_places: dict[int, list[tuple[int, float, float]]] = {}
-    lattice: dict[tuple[int, int], int] = {}
-    for r in smap.rooms.values():
-        z = slice_height
-        rows, cols = np.nonzero(smap.room_labels == r.id)
-        xs, ys = g.cell_to_world(rows, cols)
-        box = _box((float(xs.mean()), float(ys.mean()), 0.0),
-                   (float(np.ptp(xs)) + res, float(np.ptp(ys)) + res, 0.0)) if len(rows) else _box(None, None)
-        meta = {"id": r.id, "name": r.name, "category": r.category, "label": r.label, "area": r.area}
-        node(symbol_value("R", r.id), ROOMS_LAYER, _common(r.name, (*r.anchor, z), cat_id[r.category], meta,
-                                                           "RoomNodeAttributes", box) |
-             {"semantic_class_probabilities": {}})
-        keep = (rows % step == 0) & (cols % step == 0) & free[rows, cols] & (clear[rows, cols] >= res)
-        for row, col, x, y in zip(rows[keep], cols[keep], xs[keep], ys[keep], strict=True):
-            place_index += 1
-            sym = node(symbol_value("p", place_index), PLACES_LAYER,
-                       _place("", (float(x), float(y), z), float(clear[row, col]), {}))
-            lattice[(int(row), int(col))] = sym
-            room_places.setdefault(r.id, []).append((sym, float(x), float(y)))
-            edges.append((symbol_value("R", r.id), sym))
-    room_at = smap.room_labels
-    for (row, col), sym in lattice.items():  # 8-neighbours of one room along free cells
-        for dr, dc in ((0, step), (step, 0), (step, step), (step, -step)):
-            other = lattice.get((row + dr, col + dc))
-            if other is None or room_at[row, col] != room_at[row + dr, col + dc]:
-                continue
-            n = step + 1
-            rr = np.linspace(row, row + dr, n).round().astype(int)
-            cc = np.linspace(col, col + dc, n).round().astype(int)
-            if free[rr, cc].all():
-                edges.append((sym, other))
-    for d in smap.doors.values():
-        place_index += 1
-        row, col = (int(v) for v in g.world_to_cell(*d.center))
-        inside = g.in_bounds(row, col) and free[row, col]
-        radius = min(d.width / 2, float(clear[row, col])) if inside else d.width / 2
-        meta = {"id": d.id, "width": d.width, "yaw": d.yaw, "kind": d.kind.value, "open": d.is_open,
-                "rooms": list(d.rooms)}
-        sym = node(symbol_value("p", place_index), PLACES_LAYER,
-                   _place(f"door:{d.id}", (d.center[0], d.center[1], slice_height), max(radius, res), meta))
-        edges.append((symbol_value("R", d.rooms[0]), sym))
-        for rid in d.rooms:  # the nearest places of each side that the door sees along free cells
-            cand = sorted(room_places.get(rid, []), key=lambda t: math.dist((t[1], t[2]), d.center))
-            joined = 0
-            for other, x, y in cand[:12]:
-                if math.dist((x, y), d.center) > 1.5 or joined >= 2:
-                    break
-                if _free_segment(g, free, d.center, (x, y)):
-                    edges.append((sym, other))
-                    joined += 1
-    for o in smap.objects.values():
-        z = o.size[2] / 2 if o.size[2] > 0 else 0.0
-        dims = o.size if all(v > 0 for v in o.size) else None
-        meta = {"id": o.id, "label": o.label, "yaw": o.yaw, "size": list(o.size), "room": o.room,
-                "confidence": o.confidence, "source": o.source}
-        place_index += 1
-        sym = node(symbol_value("O", place_index), OBJECTS_LAYER,
-                   _common(o.label, (o.x, o.y, z), obj_label_id[o.label], meta, "ObjectNodeAttributes",
-                           _box((o.x, o.y, z), dims, o.yaw)) |
-                   {"mesh_connections": [], "registered": False, "world_R_object": _quat(o.yaw)})
-        cand = room_places.get(o.room, []) if o.room is not None else []
-        if not cand:
-            cand = [t for ts in room_places.values() for t in ts]
-        if cand:
-            nearest = min(cand, key=lambda t: math.dist((t[1], t[2]), (o.x, o.y)))
-            edges.append((nearest[0], sym))
-    seen: set[tuple[int, int]] = set()
-    edge_docs = []
-    for a, b in edges:
-        key = (min(a, b), max(a, b))
-        if key in seen or a == b:
-            continue
-        seen.add(key)
-        edge_docs.append({"info": {"metadata": {}, "type": "EdgeAttributes", "weight": 1.0, "weighted": False},
-                          "source": a, "target": b})
-    major, minor, patch = WRITE_VERSION
-    keys = [{"layer": layer, "partition": 0} for layer in (2, 3, 4, 5)]
-    return {
-        "SPARK_DSG_header": {"project_name": "main", "version": {"major": major, "minor": minor, "patch": patch}},
-        "directed": False,
-        "edges": edge_docs,
-        "layer_keys": keys,
-        "layer_names": {"AGENTS": {"layer": 2, "partition": 0}, "BUILDINGS": {"layer": 5, "partition": 0},
-                        "OBJECTS": {"layer": 2, "partition": 0}, "PLACES": {"layer": 3, "partition": 0},
-                        "ROOMS": {"layer": 4, "partition": 0}},
-        "metadata": {"labelspaces": {f"_l{OBJECTS_LAYER}p0": [[k, lab] for lab, k in obj_label_id.items()],
-                                     f"_l{ROOMS_LAYER}p0": [[k, c] for c, k in cat_id.items()]},
-                     "intellimove": {"floor_z": 0.0, "slice_height": slice_height, "resolution": res,
-                                     "robot_radius": smap.robot_radius}},
-        "multigraph": False,
-        "nodes": nodes,
-    }
-
-
-def _free_segment(grid: OccupancyGrid, free: np.ndarray, a: tuple[float, float], b: tuple[float, float]) -> bool:
-    n = max(2, math.ceil(math.dist(a, b) / (grid.resolution / 2)) + 1)
-    t = np.linspace(0.0, 1.0, n)
-    rows, cols = grid.world_to_cell(a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]))
-    ok = grid.in_bounds(rows, cols)
-    return bool(ok.all() and free[rows, cols].all())
+#: The Spark-DSG scene-graph importer.
+IMPORTER = Importer("dsg", looks_like_dsg, import_dsg_file)
