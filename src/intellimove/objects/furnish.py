@@ -216,8 +216,8 @@ def furnish(smap: SemanticMap, *, seed: int = 0) -> list[ObjectInstance]:
                     taken.append((float(r), float(c), rc))
                     poses.append((x, y, h.yaw + math.pi))
             else:
-                poses = _free_spots(item, n, clear, grad_r, grad_c, taken, rng, res)
-                poses = [(*smap.grid.cell_to_world(r + sl[0].start, c + sl[1].start), yaw) for r, c, yaw in poses]
+                spots = _free_spots(item, n, clear, grad_r, grad_c, taken, rng, res)
+                poses = [(*smap.grid.cell_to_world(r + sl[0].start, c + sl[1].start), yaw) for r, c, yaw in spots]
             first = len(taken) - len(poses)  # floor objects: pose k took entry first + k of taken
             for k, (x, y, yaw) in enumerate(poses):
                 counters[item.label] = counters.get(item.label, 0) + 1
