@@ -1,9 +1,10 @@
 """What a sensor can see: field of view, range and line of sight on the occupancy grid.
 
 Used both ways round: the simulator asks which objects a camera sees, the mapper how likely a
-frame had an instance in view (to weigh a miss when none was detected: :func:`view_probability`). Everything
-is in the map frame (metres, radians); the grid is indexed ``(row, col)`` as in
-:mod:`intellimove.core.grid`.
+frame had an instance in view (to weigh a miss when none was detected: :func:`view_probability`,
+with the line of sight in :class:`ViewModel`), and whether earlier frames had clearly seen a
+place (:class:`SensorHistory`, :meth:`ViewModel.seen_clearly`). Everything is in the map frame
+(metres, radians); the grid is indexed ``(row, col)`` as in :mod:`intellimove.core.grid`.
 """
 
 from __future__ import annotations
@@ -130,3 +131,79 @@ class LineOfSight:
         if len(idx):
             ok[idx] = self.clear((sensor.x, sensor.y), points[idx])
         return ok
+
+
+#: In view less likely than this: no miss (< 0.4 % of one) and no line of sight computed.
+NEGLIGIBLE_VIEW = 0.01
+#: At most this much (m) of the end of a line of sight to an object is not checked (half its footprint).
+MAX_STOP_SHORT = 0.3
+
+
+class SensorHistory:
+    """The sensor of every frame so far, in time order: rows ``(time, x, y, yaw, fov, range,
+    min_range)`` (s, m, rad; map frame), in an array that grows as needed."""
+
+    def __init__(self, capacity: int = 1024) -> None:
+        self._rows = np.empty((capacity, 7))
+        self._n = 0
+
+    def append(self, time: float, sensor: Sensor) -> None:
+        """Add the sensor of the frame at ``time`` (s)."""
+        if self._n == len(self._rows):
+            self._rows = np.concatenate([self._rows, np.empty_like(self._rows)])
+        self._rows[self._n] = (time, sensor.x, sensor.y, sensor.yaw, sensor.fov, sensor.range, sensor.min_range)
+        self._n += 1
+
+    def last(self) -> np.ndarray:
+        """The latest frame's sensor as a row ``(x, y, yaw, fov, range, min_range)`` of
+        :func:`view_probability`."""
+        return self._rows[self._n - 1, 1:]
+
+    def before(self, time: float) -> np.ndarray:
+        """The sensors of the frames before ``time`` (s), as rows of :func:`view_probability`."""
+        rows = self._rows[: self._n]
+        return rows[rows[:, 0] < time, 1:]
+
+
+class ViewModel:
+    """How likely sensors had objects of uncertain position in view: :func:`view_probability`
+    with the limits blurred by ``range_edge`` (m) and ``angle_edge`` (rad), and the line of
+    sight ``sight`` on the grid, which need not reach the last half of an object's footprint
+    radius (at most :data:`MAX_STOP_SHORT`). Sensors are rows of :func:`view_probability`;
+    points, covariances and radii are map frame (m, m², m)."""
+
+    def __init__(self, sight: LineOfSight, *, range_edge: float, angle_edge: float) -> None:
+        self.sight = sight
+        self.range_edge = range_edge
+        self.angle_edge = angle_edge
+
+    def probability(self, sensor: np.ndarray, points: np.ndarray, cov: np.ndarray, radius: np.ndarray) -> np.ndarray:
+        """The probability that ``sensor`` had each of ``points`` (``(n, 2)``, covariances
+        ``(n, 2, 2)``, footprint radii ``(n,)``) in view: 0 where the line of sight is blocked
+        or the chance is below :data:`NEGLIGIBLE_VIEW`."""
+        q = view_probability(sensor, points, cov, range_edge=self.range_edge, angle_edge=self.angle_edge)
+        q[q < NEGLIGIBLE_VIEW] = 0.0
+        idx = np.flatnonzero(q)
+        if len(idx):
+            q[idx] *= self.sight.clear((sensor[0], sensor[1]), points[idx],
+                                       stop_short=np.minimum(0.5 * radius[idx], MAX_STOP_SHORT))
+        return q
+
+    def seen_clearly(self, sensors: np.ndarray, point: np.ndarray, cov: np.ndarray, radius: float, *,
+                     clear_view: float, frames: int, latest: int = 200) -> bool:
+        """Whether at least ``frames`` of ``sensors`` had ``point`` (``(2,)``, covariance
+        ``(2, 2)``, footprint radius) clearly in view (probability >= ``clear_view``) and in line
+        of sight. Lines of sight are checked latest frame first, and only as needed, in at most
+        the ``latest`` frames with the point clearly in view."""
+        if len(sensors) < frames:
+            return False
+        clear = view_probability(sensors, point, cov, range_edge=self.range_edge,
+                                 angle_edge=self.angle_edge) >= clear_view
+        seen = 0
+        stop = min(0.5 * float(radius), MAX_STOP_SHORT)
+        x, y = point
+        for k in np.flatnonzero(clear)[::-1][:latest].tolist():
+            seen += bool(self.sight.clear((sensors[k, 0], sensors[k, 1]), np.array([[x, y]]), stop_short=stop)[0])
+            if seen >= frames:
+                return True
+        return False
