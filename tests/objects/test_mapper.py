@@ -313,3 +313,14 @@ def test_the_planner_plans_to_where_the_object_is_now():
     assert planner.smap is smap and list(smap.objects) == ["chair#1"] and smap.objects["chair#1"].room == 2
     assert math.dist(after.waypoints[-1], (4.5, 3.2)) < 1.2 and after.rooms == [2]
     assert before.rooms == [2, 1] and after.cost < before.cost
+
+
+def test_an_input_map_whose_label_counts_name_many_labels_is_kept():
+    """A bundle written by map-objects carries label counts; more labels than the track store
+    has columns at first must widen them, not fail."""
+    labels = [f"thing {k}" for k in range(12)]
+    prior = [ObjectInstance(f"thing_{k}#1", lab, 0.4 + 0.45 * k, 3.5, label_counts=((lab, 5), ("box", 1)))
+             for k, lab in enumerate(labels)]
+    mapper = ObjectMapper(two_rooms(prior))
+    assert [(t.id, t.label, t.label_counts) for t in mapper.tracks()] == [
+        (f"thing_{k}#1", lab, ((lab, 5), ("box", 1))) for k, lab in enumerate(labels)]

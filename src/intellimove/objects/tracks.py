@@ -200,7 +200,8 @@ class TrackStore:
         self.confirmed[s] = self.from_map[s] = True
         self.t_update[s] = self.first_seen[s] = self.last_seen[s] = -math.inf
         for lab, n in obj.label_counts:
-            self.counts[s, self.label_number(lab)] += n
+            k = self.label_number(lab)  # first: a new label may widen (replace) the counts array
+            self.counts[s, k] += n
         self.pseudo[s] = self.label_number(obj.label)
         self._relabel([s])
         if any(obj.size):
