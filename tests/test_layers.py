@@ -11,7 +11,7 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[1] / "src" / "intellimove"
 
 #: Lowest first. A module of layer k may import layers 0..k.
-LAYERS = ("core", "io", "slam", "rooms", "importers", "objects", "places", "graph", "planning", "exporters",
+LAYERS = ("core", "io", "slam", "rooms", "importers", "graph", "objects", "places", "planning", "exporters",
           "evaluation", "pipeline", "cli")
 #: The front door (``intellimove/__init__.py``) and ``python -m intellimove`` sit on top.
 TOP = ("__init__", "__main__")

@@ -19,8 +19,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from enum import StrEnum
 
-from ..core.semantic_map import Door, ObjectInstance, SemanticMap, door_node, object_node
-from ..objects.rooms import assign_room
+from ..core.semantic_map import Door, ObjectInstance, SemanticMap, assign_room, door_node, object_node
 from .edges import object_edges
 from .navgraph import NavGraph, Target, navgraph, remember
 

@@ -2,8 +2,9 @@
 
 The mapper changes the map's object layer in two ways only: it *puts* an instance (adds it, or
 replaces the instance of its id: an update of its fused values, or a move) and it *removes*
-one. :meth:`~.mapper.ObjectMapper._publish` applies each :data:`MapChange` to the map, and to
-the planner that plans on it (:class:`ObjectPlanner`), in one place.
+one. :meth:`~.mapper.ObjectMapper._publish` applies each :data:`MapChange` through the map's
+:class:`~intellimove.graph.editor.MapEditor`, which the planner that plans on it
+(:class:`ObjectPlanner`) follows.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from ..core.semantic_map import ObjectInstance, SemanticMap
+from ..graph.editor import MapEditor
 
 
 @dataclass(frozen=True)
@@ -34,11 +36,8 @@ MapChange = PutObject | RemoveObject
 
 class ObjectPlanner(Protocol):
     """What the mapper needs of a planner that must follow its edits (e.g.
-    :class:`intellimove.planning.SemanticPlanner`): the map it plans on, and a way to put and to
-    remove an object so that its next plan sees the change."""
+    :class:`intellimove.planning.SemanticPlanner`): the map it plans on and the editor that owns
+    the map's changes, which the planner follows."""
 
     smap: SemanticMap
-
-    def add_object(self, obj: ObjectInstance) -> ObjectInstance: ...
-
-    def remove_object(self, object_id: str) -> None: ...
+    editor: MapEditor

@@ -6,9 +6,9 @@ import math
 from dataclasses import dataclass, field
 
 from ..core.errors import MapValueError
+from ..core.semantic_map import ROOM_SEARCH
 from .association import CHI2_2_95, CHI2_2_99
 from .existence import ExistenceModel
-from .rooms import ROOM_SEARCH
 
 
 @dataclass(frozen=True)
@@ -36,7 +36,7 @@ class MapperConfig:
     first time is not).
     ``sync_distance``: drift of a fused position that is pushed to the map at once.
     ``object_radius``: footprint radius assumed when no size is known. ``room_search``: see
-    :func:`~.rooms.assign_room`.
+    :func:`~intellimove.core.semantic_map.assign_room`.
     """
 
     default_sigma: float = 0.15

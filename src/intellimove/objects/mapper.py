@@ -28,8 +28,10 @@ The semantic map — and, when given, the :class:`~intellimove.planning.Semantic
 on it — is updated in place as instances are added, removed, moved, or their fused position
 drifts by more than ``sync_distance``; :meth:`ObjectMapper.flush` writes the final fused
 values. Every such edit is a :data:`~.changes.MapChange` made by one method,
-:meth:`ObjectMapper._publish`. Edges of objects that were removed or moved are dropped from
-``smap.edges`` (:func:`intellimove.graph.edges.build_graph` recomputes them).
+:meth:`ObjectMapper._publish`, through the map's :class:`~intellimove.graph.editor.MapEditor`
+(the planner's, when there is one): it keeps the edges of changed objects consistent (without
+a navigation graph built yet, a changed object waits for its edges until
+:meth:`~intellimove.graph.editor.MapEditor.complete_edges`).
 """
 
 from __future__ import annotations
@@ -43,7 +45,8 @@ import numpy as np
 
 from ..core.detections import Detection, Frame, Sensor
 from ..core.errors import MapValueError
-from ..core.semantic_map import ObjectInstance, SemanticMap, object_node
+from ..core.semantic_map import ObjectInstance, SemanticMap, assign_room
+from ..graph.editor import MapEditor
 from .association import assign, association_costs
 from .changes import MapChange, ObjectPlanner, PutObject, RemoveObject
 from .config import MapperConfig
@@ -52,7 +55,6 @@ from .events import EventKind, MapEvent, summarise
 from .fusion import predict_covariance
 from .ids import InstanceIds
 from .moves import MoveDetector, Vanished
-from .rooms import assign_room
 from .tracks import Track, TrackStore
 from .visibility import LineOfSight, SensorHistory, ViewModel
 
@@ -99,8 +101,10 @@ class ObjectMapper:
     smap : SemanticMap
         The map to keep up to date (in place). With ``planner``, ``planner.smap``.
     planner : SemanticPlanner, optional
-        Updated through ``add_object`` (also for moves) / ``remove_object`` so that its
-        next plan sees every change.
+        A planner on ``smap``: the mapper edits through its map editor, so that its next plan
+        sees every change.
+    editor : MapEditor, optional
+        The editor that owns ``smap``'s changes (default: the planner's, else a new one).
     config : MapperConfig, optional
     keep_objects : bool
         Start from the map's objects as confirmed instances (default) or clear the object
@@ -114,12 +118,17 @@ class ObjectMapper:
     >>> mapper.flush(); smap.objects                      # doctest: +SKIP
     """
 
-    def __init__(self, smap: SemanticMap, *, planner: ObjectPlanner | None = None, config: MapperConfig | None = None,
-                 keep_objects: bool = True) -> None:
+    def __init__(self, smap: SemanticMap, *, planner: ObjectPlanner | None = None, editor: MapEditor | None = None,
+                 config: MapperConfig | None = None, keep_objects: bool = True) -> None:
         if planner is not None and planner.smap is not smap:
             raise MapValueError("the planner plans on another map than the one given to the mapper")
+        if editor is None:
+            editor = planner.editor if planner is not None else MapEditor(smap)
+        if editor.smap is not smap or (planner is not None and planner.editor is not editor):
+            raise MapValueError("the editor edits another map than the one given to the mapper")
         self.smap = smap
         self.planner = planner
+        self.editor = editor
         self.config = cfg = config or MapperConfig()
         self.existence = cfg.existence
         self.sight = LineOfSight(smap.grid, grow=cfg.sight_margin, step=0.5)
@@ -442,27 +451,14 @@ class ObjectMapper:
     def _publish(self, change: RemoveObject) -> None: ...
 
     def _publish(self, change: MapChange) -> ObjectInstance | None:
-        """Make ``change`` to the map, through the planner when there is one: the one place
-        where the mapper edits the map. The graph edges of an instance removed, or put at
-        another position, are dropped. A put returns the instance the map now holds."""
-        smap, planner = self.smap, self.planner
+        """Make ``change`` to the map through its editor (which keeps the map's edges and the
+        planner's navigation graph consistent): the one place where the mapper edits the map.
+        A put returns the instance the map now holds."""
         if isinstance(change, RemoveObject):
-            _drop_edges(smap, change.id)
-            if planner is not None:
-                planner.remove_object(change.id)
-            else:
-                smap.objects.pop(change.id, None)
-                smap.invalidate_graph()
+            if change.id in self.smap.objects:
+                self.editor.remove_object(change.id)
             return None
-        obj = change.instance
-        old = smap.objects.get(obj.id)
-        if old is not None and (old.x, old.y) != (obj.x, obj.y):
-            _drop_edges(smap, obj.id)
-        if planner is not None:
-            return planner.add_object(obj)
-        smap.objects[obj.id] = obj
-        smap.invalidate_graph()
-        return obj
+        return self.editor.add_object(change.instance)
 
     # --- whole runs and results -------------------------------------------------------------
     def run(self, frames: Iterable[Frame], *, progress: Callable[[int], None] | None = None) -> list[MapEvent]:
@@ -498,10 +494,3 @@ class ObjectMapper:
     def instances(self) -> list[ObjectInstance]:
         """The confirmed instances with their current fused values (what :meth:`flush` writes)."""
         return [self._instance(s) for s in self._tracks.confirmed_slots().tolist()]
-
-
-def _drop_edges(smap: SemanticMap, oid: str) -> None:
-    """Drop the graph edges of object ``oid`` from ``smap.edges`` (only :meth:`ObjectMapper._publish` calls it)."""
-    node = object_node(oid)
-    if any(e.u == node or e.v == node for e in smap.edges):
-        smap.edges = [e for e in smap.edges if e.u != node and e.v != node]
