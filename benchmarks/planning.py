@@ -68,7 +68,7 @@ def valid(planner: SemanticPlanner, plan, start) -> bool:
     wp = plan.waypoints
     if not np.allclose(wp[0], start):
         return False
-    cm = planner.data.costmap
+    cm = planner.navgraph.costmap
     seg = np.diff(wp, axis=0)
     pts = [wp[:1]]
     for a, s in zip(wp[:-1], seg, strict=True):
@@ -89,8 +89,8 @@ def valid(planner: SemanticPlanner, plan, start) -> bool:
 
 
 def goal_cells(planner: SemanticPlanner, node: str):
-    t = planner.data.targets[node]
-    rf = planner.data.fields[t.room]
+    t = planner.navgraph.targets[node]
+    rf = planner.navgraph.fields[t.room]
     cells = rf.space.graph.cells[t.seeds] + [rf.space.window[0].start, rf.space.window[1].start]
     return cells[:, 0], cells[:, 1], t.offsets
 
@@ -117,9 +117,9 @@ def run_map(name: str, path: Path, queries: int, seed: int, furnished: bool = Tr
     # graph (kept for the imported map) is not reused
     planner = SemanticPlanner(dataclasses.replace(imported))
     smap = planner.smap
-    baseline = GridBaseline(planner.data.costmap, smap.room_labels)
+    baseline = GridBaseline(planner.navgraph.costmap, smap.room_labels)
     rng = random.Random(seed)
-    free = np.argwhere(planner.data.costmap.traversable & (smap.room_labels > 0))
+    free = np.argwhere(planner.navgraph.costmap.traversable & (smap.room_labels > 0))
 
     def start_point():
         r, c = free[rng.randrange(len(free))]
@@ -155,7 +155,7 @@ def run_map(name: str, path: Path, queries: int, seed: int, furnished: bool = Tr
     base_ms, ratios = [], []
     ok = reachable = invalid = wrong_unreachable = 0
     for (start, goal), plan in zip(queries_, plans, strict=True):
-        nodes = [n for n in planner.resolve(goal).nodes if n in planner.data.targets]
+        nodes = [n for n in planner.resolve(goal).nodes if n in planner.navgraph.targets]
         cells = [goal_cells(planner, n) for n in nodes]
         t0 = time.thread_time()
         best, _ = baseline.solve(start, cells)
@@ -202,7 +202,7 @@ def run_map(name: str, path: Path, queries: int, seed: int, furnished: bool = Tr
             planner.add_object(o)
 
     return {
-        "name": name, "rooms": len(smap.rooms), "portals": len(planner.data.portals),
+        "name": name, "rooms": len(smap.rooms), "portals": len(planner.navgraph.portals),
         "build_s": planner.build_seconds, "reachable": reachable, "ok": ok, "invalid": invalid,
         "wrong_unreachable": wrong_unreachable, "sem": sem, "full": full, "wall": wall, "base": base_ms,
         "ratios": ratios,

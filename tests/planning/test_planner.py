@@ -48,7 +48,7 @@ def planner(tmp_path):
 
 def brute_cost(planner, start, nodes):
     """Optimal 8-connected cost over every walkable cell to the cheapest of ``nodes``."""
-    cm = planner.data.costmap
+    cm = planner.navgraph.costmap
     graph = region_graph(cm.traversable & (planner.smap.room_labels > 0), cm.resolution)
     u, v, w = graph.edges
     matrix = csr_matrix((w, (u, v)), shape=(graph.n, graph.n))
@@ -56,8 +56,8 @@ def brute_cost(planner, start, nodes):
     dist = dijkstra(matrix, directed=False, indices=int(graph.index[r, c]))
     best = math.inf
     for node in nodes:
-        t = planner.data.targets[node]
-        rf = planner.data.fields[t.room]
+        t = planner.navgraph.targets[node]
+        rf = planner.navgraph.fields[t.room]
         cells = rf.space.graph.cells[t.seeds] + [rf.space.window[0].start, rf.space.window[1].start]
         idx = graph.index[cells[:, 0], cells[:, 1]]
         best = min(best, float((dist[idx] + t.offsets).min()))
@@ -68,7 +68,7 @@ def assert_valid(planner, plan, start):
     wp = plan.waypoints
     assert np.allclose(wp[0], start)
     assert plan.cost == pytest.approx(polyline_length(wp))
-    cm = planner.data.costmap
+    cm = planner.navgraph.costmap
     for a, b in itertools.pairwise(wp):
         t = np.linspace(0.0, 1.0, int(math.dist(a, b) / 0.01) + 2)[:, None]
         pts = a + t * (b - a)
@@ -207,8 +207,8 @@ def test_plan_is_json_serialisable(planner):
 def test_trace_skips_go_back_along_the_field_and_their_chords_stay_walkable(planner):
     """Every skip link leads up to 16 moves back along its field's predecessors, and the
     straight chord to it touches only walkable cells; the open offices get 16-move skips."""
-    cm, longest = planner.data.costmap, 0
-    for rf in planner.data.fields.values():
+    cm, longest = planner.navgraph.costmap, 0
+    for rf in planner.navgraph.fields.values():
         cells = (rf.space.graph.cells + [rf.space.window[0].start, rf.space.window[1].start]).astype(float)
         for pred, jump in zip(rf.pred, rf.jump, strict=True):
             nodes = np.flatnonzero((jump >= 0) & (jump != pred))
@@ -239,7 +239,7 @@ def test_bad_starts_and_unreachable_goals(planner):
 def office():
     smap, _ = import_floorplan(example_office_path(), furnished=True, seed=0)
     planner = SemanticPlanner(smap)
-    free = np.argwhere(planner.data.costmap.traversable & (smap.room_labels > 0))
+    free = np.argwhere(planner.navgraph.costmap.traversable & (smap.room_labels > 0))
     labels = sorted({o.label for o in smap.objects.values()})
     return planner, free, labels
 
@@ -261,11 +261,11 @@ def test_plans_on_a_real_floor_are_valid_and_optimal_enough(office, i, j, kind):
         plan = planner.plan(start, goal)
     except NoPathError:
         assert math.isinf(brute_cost(planner, start, [n for n in planner.resolve(goal).nodes
-                                                      if n in planner.data.targets]))
+                                                      if n in planner.navgraph.targets]))
         return
     assert_valid(planner, plan, start)
     # multi-target picks the true nearest: no candidate is cheaper by brute force
-    nodes = [n for n in plan.goal.nodes if n in planner.data.targets]
+    nodes = [n for n in plan.goal.nodes if n in planner.navgraph.targets]
     best = brute_cost(planner, start, nodes)
     # straight approaches count octile metres, a hair under the grid path they stand for
     assert best * 0.995 - 0.05 <= plan.objective["value"] <= best * 1.08 + 0.2
@@ -273,7 +273,7 @@ def test_plans_on_a_real_floor_are_valid_and_optimal_enough(office, i, j, kind):
 
 def test_doorways_are_crossed_beside_the_jambs_and_plans_are_near_optimal(office):
     planner, free, labels = office
-    data = planner.data
+    data = planner.navgraph
     for door in planner.smap.doors.values():
         points = [p.point for p in data.portals if p.door == door.id]
         if door.id in data.closed_by_radius:
@@ -299,7 +299,7 @@ def test_every_door_crossing_point_is_walkable():
     floor = next(p for p in shared_floors() if "Vipiteno2" in p.name)
     smap, _ = import_floorplan(floor)
     planner = SemanticPlanner(smap)
-    cm = planner.data.costmap
-    points = np.array([p.point for p in planner.data.portals])
+    cm = planner.navgraph.costmap
+    points = np.array([p.point for p in planner.navgraph.portals])
     rows, cols = cm.world_to_cell(points[:, 0], points[:, 1])
     assert (cm.data[rows, cols] < COST_INSCRIBED).all()

@@ -229,8 +229,8 @@ class SemanticPlanner:
         else:
             self.editor = MapEditor(smap, robot_radius=robot_radius, opening_spacing=opening_spacing)
         self.smap = self.editor.smap
-        self.data: NavGraph = self.editor.navgraph
-        self.data.trace_all()
+        self.nav: NavGraph = self.editor.navgraph
+        self.nav.trace_all()
         self.ranker: RoomRanker = ranker or PriorsRanker()
         self.resolver = GoalResolver(self.smap, self.ranker.knows)
         self.closed = {d.id for d in self.smap.doors.values() if not d.is_open}
@@ -242,22 +242,22 @@ class SemanticPlanner:
         # the default cost model's tables, ready before the first plan
         default = CostModel(closed_doors=frozenset(self.closed))
         self._candidates([])
-        self._anchor_costs(default, self.data.routing(default))
+        self._anchor_costs(default, self.nav.routing(default))
         self.build_seconds = time.perf_counter() - t0
 
     @property
     def navgraph(self) -> NavGraph:
         """The navigation graph plans are read off (shared with :attr:`editor`)."""
-        return self.data
+        return self.nav
 
     @property
     def robot_radius(self) -> float:
-        return self.data.robot_radius
+        return self.nav.robot_radius
 
     @property
     def closed_by_radius(self) -> list[int]:
         """Doors too narrow for this robot (a property of the map, not a planner failure)."""
-        return list(self.data.closed_by_radius)
+        return list(self.nav.closed_by_radius)
 
     # --- requests ---------------------------------------------------------------------------
     def rooms_matching(self, phrase: str) -> list[int]:
@@ -307,7 +307,7 @@ class SemanticPlanner:
         starts = self._starts(start)
         ranked: list[RankedRoom] = []
         notes: list[str] = []
-        routing = self.data.routing(costs)
+        routing = self.nav.routing(costs)
         specs: list[Spec]
         if resolved.is_discovery:
             mode, ranked = "discovery", self._rank(resolved)
@@ -389,7 +389,7 @@ class SemanticPlanner:
             return
         self._drop_column(change.node)
         if change.target is not None and self._all is not None:
-            self._all.add(change.target, self.data)
+            self._all.add(change.target, self.nav)
         self.resolver.refresh()
 
     def _drop_column(self, node: str) -> None:
@@ -422,7 +422,7 @@ class SemanticPlanner:
             if kind is NodeKind.DOOR:
                 point = self.smap.door(int(key)).center
             else:
-                t = self.data.targets.get(node)
+                t = self.nav.targets.get(node)
                 if t is None:
                     continue
                 point = self._cell_point(t.room, t.approach)
@@ -432,13 +432,13 @@ class SemanticPlanner:
         return out
 
     def _cell_point(self, room: int, node: int) -> Point:
-        rf = self.data.fields[room]
+        rf = self.nav.fields[room]
         r, c = rf.space.graph.cells[node]
-        x, y = self.data.costmap.cell_to_world(r + rf.space.window[0].start, c + rf.space.window[1].start)
+        x, y = self.nav.costmap.cell_to_world(r + rf.space.window[0].start, c + rf.space.window[1].start)
         return (float(x), float(y))
 
     def _start_at(self, point: Point) -> _Start:
-        cm = self.data.costmap
+        cm = self.nav.costmap
         row, col = (int(v) for v in cm.world_to_cell(*point))
         if not cm.in_bounds(row, col):
             raise NoPathError(f"start ({point[0]:.2f}, {point[1]:.2f}) lies outside the map")
@@ -454,7 +454,7 @@ class SemanticPlanner:
                 if d[i] > SNAP_RADIUS:
                     break
                 room = int(labels[rr[i], cc[i]])
-                rf = self.data.fields.get(room)
+                rf = self.nav.fields.get(room)
                 if rf is None:
                     continue
                 node = int(rf.space.graph.index[rr[i] + r0 - rf.space.window[0].start,
@@ -465,7 +465,7 @@ class SemanticPlanner:
                           f"radius {self.robot_radius} m can stand on within {SNAP_RADIUS} m")
 
     def _specs(self, resolved: ResolvedGoal) -> list[Spec]:
-        targets = self.data.targets
+        targets = self.nav.targets
         specs: list[Spec] = [int(n[5:]) if n.startswith("door:") else targets[n] for n in resolved.nodes
                             if n.startswith("door:") or n in targets]
         if not specs:
@@ -479,7 +479,7 @@ class SemanticPlanner:
                 for r, s in self.ranker.rank(resolved.label or "", rooms)]
 
     def _discovery_specs(self, resolved: ResolvedGoal) -> list[Target]:
-        return [self.data.targets[room_node(r)] for r in resolved.rooms if room_node(r) in self.data.targets]
+        return [self.nav.targets[room_node(r)] for r in resolved.rooms if room_node(r) in self.nav.targets]
 
     # --- search -------------------------------------------------------------------------
     def _factor(self, costs: CostModel, room: int, *, leaving: bool = False) -> float:
@@ -491,7 +491,7 @@ class SemanticPlanner:
     @property
     def _table(self) -> _Tables:
         if self._all is None:
-            self._all = _tables(self.data)
+            self._all = _tables(self.nav)
         return self._all
 
     def _candidates(self, specs: Sequence[Spec]) -> tuple[np.ndarray, list[int]]:
@@ -508,7 +508,7 @@ class SemanticPlanner:
 
     def _portal_costs(self, st: _Start, costs: CostModel, routing: Routing) -> tuple[np.ndarray, np.ndarray]:
         """Cost from the start to every portal, and the start room's portal each leaves by."""
-        data = self.data
+        data = self.nav
         rf_s = data.fields[st.room]
         f_s = self._factor(costs, st.room, leaving=True)
         pidx = np.array([i for i in rf_s.portal_rows if data.portals[i].door not in costs.closed_doors],
@@ -539,7 +539,7 @@ class SemanticPlanner:
         return out[cols]
 
     def _best(self, st: _Start, specs: Sequence[Spec], costs: CostModel, routing: Routing) -> _Route | None:
-        data = self.data
+        data = self.nav
         rf_s = data.fields[st.room]
         f_s = self._factor(costs, st.room, leaving=True)
         d_p, from_p = self._portal_costs(st, costs, routing)
@@ -629,7 +629,7 @@ class SemanticPlanner:
         if start_node and start_node != room_node(rooms[0]):
             path.append(start_node)
         path.append(room_node(rooms[0]))
-        portals = self.data.portals
+        portals = self.nav.portals
         current = rooms[0]
         k = 1
         for p in chain:
@@ -645,7 +645,7 @@ class SemanticPlanner:
     def _metric_path(self, st: _Start, route: _Route, chain: list[int], routing: Routing) -> np.ndarray:
         """Waypoints (map frame, m) of the route: pieced together and simplified in continuous
         ``(row, col)`` cell coordinates, where the fields' cells already are."""
-        data, cm = self.data, self.data.costmap
+        data, cm = self.nav, self.nav.costmap
 
         def cell(p) -> np.ndarray:
             return np.array([grid_point(cm, (float(p[0]), float(p[1])))])
@@ -670,7 +670,7 @@ class SemanticPlanner:
                 cells = traced_cells(rf_s, rf_s.portal_rows[chain[0]], st.node, costmap=cm, sees=first.point)
                 add(np.vstack([cells, cell(first.point)]))
             for i, j in itertools.pairwise(chain):
-                add(self.data.hop_path(i, j, routing.hop_room[(i, j)]))
+                add(self.nav.hop_path(i, j, routing.hop_room[(i, j)]))
             if isinstance(spec, Target):
                 rf_g = data.fields[spec.room]
                 row = rf_g.portal_rows[chain[-1]]
@@ -687,9 +687,9 @@ class SemanticPlanner:
     def _anchor_costs(self, costs: CostModel, routing: Routing) -> tuple[list[int], np.ndarray]:
         """Cost from every room anchor to every other under ``costs`` (cached per model)."""
         key = costs.key()
-        rooms = [r for r in self.smap.rooms if room_node(r) in self.data.targets]
+        rooms = [r for r in self.smap.rooms if room_node(r) in self.nav.targets]
         if key not in self._anchor_cache:
-            data = self.data
+            data = self.nav
             exits = []
             for r in rooms:
                 via = data.targets[room_node(r)].via
@@ -727,8 +727,8 @@ class SemanticPlanner:
             reasons.append(f"closed doors {sorted(costs.closed_doors)}")
         if costs.forbid:
             reasons.append("forbidden rooms " + ", ".join(self.smap.rooms[r].name for r in sorted(costs.forbid)))
-        if self.data.closed_by_radius:
-            reasons.append(f"doors too narrow for radius {self.robot_radius} m: {sorted(self.data.closed_by_radius)}")
+        if self.nav.closed_by_radius:
+            reasons.append(f"doors too narrow for radius {self.robot_radius} m: {sorted(self.nav.closed_by_radius)}")
         why = "; ".join(reasons) if reasons else "no walkable connection"
         return f"goal {resolved.text!r} cannot be reached from {', '.join(where)} ({why})"
 
