@@ -9,7 +9,7 @@ cells of a boolean mask through :mod:`scipy.sparse.csgraph`.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -134,7 +134,8 @@ def skip_links(pred: np.ndarray, steps: int) -> np.ndarray:
     return out
 
 
-def trace(pred: np.ndarray, node: int, *, jump: np.ndarray | None = None, stop=None, first: int = 32) -> list[int]:
+def trace(pred: np.ndarray, node: int, *, jump: np.ndarray | None = None, stop: Callable[[int], bool] | None = None,
+          first: int = 32) -> list[int]:
     """Nodes from ``node`` back along one field's predecessors to its seed (both included).
 
     With ``jump`` (that field's :func:`skip_links`) the path holds every k-th node, then the
@@ -144,8 +145,9 @@ def trace(pred: np.ndarray, node: int, *, jump: np.ndarray | None = None, stop=N
     """
     path = [int(node)]
     ask = first
-    for links in (() if jump is None else (memoryview(jump),)) + (memoryview(pred),):
-        nxt = links[path[-1]]  # memoryview: plain-int indexing, faster than ndarray.item
+    # ndarray.data is the array's memoryview: plain-int indexing, faster than ndarray.item
+    for links in [pred.data] if jump is None else [jump.data, pred.data]:
+        nxt = links[path[-1]]
         while nxt >= 0:
             path.append(nxt)
             if stop is not None and len(path) == ask:

@@ -21,6 +21,9 @@ import numpy as np
 
 from .errors import MapValueError
 
+#: Cell index/indices: a Python or numpy integer, or an integer array (row or col).
+CellIndex = int | np.integer | np.ndarray
+
 UNKNOWN = -1
 FREE = 0
 OCCUPIED = 100
@@ -57,7 +60,8 @@ class _GridFrame:
     @property
     def shape(self) -> tuple[int, int]:
         """``(rows, cols)``."""
-        return self.data.shape  # type: ignore[return-value]
+        rows, cols = self.data.shape  # 2-D: checked on construction
+        return rows, cols
 
     @property
     def height(self) -> int:
@@ -67,7 +71,7 @@ class _GridFrame:
     def width(self) -> int:
         return int(self.data.shape[1])
 
-    def cell_to_world(self, row: np.ndarray | int, col: np.ndarray | int) -> tuple:
+    def cell_to_world(self, row: CellIndex, col: CellIndex) -> tuple:
         """Map-frame ``(x, y)`` in metres of the centre of cell(s) ``(row, col)``."""
         row = np.asarray(row, dtype=float)
         col = np.asarray(col, dtype=float)
@@ -100,7 +104,7 @@ class _GridFrame:
         c, s = math.cos(yaw), math.sin(yaw)
         return c * dx + s * dy, -s * dx + c * dy
 
-    def in_bounds(self, row: np.ndarray | int, col: np.ndarray | int) -> np.ndarray:
+    def in_bounds(self, row: CellIndex, col: CellIndex) -> np.ndarray:
         """Whether cell index/indices lie inside the grid."""
         row = np.asarray(row)
         col = np.asarray(col)

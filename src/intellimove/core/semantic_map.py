@@ -20,12 +20,15 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from functools import cached_property
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .errors import MapValueError
 from .grid import OccupancyGrid
+
+if TYPE_CHECKING:
+    import rustworkx as rx
 
 
 class NodeKind(StrEnum):
@@ -219,7 +222,9 @@ class SemanticMap:
 
     ``room_labels`` is a ``uint16`` image of the grid's shape: the room id of each cell
     (0 = no room). ``robot_radius`` (m) is the radius the graph weights were computed for.
-    Invariants are checked on construction; a broken one raises :class:`MapValueError`.
+    ``rooms``, ``doors`` and ``objects`` may be given as mappings keyed by id or as iterables
+    of values; they are stored as dicts keyed by id. Invariants are checked on construction;
+    a broken one raises :class:`MapValueError`.
     """
 
     grid: OccupancyGrid
@@ -231,6 +236,16 @@ class SemanticMap:
     robot_radius: float = 0.2
     provenance: dict[str, Any] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+
+    if TYPE_CHECKING:
+        # What the generated __init__ accepts: __post_init__ keys rooms, doors and objects by
+        # id, so iterables of values are welcome too (dataclass fields cannot say so).
+        def __init__(self, grid: OccupancyGrid, room_labels: np.ndarray,
+                     rooms: Mapping[int, Room] | Iterable[Room],
+                     doors: Mapping[int, Door] | Iterable[Door] = ...,
+                     objects: Mapping[str, ObjectInstance] | Iterable[ObjectInstance] = ...,
+                     edges: list[Edge] = ..., robot_radius: float = ..., provenance: dict[str, Any] = ...,
+                     warnings: list[str] = ...) -> None: ...
 
     def __post_init__(self) -> None:
         labels = np.asarray(self.room_labels)
@@ -319,7 +334,7 @@ class SemanticMap:
 
     # --- graph -------------------------------------------------------------------------
     @cached_property
-    def graph(self):
+    def graph(self) -> rx.PyGraph[str, Edge]:
         """The semantic graph as a ``rustworkx.PyGraph``; node payloads are node ids and
         edge payloads :class:`Edge` values. ``graph_index[node_id]`` gives the node index."""
         import rustworkx as rx
