@@ -113,7 +113,7 @@ def _flaser(line: _Line, max_range: float, offset: float) -> LaserScan:
     ranges = line.ranges(2, n)
     line.need(2 + n + 7, "x y theta odom_x odom_y odom_theta ipc_timestamp after the ranges")
     k = 2 + n
-    odom = tuple(line.number(k + 3 + i, name) for i, name in enumerate(("odom_x", "odom_y", "odom_theta")))
+    odom = (line.number(k + 3, "odom_x"), line.number(k + 4, "odom_y"), line.number(k + 5, "odom_theta"))
     inc = math.pi / (n - 1) if n % 2 == 1 and n > 1 else math.pi / n
     return LaserScan(line.number(k + 6, "ipc_timestamp"), ranges, -math.pi / 2, inc, 0.0, max_range,
                      odom, (offset, 0.0, 0.0), line.where)
@@ -144,7 +144,7 @@ def _robotlaser(line: _Line) -> LaserScan:
     dth = math.atan2(math.sin(laser[2] - robot[2]), math.cos(laser[2] - robot[2]))
     offset = (c * dx + s * dy, -s * dx + c * dy, dth)
     return LaserScan(line.number(k + 11, "ipc_timestamp"), ranges, start, res, 0.0, max_range,
-                     tuple(robot), offset, line.where)
+                     (robot[0], robot[1], robot[2]), offset, line.where)
 
 
 def _rawlaser(line: _Line, offset: float) -> LaserScan:

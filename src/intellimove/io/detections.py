@@ -269,12 +269,13 @@ def iter_detections(path: str | os.PathLike, *, skip_invalid: bool = False,
                     number = rec.get("frame", _MISSING)
                     if isinstance(number, bool) or not isinstance(number, int):
                         raise _Bad("frame", "an integer frame number (the file's first record has one)", number)
-                    key = number
+                    frame: int | None = number
+                    key: float = number  # frames are told apart by frame number, else by time (s)
                 else:
                     if "frame" in rec:
                         raise _Bad("frame", "no frame number (the file's first record has none: frames are "
                                    "told apart by time)", rec["frame"])
-                    key = time
+                    frame, key = None, time
                 sensor = _sensor(rec)
                 if current is not None and key == current.key:
                     if time != current.time:
@@ -301,7 +302,7 @@ def iter_detections(path: str | os.PathLike, *, skip_invalid: bool = False,
                 continue
             if current is not None:
                 yield current.close()
-            index = key if mode == "frame" else (0 if current is None else current.index + 1)
+            index = frame if frame is not None else (0 if current is None else current.index + 1)
             current = _Open(key, index, time, sensor, lineno, [] if det is None else [det])
             last_key, last_time = key, time
     if progress is not None:

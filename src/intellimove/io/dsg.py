@@ -29,7 +29,7 @@ import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import ModuleType
-from typing import Any
+from typing import Any, Literal, TypeGuard, overload
 
 from ..core.errors import MapFormatError, MissingExtraError
 from .atomic import atomic_file
@@ -98,7 +98,7 @@ class DsgGraph:
     source: str = ""
 
 
-def is_int(v: Any) -> bool:
+def is_int(v: Any) -> TypeGuard[int]:
     """Whether ``v`` is a JSON integer (not a boolean: ``isinstance(True, int)``)."""
     return isinstance(v, int) and not isinstance(v, bool)
 
@@ -196,17 +196,26 @@ def parse_dsg_json(doc: Any, where: str = "<graph>") -> DsgGraph:
     for i, e in enumerate(doc["edges"]):
         if not isinstance(e, dict):
             raise MapFormatError(f"{where}: edges[{i}]: expected an object")
-        s, t = e.get("source"), e.get("target")
-        for name, v in (("source", s), ("target", t)):
-            if not is_int(v):
-                raise MapFormatError(f"{where}: edges[{i}].{name}: expected a node id, got {v!r}")
-            if v not in nodes:
-                raise MapFormatError(f"{where}: edges[{i}].{name}: {v} ({node_symbol(v)}) names no node")
-        info = e.get("info") if isinstance(e.get("info"), dict) else {}
-        w = info.get("weight", 1.0)
-        edges.append(DsgEdge(s, t, number(w) if number(w) is not None else 1.0, i))
-    metadata = doc.get("metadata") if isinstance(doc.get("metadata"), dict) else {}
+        s, t = (_edge_end(e, name, nodes, f"{where}: edges[{i}]") for name in ("source", "target"))
+        info = e.get("info")
+        if not isinstance(info, dict):
+            info = {}
+        w = number(info.get("weight", 1.0))
+        edges.append(DsgEdge(s, t, w if w is not None else 1.0, i))
+    metadata = doc.get("metadata")
+    if not isinstance(metadata, dict):
+        metadata = {}
     return DsgGraph(nodes, tuple(edges), _labelspaces(metadata, where), metadata, version, where)
+
+
+def _edge_end(edge: dict[str, Any], name: str, nodes: dict[int, DsgNode], where: str) -> int:
+    """``edge[name]`` (``"source"`` or ``"target"``), checked to be the id of one of ``nodes``."""
+    v = edge.get(name)
+    if not is_int(v):
+        raise MapFormatError(f"{where}.{name}: expected a node id, got {v!r}")
+    if v not in nodes:
+        raise MapFormatError(f"{where}.{name}: {v} ({node_symbol(v)}) names no node")
+    return v
 
 
 def _labelspaces(metadata: dict, where: str) -> dict[tuple[int, int], dict[int, str]]:
@@ -233,6 +242,14 @@ def _labelspaces(metadata: dict, where: str) -> dict[tuple[int, int], dict[int, 
 
 
 # --- attribute access ----------------------------------------------------------------
+@overload
+def vector(attrs: dict, key: str, n: Literal[3] = 3) -> tuple[float, float, float] | None: ...
+
+
+@overload
+def vector(attrs: dict, key: str, n: int) -> tuple[float, ...] | None: ...
+
+
 def vector(attrs: dict, key: str, n: int = 3) -> tuple[float, ...] | None:
     """``attrs[key]`` as ``n`` finite floats, or ``None`` when absent or malformed."""
     v = attrs.get(key)
@@ -266,8 +283,8 @@ def box_of(attrs: dict) -> tuple[tuple[float, float, float], tuple[float, float,
         return center, dims, yaw
     lo, hi = vector(box, "min"), vector(box, "max")
     if lo is not None and hi is not None:
-        return (tuple((a + b) / 2 for a, b in zip(lo, hi, strict=True)),
-                tuple(abs(b - a) for a, b in zip(lo, hi, strict=True)), yaw)
+        (x0, y0, z0), (x1, y1, z1) = lo, hi
+        return ((x0 + x1) / 2, (y0 + y1) / 2, (z0 + z1) / 2), (abs(x1 - x0), abs(y1 - y0), abs(z1 - z0)), yaw
     return None
 
 

@@ -40,8 +40,8 @@ def _scale(root: ET.Element, where: str) -> float:
     real = _text(scale, "real_distance/value")
     real_um = (_text(scale, "real_distance/um") or "").lower()
     try:
-        px_v, real_v = float(px), float(real)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
+        px_v, real_v = float(px or ""), float(real or "")  # a missing value fails like a bad one
+    except ValueError:
         raise MapFormatError(
             f"{where}: <scale> needs numeric represented_distance/value and real_distance/value, "
             f"got {px!r} and {real!r}"
@@ -59,8 +59,8 @@ def _scale(root: ET.Element, where: str) -> float:
 
 def _point(p: ET.Element, where: str) -> tuple[float, float]:
     try:
-        x, y = float(p.get("x")), float(p.get("y"))  # type: ignore[arg-type]
-    except (TypeError, ValueError):
+        x, y = float(p.get("x", "")), float(p.get("y", ""))  # a missing attribute fails like a bad one
+    except ValueError:
         raise MapFormatError(f"{where}: <point> needs numeric x and y, got {p.attrib}") from None
     if not (np.isfinite(x) and np.isfinite(y)):
         raise MapFormatError(f"{where}: <point> has a non-finite coordinate {p.attrib}")
@@ -100,9 +100,10 @@ def read_floorplan_xml(path: str | os.PathLike) -> FloorPlan:
         pts = [_point(p, f"{where}: space {sid} bounding_polygon") for p in s.findall("bounding_polygon/point")]
         raw_spaces.append((sid, label, _text(s, "labels/type") or "", pts))
         for seg in s.findall("space_representation/linesegment"):
-            seg_pts = [_point(p, f"{where}: linesegment {seg.get('id')}") for p in seg.findall("point")]
-            if seg.get("id") and seg_pts:
-                segments[seg.get("id")] = seg_pts  # type: ignore[index]
+            seg_key = seg.get("id")
+            seg_pts = [_point(p, f"{where}: linesegment {seg_key}") for p in seg.findall("point")]
+            if seg_key and seg_pts:
+                segments[seg_key] = seg_pts
         for portal in s.findall("portals/portal"):
             seg_id = _text(portal, "linesegment")
             targets = tuple(t.text.strip() for t in portal.findall("target/id") if t.text)
@@ -152,13 +153,13 @@ def read_floorplan_xml(path: str | os.PathLike) -> FloorPlan:
         if not set(targets) <= kept:
             warnings.append(f"portal {seg_id}: joins a skipped space, skipped")
             continue
-        seg = segments.get(seg_id)
+        line_pts = segments.get(seg_id)
         point = None
-        if seg is None:
+        if line_pts is None:
             warnings.append(f"portal {seg_id}: its linesegment is missing; placed on the shared wall")
         else:
-            mx = sum(p[0] for p in seg) / len(seg)
-            my = sum(p[1] for p in seg) / len(seg)
+            mx = sum(p[0] for p in line_pts) / len(line_pts)
+            my = sum(p[1] for p in line_pts) / len(line_pts)
             point = to_map((mx, my))
         portals.append(PlanPortal(seg_id, (targets[0], targets[1]), point, ptype.upper() == "IMPLICIT"))
 

@@ -29,6 +29,7 @@ def read_grey_image(path: str | os.PathLike) -> np.ndarray:
         raise MapFormatError(f"{path}: image file does not exist")
     old = Image.MAX_IMAGE_PIXELS
     Image.MAX_IMAGE_PIXELS = None  # we check the size ourselves, before decoding
+    img: Image.Image  # the file's image, then the converted one
     try:
         with Image.open(path) as img:
             if img.width * img.height > MAX_PIXELS:

@@ -69,6 +69,7 @@ def read_image_channels(path: Path) -> tuple[np.ndarray, np.ndarray | None]:
     """
     if not path.is_file():
         raise MapFormatError(f"{path}: image file does not exist")
+    img: Image.Image  # the file's image, then the converted one
     try:
         with Image.open(path) as img:
             img.load()

@@ -228,17 +228,17 @@ def read_house(path: str | os.PathLike, *, level: int | None = None, infer_openi
                 warnings.append(f"region {region}: several floor surfaces; used the largest")
             floor_of[region] = poly
     spaces = []
-    for idx, (lev, code, box, _) in sorted(regions.items()):
+    for idx, (lev, code, bbox, _) in sorted(regions.items()):
         if lev != level:
             continue
         name, category = REGION_CODES.get(code, (code, "room"))
         if code not in REGION_CODES:
             warnings.append(f"region {idx}: unknown region code {code!r}, category 'room'")
-        poly = floor_of.get(idx)
-        if poly is None:
+        outline = floor_of.get(idx)
+        if outline is None:
             warnings.append(f"region {idx} ({name}): no floor surface; used its bounding box")
-            poly = [(box[0], box[1]), (box[2], box[1]), (box[2], box[3]), (box[0], box[3])]
-        spaces.append(PlanSpace(f"region {idx}", name, tuple(poly), code, category))
+            outline = [(bbox[0], bbox[1]), (bbox[2], bbox[1]), (bbox[2], bbox[3]), (bbox[0], bbox[3])]
+        spaces.append(PlanSpace(f"region {idx}", name, tuple(outline), code, category))
     space_ids = {s.id for s in spaces}
 
     def obb(f: list[str], where: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

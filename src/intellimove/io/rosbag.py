@@ -22,6 +22,7 @@ import os
 from collections import deque
 from pathlib import Path
 from types import ModuleType
+from typing import Any
 
 import numpy as np
 
@@ -48,11 +49,13 @@ def import_rosbags(what: str) -> ModuleType:
     return rosbags
 
 
-def _yaw(q) -> float:
+def _yaw(q: Any) -> float:
+    """Yaw (radians) of a ``geometry_msgs/Quaternion`` message."""
     return quaternion_yaw(q.w, q.x, q.y, q.z)
 
 
-def _stamp(header, fallback_ns: int) -> float:
+def _stamp(header: Any, fallback_ns: int) -> float:
+    """Seconds of a ``std_msgs/Header`` stamp, or of ``fallback_ns`` (the bag's time) when it is 0."""
     sec, nsec = int(header.stamp.sec), int(header.stamp.nanosec)
     return sec + nsec * 1e-9 if (sec or nsec) else fallback_ns * 1e-9
 
@@ -117,7 +120,10 @@ def read_bag(path: str | os.PathLike, *, scan_topic: str | None = None, odom_top
         reader.close()
 
 
-def _read(reader, where, scan_topic, odom_topic, odom_frame, base_frame, gap_seconds) -> Recording:
+def _read(reader: Any, where: str, scan_topic: str | None, odom_topic: str | None, odom_frame: str,
+          base_frame: str | None, gap_seconds: float | None) -> Recording:
+    """The recording in an open ``rosbags`` ``AnyReader`` (see :func:`read_bag`); messages are
+    ``rosbags`` objects, which carry no type information."""
     conns = reader.connections
     topics = ", ".join(sorted(f"{c.topic} [{c.msgtype}]" for c in conns)) or "none"
     scans_c = _pick("sensor_msgs/LaserScan", scan_topic, [c for c in conns if c.msgtype == SCAN],
@@ -192,7 +198,8 @@ def _read(reader, where, scan_topic, odom_topic, odom_frame, base_frame, gap_sec
                 warnings.append(f"no /tf_static transform from {base_frame!r} to the laser frame {frame!r}; "
                                 "assuming the laser at the base origin")
                 chain = np.zeros(3)
-            offsets[frame] = tuple(float(v) for v in chain)
+            dx, dy, dyaw = (float(v) for v in chain)
+            offsets[frame] = (dx, dy, dyaw)
         scans.append(LaserScan(_stamp(msg.header, ts), np.asarray(msg.ranges, dtype=np.float64),
                                float(msg.angle_min), float(msg.angle_increment), float(msg.range_min),
                                float(msg.range_max), None, offsets[frame], f"{where}:{conn.topic}"))
