@@ -160,7 +160,7 @@ def merge_tree_seeds(free: np.ndarray, dist: np.ndarray, levels: list[float], *,
                 roots.sort(key=lambda r: -peak[r])
                 elder = roots[0]
                 alive = [elder]
-                absorbed = []
+                absorbed: list[int] = []
                 for r in roots[1:]:
                     door = (s <= half_door and peak[r] >= s + margin and peak[elder] >= ratio * s
                             and peak[r] >= room_clearance)
@@ -182,8 +182,8 @@ def merge_tree_seeds(free: np.ndarray, dist: np.ndarray, levels: list[float], *,
         value = lut[comp.ravel()[cells_now]]
         keep = value > 0
         seeds_flat[cells_now[keep]] = value[keep]
-    roots = np.array([find(i) for i in range(len(parent))], np.int32)
-    return roots[seeds], sorted({int(roots[d]) for d in deferred if d in dead})
+    root_of = np.array([find(i) for i in range(len(parent))], np.int32)
+    return root_of[seeds], sorted({int(root_of[d]) for d in deferred if d in dead})
 
 
 def merge_into_neighbours(labels: np.ndarray, ids: list[int]) -> np.ndarray:

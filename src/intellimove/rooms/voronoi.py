@@ -107,9 +107,10 @@ def _shared_border_merge(labels: np.ndarray, fraction: float) -> np.ndarray:
         if top == 0:
             return labels
         border = np.zeros(top + 1, np.int64)
-        for a, b in ((labels[:, :-1], labels[:, 1:]), (labels[:-1, :], labels[1:, :])):
-            m = a != b
-            border += np.bincount(a[m].ravel(), minlength=top + 1) + np.bincount(b[m].ravel(), minlength=top + 1)
+        for near, far in ((labels[:, :-1], labels[:, 1:]), (labels[:-1, :], labels[1:, :])):
+            m = near != far
+            border += (np.bincount(near[m].ravel(), minlength=top + 1)
+                       + np.bincount(far[m].ravel(), minlength=top + 1))
         best = None
         for (a, b), c in adjacency(labels).items():
             share = c / max(1, min(border[a], border[b]))

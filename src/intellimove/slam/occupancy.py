@@ -91,7 +91,11 @@ class LogOddsGrid:
         return OccupancyGrid(data, self.resolution, self.origin)
 
 
-def _beam_ends(scan: LaserScan, pose: np.ndarray, max_range: float, clear: float):
+def _beam_ends(scan: LaserScan, pose: np.ndarray, max_range: float,
+               clear: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(sensor position, ray ends, whether each ray ends on a hit)`` of ``scan`` taken with
+    the base at ``pose`` (map frame, m, rad): a ray of no return is ``min(clear, max_range)``
+    metres long, or left out when ``clear`` is 0; readings below ``range_min`` are left out."""
     sensor = compose(pose, np.asarray(scan.sensor_offset, dtype=np.float64))
     r = scan.ranges
     a = scan.angles + sensor[2]

@@ -16,10 +16,15 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass, field
+from types import ModuleType
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..core.errors import MissingExtraError
+
+if TYPE_CHECKING:
+    import gtsam
 
 
 class EdgeKind(enum.Enum):
@@ -41,7 +46,7 @@ class Edge:
     kind: EdgeKind
 
 
-def _gtsam():
+def _gtsam() -> ModuleType:
     try:
         import gtsam
     except ImportError as err:  # pragma: no cover - exercised when the extra is missing
@@ -73,9 +78,9 @@ class PoseGraph:
     edges: list[Edge] = field(default_factory=list)
     loop_kernel: str | None = "huber"
     loop_kernel_width: float = 3.0
-    _isam: object = field(default=None, repr=False)
-    _pending_factors: list = field(default_factory=list, repr=False)
-    _pending_values: list = field(default_factory=list, repr=False)
+    _isam: gtsam.ISAM2 | None = field(default=None, repr=False)
+    _pending_factors: list[Edge] = field(default_factory=list, repr=False)
+    _pending_values: list[int] = field(default_factory=list, repr=False)
 
     def add_node(self, pose: np.ndarray) -> int:
         """Append a node with initial ``pose``; returns its index."""
@@ -97,7 +102,7 @@ class PoseGraph:
         """``(N, 3)`` current pose estimates."""
         return np.array(self.poses).reshape(-1, 3)
 
-    def _factor(self, gtsam, edge: Edge):
+    def _factor(self, gtsam: ModuleType, edge: Edge) -> gtsam.BetweenFactorPose2:
         info = np.asarray(edge.information, dtype=np.float64)
         model = gtsam.noiseModel.Gaussian.Information(0.5 * (info + info.T))
         if edge.kind is EdgeKind.LOOP and self.loop_kernel is not None:
@@ -108,7 +113,7 @@ class PoseGraph:
         z = edge.measurement
         return gtsam.BetweenFactorPose2(edge.i, edge.j, gtsam.Pose2(float(z[0]), float(z[1]), float(z[2])), model)
 
-    def _prior(self, gtsam):
+    def _prior(self, gtsam: ModuleType) -> gtsam.PriorFactorPose2:
         p = self.poses[0]
         model = gtsam.noiseModel.Diagonal.Sigmas(np.array([1e-4, 1e-4, 1e-5]))
         return gtsam.PriorFactorPose2(0, gtsam.Pose2(float(p[0]), float(p[1]), float(p[2])), model)
@@ -161,7 +166,7 @@ class PoseGraph:
         self._store(self._isam.calculateEstimate())
         return self.array
 
-    def _store(self, result) -> None:
+    def _store(self, result: gtsam.Values) -> None:
         for k in range(len(self.poses)):
             p = result.atPose2(k)
             self.poses[k] = np.array([p.x(), p.y(), p.theta()])

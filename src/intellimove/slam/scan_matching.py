@@ -284,6 +284,7 @@ def correlative_search(field: LikelihoodField, points: np.ndarray, center: np.nd
     steps = np.arange(-n_ang, n_ang + 1)
     angles = center[2] + angular_step * steps
     offs = np.arange(b)
+    pen_ang: np.ndarray
     if prior is None:
         pen_lin = lambda d: np.zeros(np.shape(d))  # noqa: E731
         pen_ang = np.zeros(len(angles))
