@@ -21,10 +21,12 @@ import json
 import os
 from collections import Counter, defaultdict
 from collections.abc import Iterable
+from contextlib import AbstractContextManager
 from pathlib import Path
 from typing import Any
 
 from ..core.errors import MapFormatError
+from ..core.semantic_map import SemanticMap
 from ..core.vocabulary import normal_form, normalise_label
 from .priors import SCHEMA_VERSION
 
@@ -104,7 +106,7 @@ def housekeep_table(path: Path) -> dict[str, dict[str, float]]:
     return {o: {c: round(v, 4) for c, v in r.items() if v > 0} for o, r in sorted(table.items()) if any(r.values())}
 
 
-def r2v_maps(folder: Path) -> list[Any]:
+def r2v_maps(folder: Path) -> list[SemanticMap]:
     """Every R2V plan of ``folder`` rasterised (semantic maps without graph edges)."""
     from ..importers.r2v import rasterise_wallplan
     from ..io.floorplan_r2v import read_r2v
@@ -112,7 +114,7 @@ def r2v_maps(folder: Path) -> list[Any]:
     return [rasterise_wallplan(read_r2v(p))[0] for p in sorted(folder.glob("*.txt"))]
 
 
-def fixture_table(maps: Iterable[Any]) -> tuple[dict[str, dict[str, float]], dict[str, int]]:
+def fixture_table(maps: Iterable[SemanticMap]) -> tuple[dict[str, dict[str, float]], dict[str, int]]:
     """``fixture -> {category: share / largest share}`` from the objects of labelled rooms,
     and the number of instances counted per fixture."""
     counts: dict[str, Counter[str]] = defaultdict(Counter)
@@ -141,14 +143,15 @@ def furnishing_table() -> tuple[dict[str, dict[str, float]], list[str]]:
     return {o: dict(sorted(r.items())) for o, r in sorted(table.items())}, sorted(FURNISHING)
 
 
-def build_priors(data: Path, r2v: list[Any] | None = None) -> dict[str, Any]:
+def build_priors(data: Path, r2v: list[SemanticMap] | None = None) -> dict[str, Any]:
     """The priors document (see :mod:`intellimove.places.priors`) from the shared data folder."""
     disc = data / "discovery"
     maps = r2v if r2v is not None else r2v_maps(data / "floorplans" / "r2v")
     fixtures, n_fix = fixture_table(maps)
     furn, furn_cats = furnishing_table()
     r2v_cats = sorted({c for row in fixtures.values() for c in row} |
-                      {normalise_label(r.label) for m in maps for r in m.rooms.values() if r.label} - {None})
+                      {c for c in (normalise_label(r.label) for m in maps for r in m.rooms.values() if r.label)
+                       if c is not None})
     sources = {
         "procthor": {**PROVENANCE["procthor"], "weight": WEIGHTS["procthor"],
                      "categories": list(PROCTHOR_ROOMS.values()),
@@ -201,7 +204,7 @@ def distill_static_vectors(dims: int = VECTOR_DIMS) -> dict[str, Any]:
     except ImportError:  # pragma: no cover - part of [embed]
         import contextlib
 
-        def threadpool_limits(_n):
+        def threadpool_limits(_n: int) -> AbstractContextManager[None]:
             return contextlib.nullcontext()
     with threadpool_limits(1):
         for s in range(0, len(keep), 256):

@@ -26,8 +26,9 @@ office/school floors) by L-BFGS on the cross-entropy with an L2 penalty, and shi
 from __future__ import annotations
 
 import math
+import os
 from collections import Counter
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cache
 from typing import Any
@@ -46,6 +47,9 @@ GEOMETRY = ("log_area", "log_area_sq", "elongation", "log_width", "doors", "one_
 EMPTY = "no_objects"
 DOMAINS = ("residential", "office")
 _MAX_SAME_LABEL = 3  # repeated objects of one label count at most this often
+#: ``fallback(label) -> {category: plausibility in [0, 1]}`` for object labels no training room
+#: held (e.g. :meth:`~.rankers.PriorsRanker.category_scores`); empty when nothing is known.
+LabelScores = Callable[[str], Mapping[str, float]]
 
 
 @dataclass(frozen=True)
@@ -130,7 +134,7 @@ class CategoriserModel:
             g.append(float(not f.objects))
         return (np.array(g) - self.mean) / self.std
 
-    def object_llr(self, label: str, fallback=None) -> np.ndarray:
+    def object_llr(self, label: str, fallback: LabelScores | None = None) -> np.ndarray:
         """LLR of each class given one object label (0 when nothing is known)."""
         row = self.llr.get(label)
         if row is not None:
@@ -144,13 +148,13 @@ class CategoriserModel:
         p = p / p.sum()
         return np.log(p * len(self.classes))
 
-    def _obj(self, f: RoomFeatures, fallback) -> np.ndarray:
+    def _obj(self, f: RoomFeatures, fallback: LabelScores | None) -> np.ndarray:
         total = np.zeros(len(self.classes))
         for label, n in Counter(f.objects).items():
             total += min(n, _MAX_SAME_LABEL) * self.object_llr(label, fallback)
         return total
 
-    def predict_proba(self, feats: Mapping[int, RoomFeatures], fallback=None, *,
+    def predict_proba(self, feats: Mapping[int, RoomFeatures], fallback: LabelScores | None = None, *,
                       neighbours: bool = True) -> dict[int, np.ndarray]:
         """``room id -> probability per class`` (order of :attr:`classes`); with
         ``neighbours=False`` the first pass alone (for ablations)."""
@@ -276,7 +280,7 @@ def _fit_gamma(z1: np.ndarray, neigh: np.ndarray, y: np.ndarray) -> float:
 
 
 def train_categoriser(maps: Sequence[tuple[SemanticMap, Mapping[int, str]]], *, domain: str,
-                      fallback=None, l2: float = 1e-3, pseudo: float = 1.0) -> CategoriserModel:
+                      fallback: LabelScores | None = None, l2: float = 1e-3, pseudo: float = 1.0) -> CategoriserModel:
     """Fit a model on ``(map, {room id: true category})`` pairs (rooms left out of the mapping
     still count as neighbours). ``fallback(label) -> {category: plausibility}`` scores labels
     no training room held (default: none)."""
@@ -358,7 +362,7 @@ def map_domain(smap: SemanticMap) -> str:
     return "residential" if kind in ("RESIDENTIAL", "HOUSE", "APARTMENT", "HOME") else "office"
 
 
-def _default_fallback():
+def _default_fallback() -> LabelScores:
     from .rankers import PriorsRanker
 
     return PriorsRanker().category_scores
@@ -411,7 +415,8 @@ def categorize_rooms(smap: SemanticMap, *, model: CategoriserModel | None = None
     return out
 
 
-def build_categoriser_document(data, r2v_maps, priors_doc) -> dict[str, Any]:
+def build_categoriser_document(data: str | os.PathLike, r2v_maps: Sequence[SemanticMap],
+                               priors_doc: dict[str, Any]) -> dict[str, Any]:
     """Fit the shipped models: ``residential`` on the R2V plans, ``office`` on the office/
     school floors (``data/floorplans/offices/*.xml``)."""
     from .priors import tables_from_document
@@ -439,7 +444,7 @@ def labelled_rooms(smap: SemanticMap) -> dict[int, str]:
     return {r.id: r.category for r in smap.rooms.values() if r.category != "room"}
 
 
-def office_maps(data) -> list[SemanticMap]:
+def office_maps(data: str | os.PathLike) -> list[SemanticMap]:
     """The office/school floors of the shared data, rasterised (no graph)."""
     from pathlib import Path
 

@@ -27,10 +27,14 @@ import threading
 import urllib.error
 import urllib.request
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 from ..core.errors import IntelliMoveError
 from ..core.semantic_map import Room
 from ..core.vocabulary import words
+
+if TYPE_CHECKING:
+    from .rankers import RoomRanker
 
 SYSTEM_PROMPT = (
     "You help a mobile robot find objects in a building. Given an object and the rooms of a map "
@@ -49,7 +53,7 @@ class LLMRanker:
     name = "llm"
 
     def __init__(self, *, base_url: str | None = None, model: str | None = None, api_key: str | None = None,
-                 timeout: float | None = None, fallback=None) -> None:
+                 timeout: float | None = None, fallback: RoomRanker | None = None) -> None:
         env = os.environ
         self.base_url = (base_url or env.get("INTELLIMOVE_LLM_BASE_URL", "")).rstrip("/")
         self.model = model or env.get("INTELLIMOVE_LLM_MODEL", "")
@@ -71,7 +75,7 @@ class LLMRanker:
             from .rankers import PriorsRanker
 
             fallback = PriorsRanker()
-        self.fallback = fallback
+        self.fallback: RoomRanker = fallback
         self.cache: dict[tuple, list[tuple[int, float]]] = {}
         self.last_error: str | None = None
         self.requests = 0

@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 import threading
 from collections.abc import Mapping, Sequence
-from typing import Protocol, runtime_checkable
+from typing import Literal, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -40,6 +40,32 @@ _STOP = frozenset({"a", "an", "the", "of", "for", "and", "with", "in", "on", "to
 #: answers. MiniLM similarity of object name to this phrase picks the best ProcTHOR room for
 #: 73 % of its objects, to the bare category name for 63.5 % (``benchmarks/places.py``).
 CATEGORY_PHRASE = "objects found in a {}"
+
+
+class WordVectors(Protocol):
+    """Phrase vectors for :class:`PriorsRanker`'s last fallback, like
+    :class:`~.static_vectors.StaticVectors`."""
+
+    @property
+    def dims(self) -> int:
+        """Length of every vector."""
+        ...
+
+    def embed(self, phrase: str) -> np.ndarray | None:
+        """Unit vector of ``phrase`` (``None``: no known piece)."""
+        ...
+
+    def is_word(self, word: str) -> bool:
+        """Whether ``word`` looks like a word the vectors know."""
+        ...
+
+
+class TextEncoder(Protocol):
+    """Sentence embeddings for :class:`EmbeddingRanker`, like :class:`~.minilm.MiniLMEncoder`."""
+
+    def encode(self, texts: Sequence[str]) -> np.ndarray:
+        """One unit-length row per text."""
+        ...
 
 
 def scores_for_rooms(cat_scores: Mapping[str, float], rooms: Sequence[Room]) -> list[tuple[int, float]]:
@@ -103,7 +129,8 @@ class PriorsRanker:
 
     name = "priors"
 
-    def __init__(self, tables: PriorTables | None = None, *, vectors="shipped", k: int = 20, tau: float = 0.3,
+    def __init__(self, tables: PriorTables | None = None, *,
+                 vectors: WordVectors | Literal["shipped"] | None = "shipped", k: int = 20, tau: float = 0.3,
                  beta: float = 0.0) -> None:
         from .static_vectors import shipped_vectors
 
@@ -113,9 +140,9 @@ class PriorsRanker:
         self._keys: list[str] = []
         if self.vectors is not None:
             embedded = [(key, self.vectors.embed(key)) for key in sorted(self.tables.labels())]
-            embedded = [(key, v) for key, v in embedded if v is not None]
-            self._keys = [key for key, _ in embedded]
-            self._key_vectors = np.stack([v for _, v in embedded]) if embedded else np.zeros((0, self.vectors.dims))
+            known = [(key, v) for key, v in embedded if v is not None]
+            self._keys = [key for key, _ in known]
+            self._key_vectors = np.stack([v for _, v in known]) if known else np.zeros((0, self.vectors.dims))
             self._rows = [self.tables.plausibility(key) for key in self._keys]
             cats = [(c, self.vectors.embed(c)) for c in self.tables.categories]
             self._cats = [c for c, v in cats if v is not None]
@@ -139,9 +166,9 @@ class PriorsRanker:
         if key != (cands[0][0] if cands else "") and tables.knows(key):
             return [(1.0, key, tables.plausibility(key))]
         out: list[tuple[float, str, dict[str, float]]] = []
-        for cand, w in cands[1:]:
+        for cand, weight in cands[1:]:
             if tables.knows(cand):
-                out.append((w, cand, tables.plausibility(cand)))
+                out.append((weight, cand, tables.plausibility(cand)))
                 break  # the longest known head says most
         ws = [w for w in key.split() if w not in _STOP]
         seen = {o for _, o, _ in out}
@@ -156,7 +183,7 @@ class PriorsRanker:
         for cat in VOCABULARY:
             if cat != "room" and (f" {cat} " in f" {phrase} " or f" {cat} " in f" {key} "):
                 out.append((1.0, f"category {cat}", {cat: 1.0}))
-        if self._keys:
+        if self._keys and self.vectors is not None:  # (keys come from the vectors)
             ws = words(label)
             q = self.vectors.embed(label) if ws and all(self.vectors.is_word(w) for w in ws) else None
             if q is not None:
@@ -193,7 +220,7 @@ class EmbeddingRanker:
     name = "embedding"
 
     def __init__(self, tables: PriorTables | None = None, *, k: int = 20, tau: float = 0.1,
-                 beta: float = 0.02, encoder=None, cache_queries: bool = True) -> None:
+                 beta: float = 0.02, encoder: TextEncoder | None = None, cache_queries: bool = True) -> None:
         from .minilm import load_encoder
 
         self.tables = tables or shipped_tables()
@@ -234,7 +261,7 @@ _VEC_LOCK = threading.Lock()
 _VEC_CACHE: dict[tuple[int, str], np.ndarray] = {}
 
 
-def _vectors(encoder, texts: Sequence[str]) -> np.ndarray:
+def _vectors(encoder: TextEncoder, texts: Sequence[str]) -> np.ndarray:
     """Embeddings of ``texts``, each computed once per encoder and process."""
     with _VEC_LOCK:
         todo = [t for t in dict.fromkeys(texts) if (id(encoder), t) not in _VEC_CACHE]

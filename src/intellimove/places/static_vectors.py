@@ -65,9 +65,8 @@ class StaticVectors:
         self._cache.pop(phrase, None)
 
     def embed(self, phrase: str) -> np.ndarray | None:
-        hit = self._cache.get(phrase, False)
-        if hit is not False:
-            return hit
+        if phrase in self._cache:
+            return self._cache[phrase]
         toks = [p for w in words(phrase) for p in self.pieces(w)]
         vec = None
         if toks:
