@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
@@ -37,6 +38,9 @@ from ..core.grid import FREE
 from ..core.semantic_map import ObjectInstance, SemanticMap, room_node
 from ..objects.furnish import GAP, categories_holding
 from ..objects.visibility import LineOfSight
+
+if TYPE_CHECKING:
+    from ..planning import SemanticPlanner
 
 _FP_TRIES = 50
 
@@ -213,7 +217,7 @@ def _tour(smap: SemanticMap, start_room: int, rooms: list[int]) -> list[int]:
     return order
 
 
-def plan_route(planner, route: RouteModel) -> tuple[list[Pose], list[int], list[int]]:
+def plan_route(planner: SemanticPlanner, route: RouteModel) -> tuple[list[Pose], list[int], list[int]]:
     """Poses of the robot, one per frame, touring every room it can reach (module
     docstring); returns ``(poses, rooms visited in order, rooms skipped)``."""
     smap = planner.smap
@@ -359,7 +363,7 @@ def _confusions(labels: list[str]) -> dict[str, list[str]]:
 
 def simulate(smap: SemanticMap, *, camera: CameraModel | None = None, noise: NoiseModel | None = None,
              route: RouteModel | None = None, changes: Changes | None = None, seed: int = 0,
-             planner=None, tour: tuple[list[Pose], list[int], list[int]] | None = None,
+             planner: SemanticPlanner | None = None, tour: tuple[list[Pose], list[int], list[int]] | None = None,
              progress: Callable[[int, int], None] | None = None) -> Simulation:
     """Simulate a run through ``smap`` with its objects as the truth (see module docstring).
 

@@ -9,12 +9,17 @@ from __future__ import annotations
 import os
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..core.grid import OccupancyGrid
 from ..core.semantic_map import DoorKind, SemanticMap
 from ..core.vocabulary import VOCABULARY
 from ..io.atomic import atomic_file
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
 
 _MARKERS = "osD^vP*Xph<>8d"
 _PATH_COLOURS = ("#d6336c", "#1971c2", "#2f9e44", "#f08c00", "#7048e8")
@@ -29,7 +34,7 @@ _PALETTE = {
 }
 
 
-def _metric_axes(ax, extent: tuple[float, float, float, float]) -> None:
+def _metric_axes(ax: Axes, extent: tuple[float, float, float, float]) -> None:
     """Equal-aspect axes over ``(xmin, xmax, ymin, ymax)`` metres, labelled."""
     ax.set_xlim(extent[0], extent[1])
     ax.set_ylim(extent[2], extent[3])
@@ -112,10 +117,10 @@ def render_map(
         cmap = matplotlib.colormaps["tab10"]
         for k, label in enumerate(labels):
             pts = np.array([(o.x, o.y) for o in smap.objects.values() if o.label == label])
-            style = {"marker": _MARKERS[k % len(_MARKERS)], "color": cmap(k % 10), "ms": 3.2,
-                     "mec": "black", "mew": 0.3, "ls": "none"}
-            ax.plot(pts[:, 0], pts[:, 1], zorder=6, **style)
-            handles.append(Line2D([], [], label=label, **style))
+            look: dict[str, Any] = {"marker": _MARKERS[k % len(_MARKERS)], "color": cmap(k % 10), "ms": 3.2,
+                                    "mec": "black", "mew": 0.3, "ls": "none"}
+            ax.plot(pts[:, 0], pts[:, 1], zorder=6, **look)
+            handles.append(Line2D([], [], label=label, **look))
 
     for r in smap.rooms.values():
         small = r.area < 12.0
@@ -157,7 +162,7 @@ def render_map(
 
 
 def render_occupancy(
-    grid,
+    grid: OccupancyGrid,
     path: str | os.PathLike,
     *,
     trajectory: np.ndarray | None = None,

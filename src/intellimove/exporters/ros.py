@@ -37,6 +37,7 @@ from __future__ import annotations
 import math
 import os
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from types import ModuleType
 from typing import Any
@@ -73,25 +74,26 @@ def _latched_qos(interfaces: ModuleType) -> Any:
 
 
 class _Messages:
-    """Builders for the few ROS 2 Humble messages the bag holds."""
+    """Builders for the few ROS 2 Humble messages the bag holds (``rosbags`` message objects,
+    which carry no type information: hence ``Any``)."""
 
-    def __init__(self, typestore, stamp_ns: int, frame: str) -> None:
+    def __init__(self, typestore: Any, stamp_ns: int, frame: str) -> None:
         self.T = typestore.types
         self.stamp = self.T["builtin_interfaces/msg/Time"](sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9)
         self.frame = frame
 
-    def header(self):
+    def header(self) -> Any:
         return self.T["std_msgs/msg/Header"](stamp=self.stamp, frame_id=self.frame)
 
-    def point(self, x: float, y: float, z: float = 0.0):
+    def point(self, x: float, y: float, z: float = 0.0) -> Any:
         return self.T["geometry_msgs/msg/Point"](x=float(x), y=float(y), z=float(z))
 
-    def pose(self, x: float, y: float, yaw: float, z: float = 0.0):
+    def pose(self, x: float, y: float, yaw: float, z: float = 0.0) -> Any:
         w, qx, qy, qz = yaw_quaternion(yaw)
         q = self.T["geometry_msgs/msg/Quaternion"](x=qx, y=qy, z=qz, w=w)
         return self.T["geometry_msgs/msg/Pose"](position=self.point(x, y, z), orientation=q)
 
-    def occupancy(self, smap: SemanticMap):
+    def occupancy(self, smap: SemanticMap) -> Any:
         g = smap.grid
         info = self.T["nav_msgs/msg/MapMetaData"](map_load_time=self.stamp, resolution=float(g.resolution),
                                                   width=g.width, height=g.height,
@@ -99,7 +101,7 @@ class _Messages:
         data = np.ascontiguousarray(np.flipud(g.data)).ravel().astype(np.int8)
         return self.T[OCCUPANCY_GRID](header=self.header(), info=info, data=data)
 
-    def path(self, waypoints: np.ndarray):
+    def path(self, waypoints: np.ndarray) -> Any:
         poses = []
         wp = np.asarray(waypoints, dtype=float)
         for k, (x, y) in enumerate(wp):
@@ -109,8 +111,8 @@ class _Messages:
             poses.append(self.T["geometry_msgs/msg/PoseStamped"](header=self.header(), pose=self.pose(x, y, yaw)))
         return self.T[PATH](header=self.header(), poses=poses)
 
-    def marker(self, ns: str, mid: int, kind: int, pose, scale: tuple[float, float, float],
-               color: tuple[float, float, float, float], *, points=(), text: str = ""):
+    def marker(self, ns: str, mid: int, kind: int, pose: Any, scale: tuple[float, float, float],
+               color: tuple[float, float, float, float], *, points: Sequence[Any] = (), text: str = "") -> Any:
         T = self.T
         return T["visualization_msgs/msg/Marker"](
             header=self.header(), ns=ns, id=int(mid), type=kind, action=0, pose=pose,
@@ -124,7 +126,7 @@ class _Messages:
             mesh_file=T["visualization_msgs/msg/MeshFile"](filename="", data=np.zeros(0, np.uint8)),
             mesh_use_embedded_materials=False)
 
-    def array(self, markers: list):
+    def array(self, markers: list[Any]) -> Any:
         return self.T[MARKER_ARRAY](markers=markers)
 
 
@@ -155,7 +157,8 @@ def write_ros_bag(smap: SemanticMap, path: str | os.PathLike, *, waypoints: np.n
                               text=f"door:{d.id} {d.kind.value}"))
     objects = []
     for k, o in enumerate(smap.objects.values(), start=1):  # objects rest on the floor (no z in the map)
-        size = tuple(v if v > 0 else 0.3 for v in o.size)
+        length, width, height = (v if v > 0 else 0.3 for v in o.size)
+        size = (length, width, height)
         objects.append(m.marker("objects", k, M.CUBE, m.pose(o.x, o.y, o.yaw, z=size[2] / 2), size, OBJECT_COLOR,
                                 text=o.id))
     messages = [(MAP_TOPIC, OCCUPANCY_GRID, m.occupancy(smap), latched)]
