@@ -31,9 +31,9 @@ from collections import Counter, defaultdict
 from pathlib import Path
 
 import numpy as np
-from intellimove.places.lexicon import normal_form
 
 from intellimove.core.semantic_map import Room
+from intellimove.core.vocabulary import normal_form
 from intellimove.places.build import HOUSEKEEP_ROOMS, PROCTHOR_ROOMS, r2v_maps
 from intellimove.places.categorise import (
     labelled_rooms,
