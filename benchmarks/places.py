@@ -1,4 +1,4 @@
-"""Place benchmark: discovery (leave-one-object-out) and room categorisation.
+"""Place benchmark: discovery (leave-one-object-out) and room categorization.
 
     python benchmarks/places.py [--data ../shared/data] [--backends priors,embedding,llm] [--folds 5]
 
@@ -12,7 +12,7 @@ the chosen room a correct place, and "≥5/10" how often at least half did. Time
 call for an unseen label, three cold calls per object (no cached vector or answer; embedding:
 the label is encoded afresh each time); median and 95th percentile over all calls.
 
-(b) Categorisation, k-fold cross-validated by plan (trained on the other folds): the R2V
+(b) Categorization, k-fold cross-validated by plan (trained on the other folds): the R2V
 rooms from fixtures + geometry + neighbours (vocabulary categories and the R2V labels), and
 the office/school floors from geometry and topology alone and with synthetic furniture.
 
@@ -35,12 +35,12 @@ import numpy as np
 from intellimove.core.semantic_map import Room
 from intellimove.core.vocabulary import normal_form
 from intellimove.places.build import HOUSEKEEP_ROOMS, PROCTHOR_ROOMS, r2v_maps
-from intellimove.places.categorise import (
+from intellimove.places.categorize import (
     labelled_rooms,
     labelled_rooms_r2v,
     office_maps,
     room_features,
-    train_categoriser,
+    train_categorizer,
 )
 from intellimove.places.priors import shipped_tables
 from intellimove.places.rankers import CATEGORY_PHRASE, EmbeddingRanker, PriorsRanker
@@ -119,7 +119,7 @@ def name_similarity_baseline(procthor, phrase: str = "{}") -> tuple[float, float
     return t1 / len(procthor), t2 / len(procthor)
 
 
-# --- categorisation ---------------------------------------------------------------------------
+# --- categorization ---------------------------------------------------------------------------
 
 def cross_validate(maps, labels, folds: int, domain: str, fallback):
     """Predictions for every labelled room, each from a model trained on the other folds."""
@@ -127,7 +127,7 @@ def cross_validate(maps, labels, folds: int, domain: str, fallback):
     times = []
     for f in range(folds):
         train = [(m, lab) for i, (m, lab) in enumerate(zip(maps, labels, strict=True)) if i % folds != f]
-        model = train_categoriser(train, domain=domain, fallback=fallback)
+        model = train_categorizer(train, domain=domain, fallback=fallback)
         for i, (m, lab) in enumerate(zip(maps, labels, strict=True)):
             if i % folds != f:
                 continue
@@ -162,11 +162,11 @@ def per_category(preds, title):
     print("  " + ", ".join(f"{c} {ok[c] / n[c]:.0%} ({n[c]})" for c, _ in n.most_common()))
 
 
-def categorisation(data: Path, folds: int) -> None:
+def categorization(data: Path, folds: int) -> None:
     fallback = PriorsRanker().category_scores
     t0 = time.perf_counter()
     maps = r2v_maps(data / "floorplans" / "r2v")
-    print(f"\n## Categorisation, R2V: {len(maps)} plans, {folds}-fold cross-validation by plan "
+    print(f"\n## Categorization, R2V: {len(maps)} plans, {folds}-fold cross-validation by plan "
           f"(loaded in {time.perf_counter() - t0:.1f} s)")
     prov = [m.provenance for m in maps]
     n_labels = sum(len(labelled_rooms_r2v(m)) for m in maps)
@@ -197,7 +197,7 @@ def categorisation(data: Path, folds: int) -> None:
 
     t0 = time.perf_counter()
     offices = office_maps(data)
-    print(f"\n## Categorisation, office/school floors: {len(offices)} floors, {folds}-fold cross-validation "
+    print(f"\n## Categorization, office/school floors: {len(offices)} floors, {folds}-fold cross-validation "
           f"by floor (loaded in {time.perf_counter() - t0:.1f} s)")
     labels = [labelled_rooms(m) for m in offices]
     preds, _ = cross_validate(offices, labels, folds, "office", fallback)
@@ -216,7 +216,7 @@ def main() -> int:
     ap.add_argument("--data", type=Path, default=Path(__file__).resolve().parents[1] / ".." / "shared" / "data")
     ap.add_argument("--backends", default="priors,embedding,llm")
     ap.add_argument("--folds", type=int, default=5)
-    ap.add_argument("--skip-categorisation", action="store_true")
+    ap.add_argument("--skip-categorization", action="store_true")
     args = ap.parse_args()
     disc = args.data / "discovery"
     if not (disc / "procthor_object_room.csv").is_file():
@@ -246,8 +246,8 @@ def main() -> int:
             print(f"{'(name sim)':12s} {b1:7.1%} {b2:7.1%}   plain MiniLM similarity of object and room names")
             b1, b2 = name_similarity_baseline(procthor, CATEGORY_PHRASE)
             print(f"{'(phrase sim)':12s} {b1:7.1%} {b2:7.1%}   the same against {CATEGORY_PHRASE.format('<room>')!r}")
-    if not args.skip_categorisation:
-        categorisation(args.data, args.folds)
+    if not args.skip_categorization:
+        categorization(args.data, args.folds)
     return 0
 
 

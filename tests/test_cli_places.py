@@ -62,8 +62,8 @@ def test_import_r2v_render_plan_categorize(tmp_path):
     proc = run("categorize", bundle, "--all", "-o", tmp_path / "again")
     assert proc.returncode == 0, proc.stderr
     doc = json.loads((tmp_path / "again" / "semantic.json").read_text())
-    assert doc["provenance"]["categorisation"]["all_rooms"] is True
-    cat = doc["provenance"]["categorisation"]
+    assert doc["provenance"]["categorization"]["all_rooms"] is True
+    cat = doc["provenance"]["categorization"]
     assert set(cat["rooms"]) == {str(r["id"]) for r in doc["rooms"]}
     before = {r["id"]: r["category"] for r in json.loads((bundle / "semantic.json").read_text())["rooms"]}
     assert sorted(cat["changed"]) == sorted(r["id"] for r in doc["rooms"] if r["category"] != before[r["id"]])

@@ -28,4 +28,4 @@ def test_matterport_region_codes_are_documented():
     rows = [line for line in (DOCS / "interop.md").read_text().splitlines() if line.startswith("  | `")]
     for code, (_, category) in REGION_CODES.items():
         row = next((r for r in rows if f"`{code}`" in r), "")
-        assert row.endswith(f"| {category} |") or row.endswith(f"| {category} (then the categoriser) |"), code
+        assert row.endswith(f"| {category} |") or row.endswith(f"| {category} (then the categorizer) |"), code

@@ -37,7 +37,7 @@ if TYPE_CHECKING:
     from .io.mapserver import load_map, save_map
     from .pipeline import build_from_grid, build_from_map, example_office_path, import_floorplan, slam_recording
     from .places.backends import make_ranker
-    from .places.categorise import categorize_rooms
+    from .places.categorize import categorize_rooms
     from .planning import Goal, Plan, SemanticPlanner
     from .rooms import segment_rooms
 
@@ -56,7 +56,7 @@ _EXPORTS = {
     # building maps
     "build_from_grid": "pipeline", "build_from_map": "pipeline", "import_floorplan": "pipeline",
     "slam_recording": "pipeline", "example_office_path": "pipeline", "segment_rooms": "rooms",
-    "categorize_rooms": "places.categorise",
+    "categorize_rooms": "places.categorize",
     "build_graph": "graph", "MapEditor": "graph",
     # planning
     "SemanticPlanner": "planning", "Plan": "planning", "Goal": "planning", "CostModel": "graph",

@@ -54,7 +54,7 @@ def _print_summary(smap, *, title: str) -> None:
 @click.option("--furnish", is_flag=True, help="Add synthetic furniture (marked synthetic).")
 @click.option("--seed", default=0, show_default=True, help="Seed for the synthetic furniture.")
 @click.option("--categorize/--no-categorize", default=True, show_default=True,
-              help="Give rooms without a known category one from the categoriser.")
+              help="Give rooms without a known category one from the categorizer.")
 @click.option("--pixels-per-metre", type=float, help="R2V plans: scale to use instead of the estimate.")
 def import_floorplan_cmd(floorplan: Path, output: Path, resolution: float, robot_radius: float,
                          furnish: bool, seed: int, categorize: bool, pixels_per_metre: float | None) -> None:
@@ -88,9 +88,9 @@ def import_floorplan_cmd(floorplan: Path, output: Path, resolution: float, robot
         if report.labels_lost or report.unlabelled_rooms:
             out.print(f"  labels       : {report.labels_lost} lost, {report.unlabelled_rooms} closed regions "
                       "without a label")
-    cat = smap.provenance.get("categorisation")
+    cat = smap.provenance.get("categorization")
     if cat is not None:
-        out.print(f"  categorised  : {len(cat['changed'])} room(s) without a known category "
+        out.print(f"  categorized  : {len(cat['changed'])} room(s) without a known category "
                   f"({cat['domain']} model)")
     if smap.warnings:
         out.print(f"  warnings     : {len(smap.warnings)} (see `intellimove info {output}`)")
@@ -126,7 +126,7 @@ def _read_labels(path: Path | None) -> dict[int, str] | None:
 @click.option("--labels", "labels_path", type=PATH, default=None,
               help='JSON {"<semantic_label>": "name"} for object labels the graph has no names for.')
 @click.option("--categorize/--no-categorize", default=True, show_default=True,
-              help="Give rooms without a known category one from the categoriser.")
+              help="Give rooms without a known category one from the categorizer.")
 def import_dsg_cmd(graph: Path, output: Path, resolution: float, robot_radius: float, slice_height: float,
                    floor_z: float | None, labels_path: Path | None, categorize: bool) -> None:
     """Convert a Hydra / Spark-DSG scene graph (JSON; .sparkdsg/.bson with the 'dsg' extra) into a bundle."""
@@ -231,8 +231,8 @@ def categorize(bundle: Path, output: Path | None, all_rooms: bool, domain: str |
     smap = load_bundle(bundle)
     new = categorize_rooms(smap, domain=domain, all_rooms=all_rooms)
     save_bundle(new, output or bundle)
-    probs = new.provenance["categorisation"]["rooms"]
-    table = Table(title=f"{bundle} ({new.provenance['categorisation']['domain']} model)", show_edge=False,
+    probs = new.provenance["categorization"]["rooms"]
+    table = Table(title=f"{bundle} ({new.provenance['categorization']['domain']} model)", show_edge=False,
                   pad_edge=False)
     for col in ("id", "name", "was", "category", "p", "next best"):
         table.add_column(col, justify="right" if col in ("id", "p") else "left")
@@ -242,7 +242,7 @@ def categorize(bundle: Path, output: Path | None, all_rooms: bool, domain: str |
         table.add_row(str(rid), r.name, smap.rooms[rid].category, r.category,
                       f"{probs[str(rid)].get(r.category, 0.0):.2f}", runner)
     out.print(table)
-    changed = new.provenance["categorisation"]["changed"]
+    changed = new.provenance["categorization"]["changed"]
     out.print(f"{len(changed)} room(s) changed category; wrote {output or bundle}/")
 
 

@@ -124,7 +124,7 @@ def _categorize_unknown(smap: SemanticMap) -> SemanticMap:
     is still ``room`` (unknown); unchanged otherwise."""
     if not any(r.category == "room" for r in smap.rooms.values()):
         return smap
-    from .places.categorise import categorize_rooms
+    from .places.categorize import categorize_rooms
 
     return categorize_rooms(smap)
 
@@ -145,7 +145,7 @@ def build_from_grid(
     segmentation = segment_rooms(grid, method, **(params or {}))
     smap = room_layer(grid, segmentation, robot_radius=robot_radius, provenance=provenance)
     if categorize:
-        from .places.categorise import categorize_rooms
+        from .places.categorize import categorize_rooms
 
         smap = categorize_rooms(smap)
     return build_graph(smap, robot_radius=robot_radius)

@@ -2,7 +2,7 @@
 
 An importer turns one file format into the three layers of a :class:`SemanticMap` (metric,
 rooms with doors, objects) and stops there: it never builds the navigation graph. The
-pipeline composes the rest (categorise unknown rooms, furnish, robot radius, graph).
+pipeline composes the rest (categorize unknown rooms, furnish, robot radius, graph).
 """
 
 from __future__ import annotations

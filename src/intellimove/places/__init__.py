@@ -1,12 +1,12 @@
-"""Place categorisation and discovery priors (see ``docs/places.md``).
+"""Place categorization and discovery priors (see ``docs/places.md``).
 
-* :func:`categorize_rooms` / :func:`categorise` -- a category (and a probability per
+* :func:`categorize_rooms` / :func:`categorize` -- a category (and a probability per
   category) for each room from its objects, geometry and neighbours;
 * :func:`make_ranker` -- discovery rankers ``priors`` (default), ``embedding``, ``llm``;
 * :func:`shipped_tables` -- the object-room priors built from real data, with provenance.
 
 Names are imported on first use, so ``import intellimove.places.rankers`` does not pull in
-the categoriser's scipy/OpenCV imports.
+the categorizer's scipy/OpenCV imports.
 """
 
 from __future__ import annotations
@@ -15,8 +15,8 @@ import importlib
 from typing import Any
 
 _EXPORTS = {
-    "categorise": "categorise", "categorize_rooms": "categorise", "room_features": "categorise",
-    "train_categoriser": "categorise", "PriorTables": "priors", "shipped_tables": "priors",
+    "categorize": "categorize", "categorize_rooms": "categorize", "room_features": "categorize",
+    "train_categorizer": "categorize", "PriorTables": "priors", "shipped_tables": "priors",
     "RANKER_NAMES": "backends", "make_ranker": "backends", "EmbeddingRanker": "rankers", "PriorsRanker": "rankers",
     "FurnishingRanker": "rankers", "RoomRanker": "rankers",
 }

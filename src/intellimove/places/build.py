@@ -1,4 +1,4 @@
-"""Rebuild the shipped priors (and the room categoriser) from the real data.
+"""Rebuild the shipped priors (and the room categorizer) from the real data.
 
 Run from the repository root, with the shared data beside it::
 
@@ -7,9 +7,9 @@ Run from the repository root, with the shared data beside it::
 It reads ``discovery/procthor_object_room.csv``, ``discovery/housekeep_object_room.csv``,
 the R2V plans in ``floorplans/r2v/`` and the office/school floors in
 ``floorplans/offices/``, and writes ``src/intellimove/places/data/priors.json`` and
-``categoriser.json`` atomically (the package's own copies; pass ``--out`` to write
+``categorizer.json`` atomically (the package's own copies; pass ``--out`` to write
 elsewhere). The same inputs give the same ``priors.json`` byte for byte; the fitted weights in
-``categoriser.json`` agree to about 1e-4 between runs (multi-threaded BLAS sums in a varying
+``categorizer.json`` agree to about 1e-4 between runs (multi-threaded BLAS sums in a varying
 order). ``--vectors`` also distils ``static_vectors.npz`` (needs the ``[embed]`` extra).
 """
 
@@ -238,14 +238,14 @@ def main(argv: list[str] | None = None) -> int:
             np.savez_compressed(f, tokens=v["tokens"], vectors=v["vectors"], scales=v["scales"])
         print(f"wrote {args.out / 'static_vectors.npz'} ({len(v['tokens'])} tokens, "
               f"{v['explained']:.1%} of the variance kept)")
-    from .categorise import build_categoriser_document
+    from .categorize import build_categorizer_document
 
     maps = r2v_maps(args.data / "floorplans" / "r2v")
     priors = build_priors(args.data, maps)
     os.makedirs(args.out, exist_ok=True)
     _write_json(priors, args.out / "priors.json")
-    _write_json(build_categoriser_document(args.data, maps, priors), args.out / "categoriser.json")
-    print(f"wrote {args.out / 'priors.json'} and {args.out / 'categoriser.json'}")  # a script, not the library
+    _write_json(build_categorizer_document(args.data, maps, priors), args.out / "categorizer.json")
+    print(f"wrote {args.out / 'priors.json'} and {args.out / 'categorizer.json'}")  # a script, not the library
     return 0
 
 

@@ -1,4 +1,4 @@
-"""Room categorisation: a probability per category from objects, geometry and neighbours.
+"""Room categorization: a probability per category from objects, geometry and neighbours.
 
 For each room of a :class:`~intellimove.core.semantic_map.SemanticMap` the model combines, as a
 multinomial (conditional) logit,
@@ -19,7 +19,7 @@ multinomial (conditional) logit,
 
 Models are fitted per *domain* (``residential`` from the R2V plans, ``office`` from the
 office/school floors) by L-BFGS on the cross-entropy with an L2 penalty, and shipped in
-``data/categoriser.json`` (built by :mod:`intellimove.places.build`).
+``data/categorizer.json`` (built by :mod:`intellimove.places.build`).
 :func:`categorize_rooms` fills in rooms of category ``room`` (or all rooms).
 """
 
@@ -54,7 +54,7 @@ LabelScores = Callable[[str], Mapping[str, float]]
 
 @dataclass(frozen=True)
 class RoomFeatures:
-    """What the categoriser sees of one room."""
+    """What the categorizer sees of one room."""
 
     room: int
     geometry: dict[str, float]
@@ -108,8 +108,8 @@ def room_features(smap: SemanticMap) -> dict[int, RoomFeatures]:
 
 
 @dataclass
-class CategoriserModel:
-    """A fitted categoriser of one domain (see module docstring)."""
+class CategorizerModel:
+    """A fitted categorizer of one domain (see module docstring)."""
 
     domain: str
     classes: tuple[str, ...]
@@ -181,7 +181,7 @@ class CategoriserModel:
                 "info": self.info}
 
     @classmethod
-    def from_json(cls, doc: Mapping[str, Any], where: str = "categoriser") -> CategoriserModel:
+    def from_json(cls, doc: Mapping[str, Any], where: str = "categorizer") -> CategorizerModel:
         try:
             if list(doc["geometry"]) != list(GEOMETRY):
                 raise MapFormatError(f"{where}: geometry features {doc['geometry']} differ from {list(GEOMETRY)}")
@@ -192,7 +192,7 @@ class CategoriserModel:
                     {str(k): {str(c): float(v) for c, v in row.items()} for k, row in doc["llr"].items()},
                     np.array(doc["prior"], float), bool(doc["uses_objects"]), dict(doc.get("info", {})))
         except (KeyError, TypeError, ValueError) as err:
-            raise MapFormatError(f"{where}: malformed categoriser model ({err})") from None
+            raise MapFormatError(f"{where}: malformed categorizer model ({err})") from None
         n = len(classes)
         if m.theta1.size != n * (m.n_geo + 1) + 1 or m.theta2.size != n * (m.n_geo + 1) + 2 or \
                 m.adjacency.shape != (n, n):
@@ -279,15 +279,15 @@ def _fit_gamma(z1: np.ndarray, neigh: np.ndarray, y: np.ndarray) -> float:
     return float(optimize.minimize_scalar(loss, bounds=(0.0, 5.0), method="bounded").x)
 
 
-def train_categoriser(maps: Sequence[tuple[SemanticMap, Mapping[int, str]]], *, domain: str,
-                      fallback: LabelScores | None = None, l2: float = 1e-3, pseudo: float = 1.0) -> CategoriserModel:
+def train_categorizer(maps: Sequence[tuple[SemanticMap, Mapping[int, str]]], *, domain: str,
+                      fallback: LabelScores | None = None, l2: float = 1e-3, pseudo: float = 1.0) -> CategorizerModel:
     """Fit a model on ``(map, {room id: true category})`` pairs (rooms left out of the mapping
     still count as neighbours). ``fallback(label) -> {category: plausibility}`` scores labels
     no training room held (default: none)."""
     feats_per_map = [room_features(m) for m, _ in maps]
     truth = [(k, r, c) for k, (_, lab) in enumerate(maps) for r, c in lab.items()]
     if not truth:
-        raise IntelliMoveError("no labelled rooms to train the categoriser on")
+        raise IntelliMoveError("no labelled rooms to train the categorizer on")
     classes = tuple(sorted({c for _, _, c in truth}))
     cidx = {c: i for i, c in enumerate(classes)}
     y = np.array([cidx[c] for _, _, c in truth])
@@ -309,7 +309,7 @@ def train_categoriser(maps: Sequence[tuple[SemanticMap, Mapping[int, str]]], *, 
                       for fm in feats_per_map for f in fm.values()])
     mean, std = stats.mean(axis=0), stats.std(axis=0)
     std[std < 1e-9] = 1.0
-    model = CategoriserModel(domain, classes, mean, std, np.zeros(0), np.zeros(0),
+    model = CategorizerModel(domain, classes, mean, std, np.zeros(0), np.zeros(0),
                              np.zeros((len(classes), len(classes))), llr, prior, uses_objects)
     geo = np.stack([model._geo(feats_per_map[k][r]) for k, r, _ in truth])
     obj = np.stack([model._obj(feats_per_map[k][r], fallback) for k, r, _ in truth])
@@ -344,14 +344,14 @@ def train_categoriser(maps: Sequence[tuple[SemanticMap, Mapping[int, str]]], *, 
 # --- shipped models and the map-level entry point ---------------------------------------------
 
 @cache
-def shipped_models() -> dict[str, CategoriserModel]:
-    """The fitted models shipped in ``data/categoriser.json``, by domain."""
+def shipped_models() -> dict[str, CategorizerModel]:
+    """The fitted models shipped in ``data/categorizer.json``, by domain."""
     from .priors import shipped_document
 
-    doc = shipped_document("categoriser.json")
-    where = "intellimove/places/data/categoriser.json"
+    doc = shipped_document("categorizer.json")
+    where = "intellimove/places/data/categorizer.json"
     try:
-        return {d: CategoriserModel.from_json(m, f"{where} model {d}") for d, m in doc["models"].items()}
+        return {d: CategorizerModel.from_json(m, f"{where} model {d}") for d, m in doc["models"].items()}
     except (KeyError, AttributeError) as err:
         raise MapFormatError(f"{where}: no models ({err})") from None
 
@@ -368,25 +368,25 @@ def _default_fallback() -> LabelScores:
     return PriorsRanker().category_scores
 
 
-def categorise(smap: SemanticMap, *, model: CategoriserModel | None = None,
+def categorize(smap: SemanticMap, *, model: CategorizerModel | None = None,
                domain: str | None = None) -> dict[int, dict[str, float]]:
     """``room id -> {category: probability}`` for every room of ``smap``."""
     if model is None:
         domain = domain or map_domain(smap)
         models = shipped_models()
         if domain not in models:
-            raise IntelliMoveError(f"no categoriser for domain {domain!r} (have {', '.join(sorted(models))})")
+            raise IntelliMoveError(f"no categorizer for domain {domain!r} (have {', '.join(sorted(models))})")
         model = models[domain]
     probs = model.predict_proba(room_features(smap), _default_fallback())
     return {r: {c: float(p[i]) for i, c in enumerate(model.classes)} for r, p in probs.items()}
 
 
-def categorize_rooms(smap: SemanticMap, *, model: CategoriserModel | None = None, domain: str | None = None,
+def categorize_rooms(smap: SemanticMap, *, model: CategorizerModel | None = None, domain: str | None = None,
                      all_rooms: bool = False) -> SemanticMap:
     """A copy of ``smap`` whose rooms of category ``room`` (every room with ``all_rooms``) get
     the most probable category; names follow (``"bedroom 2"``). The probabilities of every
-    room go to ``provenance["categorisation"]``. Nothing else changes."""
-    probs = categorise(smap, model=model, domain=domain)
+    room go to ``provenance["categorization"]``. Nothing else changes."""
+    probs = categorize(smap, model=model, domain=domain)
     used: Counter[str] = Counter()
     for r in smap.rooms.values():
         if not (all_rooms or r.category == "room"):
@@ -406,7 +406,7 @@ def categorize_rooms(smap: SemanticMap, *, model: CategoriserModel | None = None
             rooms[rid] = r
     used_domain = model.domain if model is not None else (domain or map_domain(smap))
     prov = dict(smap.provenance)
-    prov["categorisation"] = {
+    prov["categorization"] = {
         "domain": used_domain, "all_rooms": all_rooms, "changed": changed,
         "rooms": {str(r): {c: round(p, 4) for c, p in sorted(ps.items(), key=lambda kv: -kv[1])[:3]}
                   for r, ps in probs.items()},
@@ -415,7 +415,7 @@ def categorize_rooms(smap: SemanticMap, *, model: CategoriserModel | None = None
     return out
 
 
-def build_categoriser_document(data: str | os.PathLike, r2v_maps: Sequence[SemanticMap],
+def build_categorizer_document(data: str | os.PathLike, r2v_maps: Sequence[SemanticMap],
                                priors_doc: dict[str, Any]) -> dict[str, Any]:
     """Fit the shipped models: ``residential`` on the R2V plans, ``office`` on the office/
     school floors (``data/floorplans/offices/*.xml``)."""
@@ -426,8 +426,8 @@ def build_categoriser_document(data: str | os.PathLike, r2v_maps: Sequence[Seman
     res = [(m, labelled_rooms_r2v(m)) for m in r2v_maps]
     offices = office_maps(data)
     models = {
-        "residential": train_categoriser(res, domain="residential", fallback=fallback),
-        "office": train_categoriser([(m, labelled_rooms(m)) for m in offices], domain="office", fallback=fallback),
+        "residential": train_categorizer(res, domain="residential", fallback=fallback),
+        "office": train_categorizer([(m, labelled_rooms(m)) for m in offices], domain="office", fallback=fallback),
     }
     return {"schema_version": 1, "built_by": "python -m intellimove.places.build ../shared/data",
             "sources": {"residential": "R2V plans (MIT, see priors.json)",

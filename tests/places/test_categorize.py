@@ -1,4 +1,4 @@
-"""Room categorisation on tiny hand-made maps with exact answers."""
+"""Room categorization on tiny hand-made maps with exact answers."""
 
 import numpy as np
 import pytest
@@ -8,14 +8,14 @@ from intellimove.importers.floorplan import rasterise_floorplan
 from intellimove.importers.r2v import rasterise_wallplan
 from intellimove.io.floorplan_r2v import read_r2v
 from intellimove.io.floorplan_xml import read_floorplan_xml
-from intellimove.places.categorise import (
-    CategoriserModel,
-    categorise,
+from intellimove.places.categorize import (
+    CategorizerModel,
+    categorize,
     categorize_rooms,
     map_domain,
     room_features,
     shipped_models,
-    train_categoriser,
+    train_categorizer,
 )
 
 LABELLED = [
@@ -48,7 +48,7 @@ def test_room_features_of_the_tiny_floor(tiny_floor):
 
 def test_objects_decide_between_rooms_of_equal_shape(tmp_path):
     train = r2v_map(tmp_path, LABELLED, "train")
-    model = train_categoriser([(train, {r.id: r.category for r in train.rooms.values()})], domain="residential")
+    model = train_categorizer([(train, {r.id: r.category for r in train.rooms.values()})], domain="residential")
     assert model.classes == ("bathroom", "bedroom") and model.uses_objects
     assert model.llr["toilet"]["bathroom"] > 0 > model.llr["toilet"]["bedroom"]
     unlabelled = r2v_map(tmp_path, [ln for ln in LABELLED if "room\t" not in ln], "test")
@@ -58,7 +58,7 @@ def test_objects_decide_between_rooms_of_equal_shape(tmp_path):
     assert out.rooms[toilet_room].category == "bathroom" and out.rooms[toilet_room].name == "bathroom 1"
     (other,) = set(out.rooms) - {toilet_room}
     assert out.rooms[other].category == "bedroom"
-    cat = out.provenance["categorisation"]
+    cat = out.provenance["categorization"]
     assert sorted(cat["changed"]) == sorted(out.rooms) and cat["domain"] == "residential"
     assert sum(cat["rooms"][str(toilet_room)].values()) == pytest.approx(1.0, abs=1e-3)
     # a labelled room keeps its category unless all rooms are asked for
@@ -69,16 +69,16 @@ def test_objects_decide_between_rooms_of_equal_shape(tmp_path):
 
 def test_model_json_round_trip(tmp_path):
     train = r2v_map(tmp_path, LABELLED, "train")
-    model = train_categoriser([(train, {r.id: r.category for r in train.rooms.values()})], domain="residential")
-    again = CategoriserModel.from_json(model.to_json())
+    model = train_categorizer([(train, {r.id: r.category for r in train.rooms.values()})], domain="residential")
+    again = CategorizerModel.from_json(model.to_json())
     a, b = model.predict_proba(room_features(train)), again.predict_proba(room_features(train))
     assert all(np.allclose(a[r], b[r], atol=1e-4) for r in a)
     broken = model.to_json()
     broken["theta2"] = broken["theta2"][:-1]
     with pytest.raises(MapFormatError, match="do not fit 2 classes"):
-        CategoriserModel.from_json(broken)
+        CategorizerModel.from_json(broken)
     with pytest.raises(MapFormatError, match="malformed"):
-        CategoriserModel.from_json({"geometry": list(model.to_json()["geometry"])})
+        CategorizerModel.from_json({"geometry": list(model.to_json()["geometry"])})
 
 
 # 4 m x 3 m at 50 px/m: a 3 m x 3 m room, and beside it two 1 m x 1.5 m rooms, one with a toilet
@@ -90,11 +90,11 @@ FLAT = [
 ]
 
 
-def test_shipped_models_categorise_an_unlabelled_flat(tmp_path):
+def test_shipped_models_categorize_an_unlabelled_flat(tmp_path):
     assert set(shipped_models()) == {"residential", "office"}
     smap = r2v_map(tmp_path, FLAT, "flat")
     assert len(smap.rooms) == 3
     assert map_domain(smap) == "residential"
-    probs = categorise(smap)
+    probs = categorize(smap)
     toilet_room = next(iter(smap.objects.values())).room
     assert max(probs[toilet_room].items(), key=lambda kv: kv[1])[0] == "bathroom"
