@@ -293,3 +293,146 @@ def slam_recording(
     """
     recording = read_recording(path, scan_topic=scan_topic, odom_topic=odom_topic, base_frame=base_frame)
     return map_recording(recording, config=config, occupancy=occupancy, trinary=trinary, progress=progress)
+
+
+# ----------------------------------------------------------------------------- what the CLI verbs compose
+# (imported inside the functions, like the optional stages above, so that importing the
+# pipeline stays as cheap as it was)
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+    from typing import Any
+
+    from .evaluation.detections import Simulation
+    from .io.detections import DetectionLog
+    from .objects.mapper import MapEvent, MapperConfig
+    from .places.rankers import RoomRanker
+
+
+def build_from_recording(
+    path: str | os.PathLike,
+    *,
+    method: str = DEFAULT_METHOD,
+    robot_radius: float = DEFAULT_ROBOT_RADIUS,
+    resolution: float = DEFAULT_RESOLUTION,
+    progress: Callable[[str, int, int], None] | None = None,
+) -> tuple[SemanticMap, SlamResult]:
+    """A recording (CARMEN log or ROS bag) -> graph SLAM with the default
+    :class:`~intellimove.slam.slam.SlamConfig` -> occupancy grid of ``resolution`` metres
+    (:func:`map_recording`, ``progress`` as there) -> semantic map (:func:`build_from_grid`)
+    whose provenance names the recording and holds the SLAM statistics."""
+    from dataclasses import asdict
+
+    recording = read_recording(path)
+    config = SlamConfig()
+    result = map_recording(recording, config=config,
+                           occupancy=OccupancyConfig(resolution=resolution, max_range=config.max_range),
+                           progress=progress)
+    smap = build_from_grid(result.grid, method=method, robot_radius=robot_radius,
+                           provenance={"source": str(path), "slam": asdict(result.stats)})
+    return smap, result
+
+
+def describe_map(smap: SemanticMap) -> dict[str, Any]:
+    """:meth:`SemanticMap.summary` plus ``connectivity`` (room pairs joined by doors, the
+    connected parts of the room graph: how many, the rooms of the largest, the names of the
+    rooms alone in theirs), ``warnings`` and ``provenance``: what ``intellimove info`` shows."""
+    import rustworkx as rx
+
+    rooms_graph = rx.PyGraph()
+    idx = {rid: rooms_graph.add_node(rid) for rid in smap.rooms}
+    for a, b, _ in smap.room_connectivity():
+        rooms_graph.add_edge(idx[a], idx[b], None)
+    parts = sorted((sorted(rooms_graph[i] for i in comp) for comp in rx.connected_components(rooms_graph)),
+                   key=len, reverse=True)
+    summary = smap.summary()
+    summary["connectivity"] = {
+        "room_pairs_with_doors": len(smap.room_connectivity()),
+        "components": len(parts),
+        "largest_component_rooms": len(parts[0]) if parts else 0,
+        "isolated_rooms": [smap.rooms[p[0]].name for p in parts if len(p) == 1],
+    }
+    summary["warnings"] = smap.warnings
+    summary["provenance"] = smap.provenance
+    return summary
+
+
+def rank_room_names(ranker: RoomRanker, label: str, names: Sequence[str]) -> list[tuple[str, float]]:
+    """``names`` (room categories or names, e.g. ``"living room"``) ranked by ``ranker`` by how
+    likely each holds an object ``label``, best first, as ``(name, score)``. Each name stands
+    for a room of its category in the vocabulary (its lower case when the vocabulary lacks it)."""
+    from .core.semantic_map import Room
+    from .core.vocabulary import normalise_label
+
+    rooms = [Room(i + 1, n, normalise_label(n) or n.lower(), (0.0, 0.0), 1.0) for i, n in enumerate(names)]
+    return [(names[r - 1], s) for r, s in ranker.rank(label, rooms)]
+
+
+def write_simulation_truth(path: str | os.PathLike, sim: Simulation, *, detections: str | os.PathLike,
+                           settings: dict[str, Any]) -> None:
+    """Write what really happened in ``sim`` (whose detections went to ``detections``) as
+    JSON, atomically: the format ``intellimove-simulation-truth`` version 1 with the
+    simulation ``settings``, the rooms visited and skipped, the changes (frame, time in s,
+    map-frame positions in m, rooms) and the objects at the end."""
+    import json
+
+    from .io.atomic import atomic_file
+
+    doc = {"format": "intellimove-simulation-truth", "version": 1, "detections": str(detections),
+           "settings": settings, "rooms_visited": sim.rooms_visited, "rooms_skipped": sim.rooms_skipped,
+           "changes": [{"frame": c.frame, "time": c.time, "id": c.id, "label": c.label, "from": list(c.origin),
+                        "to": None if c.target is None else list(c.target), "room_from": c.room_from,
+                        "room_to": c.room_to} for c in sim.changes],
+           "objects_after": [{"id": o.id, "label": o.label, "x": o.x, "y": o.y, "room": o.room}
+                             for o in sim.truth_after.values()]}
+    with atomic_file(path, "w") as handle:
+        json.dump(doc, handle, indent=1)
+
+
+@dataclass(frozen=True, eq=False)
+class ObjectMapping:
+    """What :func:`map_detections` did.
+
+    ``map`` is the result (graph rebuilt, ``provenance["objects"]`` saying how it was made);
+    ``before`` the object layer the run is compared with (empty for a fresh run), ``after``
+    the one it left; ``events`` the changes as they happened; ``changes`` the comparison of
+    ``after`` with ``before`` (:func:`intellimove.objects.mapper.summarise`); ``stats`` the
+    mapper's counts; ``seconds`` the time the mapper ran (without the graph).
+    """
+
+    map: SemanticMap
+    before: dict[str, ObjectInstance]
+    after: dict[str, ObjectInstance]
+    events: list[MapEvent]
+    changes: dict[str, list[Any]]
+    stats: dict[str, int]
+    seconds: float
+
+
+def map_detections(
+    smap: SemanticMap,
+    log: DetectionLog,
+    *,
+    config: MapperConfig | None = None,
+    fresh: bool = False,
+    progress: Callable[[int], None] | None = None,
+) -> ObjectMapping:
+    """Fuse the frames of ``log`` into the object layer of ``smap`` (from scratch when
+    ``fresh``) with an :class:`~intellimove.objects.mapper.ObjectMapper`, then rebuild the
+    graph. ``smap``'s own object layer is updated in place, as the mapper does;
+    ``progress`` is called with the number of frames done."""
+    from .objects.mapper import MapperConfig, ObjectMapper, summarise
+
+    config = config or MapperConfig()
+    before = {} if fresh else dict(smap.objects)
+    t0 = time.perf_counter()
+    mapper = ObjectMapper(smap, config=config, keep_objects=not fresh)
+    events = mapper.run(log.frames, progress=progress)
+    seconds = time.perf_counter() - t0
+    after = dict(smap.objects)
+    mapped = build_graph(smap)
+    mapped.provenance = {**mapped.provenance, "objects": {
+        "mapped_from": str(log.path), "frames": len(log.frames), "detections": log.n_detections,
+        "skipped_lines": [e.line for e in log.skipped], "fresh": fresh,
+        "config": {"p_detect": config.existence.p_detect, "min_hits": config.existence.min_hits,
+                   "default_sigma": config.default_sigma, "min_confidence": config.min_confidence}}}
+    return ObjectMapping(mapped, before, after, events, summarise(before, after, events), mapper.stats, seconds)
