@@ -161,7 +161,7 @@ def render_occupancy(
     path: str | os.PathLike,
     *,
     trajectory: np.ndarray | None = None,
-    links: Sequence[tuple[np.ndarray, np.ndarray]] = (),
+    links: Sequence[tuple[Sequence[float], Sequence[float]]] = (),
     title: str | None = None,
     dpi: int = 150,
 ) -> Path:
