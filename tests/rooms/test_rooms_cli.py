@@ -28,10 +28,17 @@ def corridor_image(path):
     return grid
 
 
-def test_cli_lists_every_method_and_the_default():
-    from intellimove import cli, rooms
+def test_cli_lists_every_method_and_the_default_first():
+    from click.testing import CliRunner
 
-    assert set(cli.ROOM_METHODS) == set(rooms.METHODS) and cli.ROOM_METHODS[0] == rooms.DEFAULT_METHOD
+    from intellimove import rooms
+    from intellimove.cli import app
+
+    for verb in ("segment", "build"):
+        text = CliRunner().invoke(app, [verb, "--help"], terminal_width=200).output
+        listed = text.split("--method [", 1)[1].split("]", 1)[0].split("|")
+        assert set(listed) == set(rooms.METHODS) and listed[0] == rooms.DEFAULT_METHOD, (verb, listed)
+        assert f"[default: {rooms.DEFAULT_METHOD}]" in text
 
 
 def test_segment_an_image_and_a_map_yaml(tmp_path):
