@@ -28,7 +28,7 @@ VERBS = {
     "export-ros": "exports:export_ros",
     "slam": "build:slam",
     "build": "build:build",
-    "segment": "build:segment",
+    "segment": "rooms:segment",
     "info": "maps:info",
     "render": "maps:render",
     "plan": "plan:plan",

@@ -1,5 +1,5 @@
 """Verbs that make maps from sensor data: ``slam`` (a grid from a recording), ``build`` (a bundle
-from a grid or a recording), ``segment`` (the rooms of a grid)."""
+from a grid or a recording)."""
 
 from __future__ import annotations
 
@@ -8,69 +8,27 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import click
 
 from ..core.errors import IntelliMoveError
 from ..pipeline import DEFAULT_RESOLUTION, DEFAULT_ROBOT_RADIUS
-from ..rooms import DEFAULT_METHOD, METHODS
 from ..slam.occupancy import OccupancyConfig
 from ..slam.slam import SlamConfig
 from ._output import PATH, out, print_summary, progress_bar
+from .rooms import method_option
 
 if TYPE_CHECKING:
     from rich.progress import TaskID
 
-#: ``--method`` choices: the segmentation methods, the default first.
-METHOD_CHOICES = (DEFAULT_METHOD, *(m for m in METHODS if m != DEFAULT_METHOD))
 _OCCUPANCY, _SLAM = OccupancyConfig(), SlamConfig()
-
-
-def _method_option(f: Callable[..., Any]) -> Callable[..., Any]:
-    return click.option("--method", type=click.Choice(METHOD_CHOICES), default=DEFAULT_METHOD, show_default=True,
-                        help="Room segmentation method (see docs/rooms.md).")(f)
-
-
-@click.command("segment")
-@click.argument("map_path", metavar="MAP", type=PATH)
-@_method_option
-@click.option("-o", "--output", type=PATH, required=True, help="16-bit PNG of room ids to write.")
-@click.option("--resolution", type=float, default=None,
-              help="Metres per pixel; required when MAP is an image rather than a map.yaml.")
-def segment(map_path: Path, method: str, output: Path, resolution: float | None) -> None:
-    """Segment MAP (map.yaml, or an image: grey >= 250 free) into rooms: one id per room, 0 = none."""
-    from PIL import Image
-
-    from ..io.atomic import atomic_file
-    from ..io.image_map import load_image_map
-    from ..io.mapserver import load_map
-    from ..rooms import segment_rooms
-
-    if output.suffix.lower() != ".png":
-        raise IntelliMoveError(f"{output}: the output must be a .png file (16-bit room ids)")
-    if map_path.suffix.lower() in (".yaml", ".yml"):
-        if resolution is not None:
-            raise IntelliMoveError(f"{map_path}: --resolution is for images only; a map.yaml gives its own")
-        grid = load_map(map_path)
-    else:
-        if resolution is None:
-            raise IntelliMoveError(f"{map_path}: an image needs --resolution (metres per pixel)")
-        grid = load_image_map(map_path, resolution)
-    seg = segment_rooms(grid, method)
-    if not output.parent.is_dir():
-        raise IntelliMoveError(f"{output}: folder {output.parent} does not exist")
-    with atomic_file(output) as handle:
-        Image.fromarray(seg.labels).save(handle, format="PNG")
-    area = float(grid.free.sum()) * grid.resolution ** 2
-    out.print(f"{map_path.name}: {seg.n_rooms} rooms, {len(seg.doors)} doors in {area:.0f} m^2 of free space "
-              f"({method}, {seg.seconds:.2f} s) -> {output}")
 
 
 @click.command("build")
 @click.argument("source", metavar="MAP.yaml|RECORDING", type=PATH)
 @click.option("-o", "--output", type=PATH, required=True, help="Bundle directory to write.")
-@_method_option
+@method_option
 @click.option("--robot-radius", default=DEFAULT_ROBOT_RADIUS, show_default=True,
               help="Robot radius (m) for graph weights.")
 @click.option("--resolution", default=DEFAULT_RESOLUTION, show_default=True,
