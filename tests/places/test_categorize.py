@@ -58,7 +58,7 @@ def test_objects_decide_between_rooms_of_equal_shape(tmp_path):
     assert out.rooms[toilet_room].category == "bathroom" and out.rooms[toilet_room].name == "bathroom 1"
     (other,) = set(out.rooms) - {toilet_room}
     assert out.rooms[other].category == "bedroom"
-    cat = out.provenance["categorization"]
+    cat = out.provenance["categorisation"]
     assert sorted(cat["changed"]) == sorted(out.rooms) and cat["domain"] == "residential"
     assert sum(cat["rooms"][str(toilet_room)].values()) == pytest.approx(1.0, abs=1e-3)
     # a labelled room keeps its category unless all rooms are asked for

@@ -364,6 +364,33 @@ class SemanticMap:
                 pairs.setdefault(d.rooms, []).append(d.id)
         return [(a, b, ids) for (a, b), ids in sorted(pairs.items())]
 
+    def room_components(self) -> list[list[int]]:
+        """The connected parts of the room graph (rooms joined by open doors), each as sorted
+        room ids, largest first."""
+        import rustworkx as rx
+
+        g: rx.PyGraph[int, None] = rx.PyGraph()
+        idx = {rid: g.add_node(rid) for rid in self.rooms}
+        for a, b, _ in self.room_connectivity():
+            g.add_edge(idx[a], idx[b], None)
+        return sorted((sorted(g[i] for i in comp) for comp in rx.connected_components(g)), key=len, reverse=True)
+
+    def describe(self) -> dict[str, Any]:
+        """:meth:`summary` plus ``connectivity`` (room pairs joined by doors, the connected parts
+        of the room graph: how many, the rooms of the largest, the names of the rooms alone in
+        theirs), ``warnings`` and ``provenance``: what ``intellimove info`` shows."""
+        parts = self.room_components()
+        out = self.summary()
+        out["connectivity"] = {
+            "room_pairs_with_doors": len(self.room_connectivity()),
+            "components": len(parts),
+            "largest_component_rooms": len(parts[0]) if parts else 0,
+            "isolated_rooms": [self.rooms[p[0]].name for p in parts if len(p) == 1],
+        }
+        out["warnings"] = self.warnings
+        out["provenance"] = self.provenance
+        return out
+
     def summary(self) -> dict[str, Any]:
         """Counts and categories, for ``intellimove info``."""
         cats: dict[str, int] = {}

@@ -191,16 +191,6 @@ class Simulation:
 
 
 # --- the route -----------------------------------------------------------------------------
-def _room_components(smap: SemanticMap) -> list[list[int]]:
-    import rustworkx as rx
-
-    g = rx.PyGraph()
-    idx = {rid: g.add_node(rid) for rid in smap.rooms}
-    for a, b, _ in smap.room_connectivity():
-        g.add_edge(idx[a], idx[b], None)
-    return sorted((sorted(g[i] for i in comp) for comp in rx.connected_components(g)), key=len, reverse=True)
-
-
 def _tour(smap: SemanticMap, start_room: int, rooms: list[int]) -> list[int]:
     """Rooms in greedy nearest-next order by walking distance on the semantic graph."""
     import rustworkx as rx
@@ -221,7 +211,7 @@ def plan_route(planner: SemanticPlanner, route: RouteModel) -> tuple[list[Pose],
     """Poses of the robot, one per frame, touring every room it can reach (module
     docstring); returns ``(poses, rooms visited in order, rooms skipped)``."""
     smap = planner.smap
-    comps = _room_components(smap)
+    comps = smap.room_components()
     if route.start is not None:
         start_xy = route.start
         start_room = smap.room_at(*start_xy)

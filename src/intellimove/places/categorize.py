@@ -192,7 +192,7 @@ class CategorizerModel:
                     {str(k): {str(c): float(v) for c, v in row.items()} for k, row in doc["llr"].items()},
                     np.array(doc["prior"], float), bool(doc["uses_objects"]), dict(doc.get("info", {})))
         except (KeyError, TypeError, ValueError) as err:
-            raise MapFormatError(f"{where}: malformed categorizer model ({err})") from None
+            raise MapFormatError(f"{where}: malformed categoriser model ({err})") from None
         n = len(classes)
         if m.theta1.size != n * (m.n_geo + 1) + 1 or m.theta2.size != n * (m.n_geo + 1) + 2 or \
                 m.adjacency.shape != (n, n):
@@ -287,7 +287,7 @@ def train_categorizer(maps: Sequence[tuple[SemanticMap, Mapping[int, str]]], *, 
     feats_per_map = [room_features(m) for m, _ in maps]
     truth = [(k, r, c) for k, (_, lab) in enumerate(maps) for r, c in lab.items()]
     if not truth:
-        raise IntelliMoveError("no labelled rooms to train the categorizer on")
+        raise IntelliMoveError("no labelled rooms to train the categoriser on")
     classes = tuple(sorted({c for _, _, c in truth}))
     cidx = {c: i for i, c in enumerate(classes)}
     y = np.array([cidx[c] for _, _, c in truth])
@@ -385,7 +385,7 @@ def categorize_rooms(smap: SemanticMap, *, model: CategorizerModel | None = None
                      all_rooms: bool = False) -> SemanticMap:
     """A copy of ``smap`` whose rooms of category ``room`` (every room with ``all_rooms``) get
     the most probable category; names follow (``"bedroom 2"``). The probabilities of every
-    room go to ``provenance["categorization"]``. Nothing else changes."""
+    room go to ``provenance["categorisation"]``. Nothing else changes."""
     probs = categorize(smap, model=model, domain=domain)
     used: Counter[str] = Counter()
     for r in smap.rooms.values():
@@ -406,7 +406,7 @@ def categorize_rooms(smap: SemanticMap, *, model: CategorizerModel | None = None
             rooms[rid] = r
     used_domain = model.domain if model is not None else (domain or map_domain(smap))
     prov = dict(smap.provenance)
-    prov["categorization"] = {
+    prov["categorisation"] = {
         "domain": used_domain, "all_rooms": all_rooms, "changed": changed,
         "rooms": {str(r): {c: round(p, 4) for c, p in sorted(ps.items(), key=lambda kv: -kv[1])[:3]}
                   for r, ps in probs.items()},
