@@ -70,3 +70,31 @@ def tiny_floor(tmp_path: Path) -> Path:
     path = tmp_path / "tiny.xml"
     path.write_text(floorplan_xml(TINY_SPACES, TINY_PORTALS))
     return path
+
+
+# Two routes from office 1 (left) to office 2 (right): through the kitchen (top, short) or
+# the corridor (bottom); image pixels at 0.09 m each; a desk in each office, a bookcase, a sink.
+TWO_ROUTES_SPACES = [
+    ("a", "OFFICE", [(0, 0), (40, 0), (40, 40), (0, 40)]),
+    ("k", "KITCHEN", [(40, 0), (80, 0), (80, 18), (40, 18)]),
+    ("c", "CORRIDOR", [(40, 22), (80, 22), (80, 40), (40, 40)]),
+    ("d", "OFFICE", [(80, 0), (120, 0), (120, 40), (80, 40)]),
+]
+TWO_ROUTES_PORTALS = [("ak", "a", "k", (40, 9), "EXPLICIT"), ("kd", "k", "d", (80, 9), "EXPLICIT"),
+                      ("ac", "a", "c", (40, 31), "EXPLICIT"), ("cd", "c", "d", (80, 31), "EXPLICIT")]
+
+
+def two_routes_map(tmp_path: Path):
+    """The two-routes floor imported (with its graph), furnished by hand."""
+    from intellimove.core.semantic_map import ObjectInstance
+    from intellimove.pipeline import import_floorplan
+
+    path = tmp_path / "two_routes.xml"
+    path.write_text(floorplan_xml(TWO_ROUTES_SPACES, TWO_ROUTES_PORTALS))
+    smap, _ = import_floorplan(path)
+    return smap.with_objects([
+        ObjectInstance("desk#1", "desk", 10.0, 2.5, size=(1.2, 0.6, 0.75), room=4),
+        ObjectInstance("desk#2", "desk", 1.0, 1.0, size=(1.2, 0.6, 0.75), room=1),
+        ObjectInstance("bookcase#1", "bookcase", 0.6, 2.8, room=1),
+        ObjectInstance("sink#1", "sink", 5.4, 3.0, room=2),
+    ])

@@ -3,37 +3,20 @@
 import numpy as np
 import pytest
 
-from conftest import floorplan_xml
+from conftest import two_routes_map
 from intellimove.core.semantic_map import ObjectInstance
 from intellimove.graph import MapEditor, build_graph, navgraph
 from intellimove.io.bundle import load_bundle, save_bundle
 from intellimove.pipeline import example_office_path, import_floorplan
 from intellimove.planning import SemanticPlanner
 
-SPACES = [
-    ("a", "OFFICE", [(0, 0), (40, 0), (40, 40), (0, 40)]),
-    ("k", "KITCHEN", [(40, 0), (80, 0), (80, 18), (40, 18)]),
-    ("c", "CORRIDOR", [(40, 22), (80, 22), (80, 40), (40, 40)]),
-    ("d", "OFFICE", [(80, 0), (120, 0), (120, 40), (80, 40)]),
-]
-PORTALS = [("ak", "a", "k", (40, 9), "EXPLICIT"), ("kd", "k", "d", (80, 9), "EXPLICIT"),
-           ("ac", "a", "c", (40, 31), "EXPLICIT"), ("cd", "c", "d", (80, 31), "EXPLICIT")]
 GOALS = ["desk", "desk#2", "printer", "sink in kitchen", "office 2", "corridor", "lamp", "door:1"]
 STARTS = [(1.5, 1.5), (9.5, 3.0), (5.5, 3.0)]
 
 
 @pytest.fixture
 def smap(tmp_path):
-    path = tmp_path / "two_routes.xml"
-    path.write_text(floorplan_xml(SPACES, PORTALS))
-    smap, _ = import_floorplan(path)
-    smap = smap.with_objects([
-        ObjectInstance("desk#1", "desk", 10.0, 2.5, size=(1.2, 0.6, 0.75), room=4),
-        ObjectInstance("desk#2", "desk", 1.0, 1.0, size=(1.2, 0.6, 0.75), room=1),
-        ObjectInstance("bookcase#1", "bookcase", 0.6, 2.8, room=1),
-        ObjectInstance("sink#1", "sink", 5.4, 3.0, room=2),
-    ])
-    return build_graph(smap)
+    return build_graph(two_routes_map(tmp_path))
 
 
 def plans(planner):

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from conftest import floorplan_xml, needs_floors, shared_floors
+from conftest import needs_floors, shared_floors, two_routes_map
 from intellimove.core.errors import GoalNotFound, NoPathError
 from intellimove.core.geodesic import region_graph
 from intellimove.core.grid import COST_INSCRIBED
@@ -20,29 +20,10 @@ from intellimove.pipeline import example_office_path, import_floorplan
 from intellimove.places.rankers import FurnishingRanker
 from intellimove.planning import SemanticPlanner, visiting_order
 
-# Two routes from office 1 (left) to office 2 (right): through the kitchen (top, short) or
-# the corridor (bottom); image pixels at 0.09 m each.
-SPACES = [
-    ("a", "OFFICE", [(0, 0), (40, 0), (40, 40), (0, 40)]),
-    ("k", "KITCHEN", [(40, 0), (80, 0), (80, 18), (40, 18)]),
-    ("c", "CORRIDOR", [(40, 22), (80, 22), (80, 40), (40, 40)]),
-    ("d", "OFFICE", [(80, 0), (120, 0), (120, 40), (80, 40)]),
-]
-PORTALS = [("ak", "a", "k", (40, 9), "EXPLICIT"), ("kd", "k", "d", (80, 9), "EXPLICIT"),
-           ("ac", "a", "c", (40, 31), "EXPLICIT"), ("cd", "c", "d", (80, 31), "EXPLICIT")]
-
 
 @pytest.fixture
 def planner(tmp_path):
-    path = tmp_path / "two_routes.xml"
-    path.write_text(floorplan_xml(SPACES, PORTALS))
-    smap, _ = import_floorplan(path)
-    smap = smap.with_objects([
-        ObjectInstance("desk#1", "desk", 10.0, 2.5, size=(1.2, 0.6, 0.75), room=4),
-        ObjectInstance("desk#2", "desk", 1.0, 1.0, size=(1.2, 0.6, 0.75), room=1),
-        ObjectInstance("bookcase#1", "bookcase", 0.6, 2.8, room=1),
-        ObjectInstance("sink#1", "sink", 5.4, 3.0, room=2),
-    ])
+    smap = two_routes_map(tmp_path)
     return SemanticPlanner(smap, ranker=FurnishingRanker())  # exact scores for the mechanics
 
 
