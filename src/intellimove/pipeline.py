@@ -285,10 +285,19 @@ def build_from_recording(
 def rank_room_names(ranker: RoomRanker, label: str, names: Sequence[str]) -> list[tuple[str, float]]:
     """``names`` (room categories or names, e.g. ``"living room"``) ranked by ``ranker`` by how
     likely each holds an object ``label``, best first, as ``(name, score)``. Each name stands
-    for a room of its category in the vocabulary (its lower case when the vocabulary lacks it)."""
+    for a room of its category in the vocabulary (its lower case when the vocabulary lacks it).
+
+    Raises :class:`~intellimove.core.errors.IntelliMoveError`, naming the closest known object
+    names, when ``label`` names no object (only function words, only request verbs, a dangling
+    relation: :func:`intellimove.planning.goals.why_names_nothing`) or ``ranker`` does not
+    know it."""
     from .core.semantic_map import Room
     from .core.vocabulary import normalise_label
+    from .planning.goals import object_label_error
 
+    problem = object_label_error(label, ranker)
+    if problem is not None:
+        raise problem
     rooms = [Room(i + 1, n, normalise_label(n) or n.lower(), (0.0, 0.0), 1.0) for i, n in enumerate(names)]
     return [(names[r - 1], s) for r, s in ranker.rank(label, rooms)]
 

@@ -24,6 +24,7 @@ from ._output import PATH, err, keyword_default, out
 def rank_rooms(obj: str, rooms: str, ranker_name: str, as_json: bool) -> None:
     """Rank ROOMS by how likely they hold OBJECT, best first."""
     from ..pipeline import rank_room_names
+    from ..planning.goals import object_label_error
 
     names = [n.strip() for n in rooms.split(",") if n.strip()]
     if not names:
@@ -33,9 +34,9 @@ def rank_rooms(obj: str, rooms: str, ranker_name: str, as_json: bool) -> None:
     if not obj.strip():
         raise IntelliMoveError("OBJECT is empty")
     ranker = make_ranker(ranker_name)
-    if not ranker.knows(obj):
-        raise IntelliMoveError(f"the {ranker_name} ranker knows nothing about {obj!r} "
-                               "(no table, synonym or word of it is known; try --ranker embedding)")
+    problem = object_label_error(obj, ranker)  # before the clock: what it loads is no ranking time
+    if problem is not None:
+        raise problem
     t0 = time.perf_counter()
     ranked = rank_room_names(ranker, obj, names)
     dt = (time.perf_counter() - t0) * 1000

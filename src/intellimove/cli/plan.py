@@ -19,12 +19,14 @@ FURNISHING = "furnishing"
 
 
 def _start(start: str | None, start_xy: tuple[float, float] | None) -> tuple[float, float] | str:
-    """The one start given: ``--from`` (anything a goal can name) or ``--from-xy`` (map frame, m)."""
+    """The one start given: ``--from`` (anything a goal can name) or ``--from-xy`` (map frame, m).
+    Both or neither is an :class:`IntelliMoveError` (one line, exit 2), not click's usage text."""
     if start is None and start_xy:
         return start_xy
     if start is not None and not start_xy:
         return start
-    raise click.UsageError("give exactly one of --from and --from-xy")
+    given = "both were given" if start is not None else "neither was given"
+    raise IntelliMoveError(f"give exactly one of --from and --from-xy as the start ({given})")
 
 
 @click.command("plan")

@@ -289,3 +289,52 @@ def candidates(label: str) -> list[tuple[str, float]]:
                 seen.add(key)
                 out.append((key, weight))
     return out
+
+
+# --- function words ------------------------------------------------------------------------
+def _closed(text: str) -> frozenset[str]:
+    """The words of ``text`` (separated by white space), as a set."""
+    return frozenset(text.split())
+
+
+#: Articles and other determiners.
+DETERMINERS: frozenset[str] = _closed(
+    "a an the this that these those my your his her its our their some any each every no all both "
+    "either neither another other such what which whatever whichever")
+#: Personal, possessive, reflexive and indefinite pronouns, and the adverbs "here"/"there".
+PRONOUNS: frozenset[str] = _closed(
+    "i me you he she it we they us him them mine yours hers ours theirs myself yourself himself "
+    "herself itself ourselves themselves who whom whose someone something anything nothing everything "
+    "somewhere anywhere there here")
+#: Prepositions: the words that relate an object to a place ("in", "near", "behind").
+PREPOSITIONS: frozenset[str] = _closed(
+    "in on at to from of for with by into onto upon within without through across along around over "
+    "under above below behind beside besides between beneath near nearby inside outside off up down out "
+    "about against among amid toward towards via per than as like past beyond after before during until "
+    "till since next")
+#: Conjunctions.
+CONJUNCTIONS: frozenset[str] = _closed(
+    "and or but nor so yet if then because while although though whether unless")
+#: Auxiliary and modal verbs -- but not ``can``, which is also an object (a tin can).
+AUXILIARIES: frozenset[str] = _closed(
+    "is am are was were be been being do does did done has have had having shall will would should "
+    "could may might must not")
+#: English function words, a closed list (the union of the five above). A phrase of these
+#: alone names no object, room or place: a goal "in", "find a" or "the" is no goal. Words
+#: that are also object names are left out on purpose -- ``can`` (a tin can, a watering
+#: can) and ``one`` (a one dollar bill); no name of the LVIS vocabulary or of the priors
+#: tables is made of them alone (``tests/places/test_function_words.py``).
+FUNCTION_WORDS: frozenset[str] = DETERMINERS | PRONOUNS | PREPOSITIONS | CONJUNCTIONS | AUXILIARIES
+#: Function words that relate two things: a goal ending or starting with one dangles
+#: (``"chair in"``, ``"in kitchen"``).
+RELATION_WORDS: frozenset[str] = PREPOSITIONS | CONJUNCTIONS
+
+
+def function_words_only(phrase: str) -> bool:
+    """Whether ``phrase`` has no word outside :data:`FUNCTION_WORDS` (true too when it has no
+    word at all): such a phrase names nothing.
+
+    >>> function_words_only("in"), function_words_only("on the"), function_words_only("a can")
+    (True, True, False)
+    """
+    return all(w in FUNCTION_WORDS for w in words(phrase))

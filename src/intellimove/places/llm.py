@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING
 
 from ..core.errors import IntelliMoveError
 from ..core.semantic_map import Room
-from ..core.vocabulary import words
+from ..core.vocabulary import function_words_only
 
 if TYPE_CHECKING:
     from .rankers import RoomRanker
@@ -83,7 +83,8 @@ class LLMRanker:
         self._lock = threading.Lock()
 
     def knows(self, label: str) -> bool:
-        return bool(words(label))
+        """Whether ``label`` has a word that is no function word (the model is asked anything else)."""
+        return not function_words_only(label)
 
     def rank(self, label: str, rooms: Sequence[Room]) -> list[tuple[int, float]]:
         if not rooms:

@@ -27,7 +27,7 @@ from typing import Literal, Protocol, runtime_checkable
 import numpy as np
 
 from ..core.semantic_map import Room
-from ..core.vocabulary import VOCABULARY, candidates, normal_form, words
+from ..core.vocabulary import VOCABULARY, candidates, function_words_only, normal_form, words
 from ..objects.furnish import FURNISHING
 from .priors import PriorTables, shipped_tables
 
@@ -157,7 +157,11 @@ class PriorsRanker:
     def evidence(self, label: str) -> list[tuple[float, str, dict[str, float]]]:
         """``(weight, what, plausibilities)`` the tables give for ``label``: the label itself
         (alone, when a table holds it), else compound heads, labels sharing a word, and
-        words naming a category."""
+        words naming a category. Nothing for a phrase of function words alone (``"in"``,
+        ``"the"``: :func:`~intellimove.core.vocabulary.function_words_only`), which names no
+        object even where word vectors know its words."""
+        if function_words_only(label):
+            return []
         tables = self.tables
         cands = candidates(label)
         if cands and tables.knows(cands[0][0]):
@@ -251,7 +255,8 @@ class EmbeddingRanker:
         return out
 
     def knows(self, label: str) -> bool:
-        return bool(words(label))
+        """Whether ``label`` has a word that is no function word (the encoder embeds any text)."""
+        return not function_words_only(label)
 
     def rank(self, label: str, rooms: Sequence[Room]) -> list[tuple[int, float]]:
         return scores_for_rooms(self.category_scores(label), rooms)

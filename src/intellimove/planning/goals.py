@@ -12,19 +12,26 @@ A goal (string or :class:`Goal`) resolves to candidate nodes, tried in this orde
    (:data:`~intellimove.core.vocabulary.CATEGORY_SYNONYMS`);
 6. an object label the map lacks but the discovery ranker knows -> discovery.
 
-Leading verbs and articles ("go to the", "find a") are ignored. Anything else raises
-:class:`GoalNotFound` listing the closest known words.
+Leading verbs and articles ("go to the", "find a") are ignored. A phrase that names nothing
+raises :class:`GoalNotFound` before discovery is tried (:func:`why_names_nothing`): only
+request verbs (``"go to"``), only function words (``"in"``, ``"find a"``:
+:data:`~intellimove.core.vocabulary.FUNCTION_WORDS`), or a dangling relation (``"chair in"``,
+``"in kitchen"``) -- unless the map itself has a room or object of that name. Anything else
+the steps above do not resolve raises :class:`GoalNotFound` too; both list the closest known
+words.
 """
 
 from __future__ import annotations
 
 import difflib
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
-from ..core.errors import GoalNotFound
+from ..core.errors import GoalNotFound, IntelliMoveError
 from ..core.semantic_map import NodeKind, SemanticMap, door_node, object_node, room_node
-from ..core.vocabulary import KINDS, category_table, synonym_table
+from ..core.vocabulary import FUNCTION_WORDS, KINDS, RELATION_WORDS, STAND_INS, category_table, synonym_table, words
+from ..places.rankers import RoomRanker
 
 _LEADING = re.compile(r"^(?:(?:please|go|navigate|drive|move|head|get|take me|bring me|find|search for|"
                       r"look for|fetch|to|towards|the|a|an|any|some|nearest|closest)\s+)+")
@@ -70,6 +77,59 @@ def normalise(text: str) -> str:
     """Lower-case, single spaces, no leading verbs/articles or trailing punctuation."""
     t = re.sub(r"\s+", " ", text.strip().lower()).strip(" .!?")
     return _LEADING.sub("", t).strip()
+
+
+def why_names_nothing(phrase: str) -> str | None:
+    """Why a goal phrase (already normalised) cannot name an object, room or
+    category, or ``None`` when it may: it has no word; it is only function words (``"in"``,
+    ``"a"``, ``"on the"``); it is only request verbs (``"find"``, ``"go"``); or it starts or
+    ends with a function word -- a relation with nothing on one side (``"chair in"``,
+    ``"in kitchen"``) or a stray article or pronoun (``"desk the"``). Does not look at any map:
+    a map's own room or label of that name wins (:class:`GoalResolver` checks that first)."""
+    ws = words(phrase)
+    if not ws:
+        return "has no word"
+    if all(w in FUNCTION_WORDS for w in ws):
+        return "names no object, room or category (only function words such as 'in', 'a', 'the')"
+    if not _LEADING.sub("", phrase + " ").strip():
+        return "is only a request verb (say what to go to: an object, a room or a category)"
+    for w, side in ((ws[0], "before"), (ws[-1], "after")):
+        if w in RELATION_WORDS:
+            return f"is a dangling relation (nothing {side} {w!r})"
+        if w in FUNCTION_WORDS:
+            return f"has a stray {w!r} (name the object, room or category alone)"
+    return None
+
+
+def closest(phrase: str, vocabulary: Iterable[str], *, always: bool = True) -> str:
+    """``"; closest known: 'a', 'b'"`` -- up to five words of ``vocabulary`` closest to the
+    words of ``phrase`` that are no function words (difflib, ratio >= 0.6). With ``always``
+    and none that close, the five closest to the whole phrase whatever their ratio (a phrase
+    of function words has no other words to match); ``""`` when there are none."""
+    vocab = sorted(set(vocabulary))
+    rest = " ".join(w for w in words(phrase[:200]) if w not in FUNCTION_WORDS)
+    close = difflib.get_close_matches(rest, vocab, n=5, cutoff=0.6) if rest else []
+    if always and not close:
+        close = difflib.get_close_matches(phrase[:100], vocab, n=5, cutoff=0.0)
+    return f"; closest known: {', '.join(repr(c) for c in close)}" if close else ""
+
+
+def object_label_error(label: str, ranker: RoomRanker) -> IntelliMoveError | None:
+    """Why an object name given alone (``rank-rooms OBJECT``) cannot be ranked, as the error
+    to raise, or ``None`` when ``ranker`` can rank it: it names nothing
+    (:func:`why_names_nothing` of its normalised form) or ``ranker`` does not know it.
+    The message suggests the closest object names of the shipped priors tables and synonyms."""
+    from ..places.priors import shipped_tables
+
+    phrase = normalise(label)
+    why = why_names_nothing(phrase)
+    if why is None and ranker.knows(label):
+        return None
+    vocab = [*shipped_tables().labels(), *synonym_table(), *STAND_INS]
+    if why is not None:
+        return IntelliMoveError(f"OBJECT {label[:100]!r}: {phrase[:100]!r} {why}{closest(phrase, vocab)}")
+    return IntelliMoveError(f"the {ranker.name} ranker knows nothing about {label[:100]!r} (no table, synonym "
+                            f"or word of it is known; try --ranker embedding){closest(phrase, vocab, always=False)}")
 
 
 def _singulars(word: str) -> list[str]:
@@ -139,6 +199,17 @@ class GoalResolver:
         words = set(self.labels) | set(self.room_names) | set(self.category_of) | set(self.synonym_of)
         return sorted(words)
 
+    def _names_nothing(self, text: str, phrase: str) -> GoalNotFound | None:
+        """The error for a phrase that names nothing (:func:`why_names_nothing`), unless the
+        map has a room or object label of that very name; suggestions as :meth:`_not_found`,
+        for the phrase's other words first, else the best matches whatever their score."""
+        if phrase in self.room_names or any(self.synonym_of.get(c, c) in self.labels for c in _singulars(phrase)):
+            return None
+        why = why_names_nothing(phrase)
+        if why is None:
+            return None
+        return GoalNotFound(f"goal {text[:100]!r}: {phrase[:100]!r} {why}{closest(phrase, self.vocabulary())}")
+
     def _not_found(self, text: str, phrase: str, what: str = "nothing in this map") -> GoalNotFound:
         close = difflib.get_close_matches(phrase, self.vocabulary(), n=5, cutoff=0.6)
         hint = f"; closest known: {', '.join(repr(c) for c in close)}" if close else ""
@@ -164,6 +235,9 @@ class GoalResolver:
         if " in " in phrase:
             what, _, where = phrase.rpartition(" in ")
             return self._relational(text, normalise(what), normalise(where))
+        nothing = self._names_nothing(text, phrase)
+        if nothing is not None:
+            raise nothing
         named = self.rooms_named(phrase)
         if named is not None and named[0] == "room":
             return ResolvedGoal(text, "room", tuple(room_node(r) for r in named[1]), rooms=tuple(named[1]))
@@ -201,6 +275,10 @@ class GoalResolver:
         return None
 
     def _relational(self, text: str, what: str, where: str) -> ResolvedGoal:
+        for part in (what, where):
+            nothing = self._names_nothing(text, part)
+            if nothing is not None:
+                raise nothing
         named = self.rooms_named(where)
         if named is None:
             raise self._not_found(text, where, "no room name or category")
