@@ -36,9 +36,10 @@ _OCCUPANCY, _SLAM = OccupancyConfig(), SlamConfig()
 def build(source: Path, output: Path, method: str, robot_radius: float, resolution: float) -> None:
     """Turn a bare SLAM map (map_server MAP.yaml) or a RECORDING (CARMEN log, ROS bag: SLAM
     first) into a bundle: rooms, doors and graph."""
-    from ..io.bundle import save_bundle
+    from ..io.bundle import check_bundle_path, save_bundle
     from ..pipeline import build_from_map, build_from_recording
 
+    check_bundle_path(output)
     if not (robot_radius >= 0):
         raise IntelliMoveError(f"--robot-radius must be >= 0 metres, got {robot_radius}")
     t0 = time.perf_counter()
@@ -80,6 +81,7 @@ def slam(recording: Path, output: Path, trajectory_path: Path | None, picture: P
          max_range: float, loop_closure: bool, probabilities: bool, scan_topic: str | None,
          odom_topic: str | None, base_frame: str | None) -> None:
     """Build an occupancy grid and trajectory from RECORDING (CARMEN log or ROS 1/2 bag)."""
+    from ..io.atomic import check_output_path
     from ..io.mapserver import save_map
     from ..io.recording import read_recording
     from ..io.trajectory import write_trajectory
@@ -95,6 +97,16 @@ def slam(recording: Path, output: Path, trajectory_path: Path | None, picture: P
         raise IntelliMoveError(f"-o/--output must name a map_server .yaml file, got {output}")
     if trajectory_path is None:
         trajectory_path = output.with_name(f"{output.stem}_trajectory.txt")
+    outputs = {"-o/--output": output, "the map image": output.with_suffix(".pgm"),
+               "the map image (scale mode)": output.with_suffix(".png"), "--trajectory": trajectory_path,
+               "--picture": picture}
+    for what, target in outputs.items():
+        if target is not None:
+            check_output_path(target, what, make_parents=True)
+    given = [p.resolve() for p in outputs.values() if p is not None]
+    if len(set(given)) != len(given):
+        raise IntelliMoveError(f"{output}: -o/--output, its image (.pgm/.png), --trajectory and --picture "
+                               "must all be different files")
     t0 = time.perf_counter()
     rec = read_recording(recording, scan_topic=scan_topic, odom_topic=odom_topic, base_frame=base_frame)
     config = SlamConfig(max_range=max_range, loop_closure=loop_closure)

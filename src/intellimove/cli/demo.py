@@ -17,10 +17,14 @@ def demo(output: Path) -> None:
     """Import and furnish the bundled example office, plan one plan of each mode, draw it all."""
     from ..exporters.render import render_map
     from ..importers.floorplan import FloorplanReport
-    from ..io.bundle import save_bundle
+    from ..io.atomic import check_output_path
+    from ..io.bundle import check_bundle_path, save_bundle
     from ..pipeline import example_office_path, import_floorplan
     from ..planning import SemanticPlanner
 
+    check_output_path(output, "-o/--output", directory=True, make_parents=True)
+    check_bundle_path(output / "example_office")
+    check_output_path(output / "example_office.png", "the demo picture", make_parents=True)
     t0 = time.perf_counter()
     smap, raster = import_floorplan(example_office_path(), furnished=True, seed=0)
     assert isinstance(raster, FloorplanReport)  # the example office is a floor-plan XML

@@ -16,11 +16,13 @@ from ._output import PATH, out
 def export_dsg_cmd(bundle: Path, output: Path) -> None:
     """Write BUNDLE as a Spark-DSG scene graph (JSON, the encoding spark_dsg 1.1 saves)."""
     from ..exporters.dsg import map_to_dsg
+    from ..io.atomic import check_output_path
     from ..io.bundle import load_bundle
     from ..io.dsg import write_dsg_json
 
     if output.suffix.lower() != ".json":
         raise IntelliMoveError(f"{output}: the output must be a .json file (Spark-DSG's JSON encoding)")
+    check_output_path(output, "-o/--output")
     smap = load_bundle(bundle)
     doc = map_to_dsg(smap)
     write_dsg_json(doc, output)
@@ -39,8 +41,10 @@ def export_dsg_cmd(bundle: Path, output: Path) -> None:
 def export_ros(bundle: Path, output: Path) -> None:
     """Write BUNDLE as a ROS 2 bag: /map (OccupancyGrid), /rooms, /doors, /objects (MarkerArray)."""
     from ..exporters.ros import write_ros_bag
+    from ..io.atomic import check_output_path
     from ..io.bundle import load_bundle
 
+    check_output_path(output, "-o/--output", directory=True)
     smap = load_bundle(bundle)
     counts = write_ros_bag(smap, output)
     out.print(f"[bold]{bundle} -> {output}/[/bold] (ROS 2 bag, sqlite3)")

@@ -31,9 +31,10 @@ def import_floorplan_cmd(floorplan: Path, output: Path, resolution: float, robot
     """Convert FLOORPLAN (office/school XML, R2V text or a Matterport3D .house, told apart by
     content) into a bundle (map.yaml, map.pgm, rooms.png, semantic.json)."""
     from ..importers.floorplan import FloorplanReport
-    from ..io.bundle import save_bundle
+    from ..io.bundle import check_bundle_path, save_bundle
     from ..pipeline import import_floorplan
 
+    check_bundle_path(output)
     if not (resolution > 0):
         raise IntelliMoveError(f"--resolution must be > 0 metres, got {resolution}")
     t0 = time.perf_counter()
@@ -101,9 +102,10 @@ def _read_labels(path: Path | None) -> dict[int, str] | None:
 def import_dsg_cmd(graph: Path, output: Path, resolution: float, robot_radius: float, slice_height: float,
                    floor_z: float | None, labels_path: Path | None, categorize: bool) -> None:
     """Convert a Hydra / Spark-DSG scene graph (JSON; .sparkdsg/.bson with the 'dsg' extra) into a bundle."""
-    from ..io.bundle import save_bundle
+    from ..io.bundle import check_bundle_path, save_bundle
     from ..pipeline import import_dsg
 
+    check_bundle_path(output)
     if not (math.isfinite(resolution) and resolution > 0):
         raise IntelliMoveError(f"--resolution must be a finite number > 0 metres, got {resolution}")
     if not (math.isfinite(slice_height) and slice_height > 0):

@@ -50,8 +50,10 @@ def info(bundle: Path, as_json: bool) -> None:
 def render(bundle: Path, output: Path, objects: bool, graph: bool) -> None:
     """Draw BUNDLE: grid, rooms by category, doors, objects and the room graph."""
     from ..exporters.render import render_map
+    from ..io.atomic import check_output_path
     from ..io.bundle import load_bundle
 
+    check_output_path(output, "-o/--output")
     smap = load_bundle(bundle)
     render_map(smap, output, title=bundle.name, show_objects=objects, show_graph=graph)
     out.print(f"wrote {output}")

@@ -64,18 +64,21 @@ def simulate_detections(bundle: Path, output: Path, fov: float, max_range: float
                         truth: Path | None) -> None:
     """Drive a simulated robot through BUNDLE and write what its camera detects (BUNDLE's objects
     are the truth) to a detections file."""
+    from ..io.atomic import check_output_path
     from ..io.bundle import load_bundle
     from ..pipeline import write_simulation_truth
     from ..planning import SemanticPlanner
 
+    check_output_path(output, "-o/--output")
+    if truth is not None:
+        check_output_path(truth, "--truth")
+        if truth.resolve() == output.resolve():
+            raise IntelliMoveError(f"{truth}: --truth and -o/--output must be two different files")
     smap = load_bundle(bundle)
     camera = CameraModel(math.radians(fov), max_range, min_range)
     noise_model = NoiseModel(noise, miss, false_positives, confusion, report_covariance=not no_covariance)
     route = RouteModel(speed, rate, turn_rate, not no_look_around, passes, start if start else None)
     changes = Changes(n_move, move_at, remove_share, tuple(move_ids), tuple(remove_ids))
-    for f in (output, truth):
-        if f is not None and not f.parent.is_dir():
-            raise IntelliMoveError(f"{f}: folder {f.parent} does not exist")
     t0 = time.perf_counter()
     planner = SemanticPlanner(smap)
     with progress_bar() as bar:
@@ -122,10 +125,11 @@ def map_objects(bundle: Path, detections: Path, output: Path, fresh: bool, skip_
     """Fuse DETECTIONS (JSON Lines) into BUNDLE's object layer and write the result to a new bundle,
     printing what was added, merged, moved and removed."""
     from ..core.errors import DetectionFormatError
-    from ..io.bundle import load_bundle, save_bundle
+    from ..io.bundle import check_bundle_path, load_bundle, save_bundle
     from ..io.detections import read_detections
     from ..pipeline import map_detections
 
+    check_bundle_path(output)
     smap = load_bundle(bundle)
     config = MapperConfig(default_sigma=default_sigma, min_confidence=min_confidence,
                           existence=ExistenceModel(p_detect=p_detect, min_hits=min_hits))

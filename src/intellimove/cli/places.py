@@ -60,8 +60,9 @@ def rank_rooms(obj: str, rooms: str, ranker_name: str, as_json: bool) -> None:
 @click.option("--domain", type=click.Choice(DOMAINS), help="Model to use (default: from the bundle's building type).")
 def categorize(bundle: Path, output: Path | None, all_rooms: bool, domain: str | None) -> None:
     """Fill in (or with --all re-score) the room categories of BUNDLE."""
-    from ..io.bundle import load_bundle, save_bundle
+    from ..io.bundle import check_bundle_path, load_bundle, save_bundle
 
+    check_bundle_path(output or bundle, "-o/--output" if output else "BUNDLE")
     smap = load_bundle(bundle)
     new = categorize_rooms(smap, domain=domain, all_rooms=all_rooms)
     save_bundle(new, output or bundle)

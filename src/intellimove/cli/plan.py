@@ -49,9 +49,12 @@ def plan(bundle: Path, start: str | None, start_xy: tuple[float, float] | None, 
          forbid: tuple[str, ...], closed: tuple[int, ...], cost: str, robot_radius: float | None, as_json: bool,
          picture: Path | None, ranker_name: str, ros_bag: Path | None) -> None:
     """Plan in BUNDLE from a start to a goal: semantic path and collision-free metric path."""
+    from ..io.atomic import check_output_path
     from ..io.bundle import load_bundle
 
     origin = _start(start, start_xy)
+    if picture is not None:
+        check_output_path(picture, "--render")
     if ros_bag is not None:  # before planning: no picture written for a bag that cannot be
         from ..io.rosbag import import_rosbags
 

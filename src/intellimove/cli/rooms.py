@@ -32,12 +32,13 @@ def segment(map_path: Path, method: str, output: Path, resolution: float | None)
     """Segment MAP (map.yaml, or an image: grey >= 250 free) into rooms: one id per room, 0 = none."""
     from PIL import Image
 
-    from ..io.atomic import atomic_file
+    from ..io.atomic import atomic_file, check_output_path
     from ..io.image_map import load_image_map
     from ..io.mapserver import load_map
 
     if output.suffix.lower() != ".png":
         raise IntelliMoveError(f"{output}: the output must be a .png file (16-bit room ids)")
+    check_output_path(output, "-o/--output")
     if map_path.suffix.lower() in (".yaml", ".yml"):
         if resolution is not None:
             raise IntelliMoveError(f"{map_path}: --resolution is for images only; a map.yaml gives its own")

@@ -16,6 +16,7 @@ raises :class:`MapFormatError` naming the file and field at fault.
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import os
@@ -28,8 +29,8 @@ from PIL import Image, UnidentifiedImageError
 from ..core.errors import MapFormatError, MapValueError
 from ..core.semantic_map import Door, Edge, ObjectInstance, Room, SemanticMap
 from ..core.vocabulary import VOCABULARY
-from .atomic import atomic_directory
-from .mapserver import load_map, save_map
+from .atomic import atomic_directory, check_output_path, replace_files, version_name, version_token, write_file
+from .mapserver import committed_image, default_image_name, encode_map, load_map, map_yaml_text
 
 SCHEMA_VERSION = 1
 FORMAT = "intellimove-bundle"
@@ -79,18 +80,44 @@ def semantic_document(smap: SemanticMap) -> dict[str, Any]:
     }
 
 
-def save_bundle(smap: SemanticMap, path: str | os.PathLike) -> Path:
-    """Write ``smap`` as a bundle directory at ``path`` (replacing an existing bundle)."""
-    path = Path(path)
-    if path.exists() and (not path.is_dir() or (any(path.iterdir()) and not (path / SEMANTIC_JSON).exists())):
+def check_bundle_path(path: str | os.PathLike, what: str = "-o/--output") -> Path:
+    """Check, before any work, that a bundle can be written at ``path``: a new directory
+    (its nearest existing ancestor a folder), an empty directory or an existing bundle.
+    Raises :class:`MapFormatError` (or :class:`~intellimove.io.atomic.OutputPathError`)
+    naming the path (and the option ``what``) otherwise."""
+    path = check_output_path(path, f"{what} (a bundle)", directory=True, make_parents=True)
+    if path.is_dir() and any(path.iterdir()) and not (path / SEMANTIC_JSON).exists():
         raise MapFormatError(f"{path}: exists and is not a bundle; refusing to replace it")
+    return path
+
+
+def save_bundle(smap: SemanticMap, path: str | os.PathLike) -> Path:
+    """Write ``smap`` as a bundle directory at ``path`` (replacing an existing bundle).
+
+    A new bundle is built in a hidden directory next to ``path`` and renamed into place. An
+    existing one is replaced file by file with ``map.yaml`` as the one commit point (see
+    :func:`intellimove.io.atomic.replace_files` and ``docs/errors.md``): its image name
+    selects the ``rooms.png`` and ``semantic.json`` that go with it, so that at every moment
+    the path loads as the complete old or the complete new map.
+    """
+    path = check_bundle_path(path)
     if int(smap.room_labels.max(initial=0)) > 65535:
         raise MapValueError("room ids must fit in 16 bits")
-    with atomic_directory(path) as tmp:
-        save_map(smap.grid, tmp / MAP_YAML)
-        Image.fromarray(smap.room_labels.astype(np.uint16)).save(tmp / ROOMS_PNG, format="PNG")
-        doc = semantic_document(smap)
-        (tmp / SEMANTIC_JSON).write_text(_dumps(doc), encoding="utf-8")
+    image_name = default_image_name(MAP_YAML, smap.grid)
+    image, meta = encode_map(smap.grid, image_name=image_name)
+    rooms = io.BytesIO()
+    Image.fromarray(smap.room_labels.astype(np.uint16)).save(rooms, format="PNG")
+    files = {image_name: image, ROOMS_PNG: rooms.getvalue(),
+             SEMANTIC_JSON: _dumps(semantic_document(smap)).encode("utf-8")}
+    if path.is_dir():
+        old_image = committed_image(path / MAP_YAML)
+        drop = [old_image] if old_image is not None and os.path.basename(old_image) == old_image else []
+        replace_files(path, MAP_YAML, files, lambda names: map_yaml_text(meta, names[image_name]), drop=drop)
+    else:
+        with atomic_directory(path) as tmp:
+            for name, data in files.items():
+                write_file(tmp / name, data)
+            write_file(tmp / MAP_YAML, map_yaml_text(meta, image_name))
     return path
 
 
@@ -184,12 +211,23 @@ def _read_rooms_png(path: Path) -> np.ndarray:
     return arr.astype(np.uint16)
 
 
+def committed_files(path: str | os.PathLike) -> tuple[str, str]:
+    """The names of the ``semantic.json`` and ``rooms.png`` that bundle ``path``'s
+    ``map.yaml`` commits: the usual names, or the hidden versions of an interrupted save
+    when the YAML names a hidden version image (``.map.v-<token>.pgm``)."""
+    image = committed_image(Path(path) / MAP_YAML)
+    token = None if image is None else version_token(image)
+    if token is None:
+        return SEMANTIC_JSON, ROOMS_PNG
+    return version_name(SEMANTIC_JSON, token), version_name(ROOMS_PNG, token)
+
+
 def load_bundle(path: str | os.PathLike) -> SemanticMap:
     """Load and validate a bundle directory."""
     path = Path(path)
     if not path.is_dir():
         raise MapFormatError(f"{path}: bundle directory does not exist")
-    sem = path / SEMANTIC_JSON
+    sem, rooms_png = (path / name for name in committed_files(path))
     if not sem.is_file():
         raise MapFormatError(f"{sem}: missing; {path} is not a bundle")
     try:
@@ -204,7 +242,7 @@ def load_bundle(path: str | os.PathLike) -> SemanticMap:
         raise rd.fail("schema_version", f"{SCHEMA_VERSION} (this IntelliMove reads version {SCHEMA_VERSION})", version)
 
     grid = load_map(path / MAP_YAML)
-    labels = _read_rooms_png(path / ROOMS_PNG)
+    labels = _read_rooms_png(rooms_png)
     gdoc = rd.get(doc, "grid")
     if not isinstance(gdoc, dict):
         raise rd.fail("grid", "an object", gdoc)
@@ -219,7 +257,7 @@ def load_bundle(path: str | os.PathLike) -> SemanticMap:
         raise MapFormatError(f"{sem}: grid resolution/origin ({resolution}, {list(origin)}) disagree with "
                              f"{path / MAP_YAML} ({grid.resolution}, {list(grid.origin)})")
     if labels.shape != grid.shape:
-        raise MapFormatError(f"{path / ROOMS_PNG}: image is {labels.shape[1]}x{labels.shape[0]} but the map "
+        raise MapFormatError(f"{rooms_png}: image is {labels.shape[1]}x{labels.shape[0]} but the map "
                              f"is {grid.width}x{grid.height}")
 
     rooms = []

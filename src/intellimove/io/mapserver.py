@@ -27,6 +27,7 @@ back unchanged in Nav2 and here.
 
 from __future__ import annotations
 
+import io
 import math
 import os
 from pathlib import Path
@@ -37,7 +38,7 @@ from PIL import Image, UnidentifiedImageError
 
 from ..core.errors import MapFormatError, MapValueError
 from ..core.grid import OccupancyGrid
-from .atomic import atomic_file
+from .atomic import replace_files
 
 MODES = ("trinary", "scale", "raw")
 SAVE_OCCUPIED_THRESH = 0.65
@@ -180,21 +181,13 @@ def _is_trinary(data: np.ndarray) -> bool:
     return bool(np.isin(data, (-1, 0, 100)).all())
 
 
-def save_map(grid: OccupancyGrid, path: str | os.PathLike, *, mode: str | None = None,
-             image_name: str | None = None) -> Path:
-    """Write ``grid`` as ``path`` (YAML) plus an image next to it; returns the image path.
-
-    ``mode`` defaults to ``trinary`` (PGM) when every cell is -1, 0 or 100 and to ``scale``
-    (PNG with alpha) otherwise, so the saved map always loads back unchanged. Both files
-    are written to temporary names first and renamed into place.
-    """
-    path = Path(path)
+def encode_map(grid: OccupancyGrid, *, mode: str | None = None, image_name: str = "map.pgm") -> tuple[bytes, dict]:
+    """The image file (bytes) and the YAML metadata (a dict naming ``image_name``) that
+    :func:`save_map` writes for ``grid``; ``mode`` as there."""
     if mode is None:
         mode = "trinary" if _is_trinary(grid.data) else "scale"
     if mode not in MODES:
         raise MapValueError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
-    if image_name is None:
-        image_name = path.with_suffix(".png" if mode == "scale" else ".pgm").name
     data = grid.data.astype(np.int16)
     unknown = (data < 0) | (data > 100)
     if mode == "trinary":
@@ -213,10 +206,8 @@ def save_map(grid: OccupancyGrid, path: str | os.PathLike, *, mode: str | None =
         pixels = np.where(unknown, 255, data).astype(np.uint8)
         image = Image.fromarray(pixels)
         occupied_thresh, free_thresh = SAVE_OCCUPIED_THRESH, SAVE_FREE_THRESH
-    image_path = path.parent / image_name
-    fmt = "PNG" if image_path.suffix.lower() == ".png" else "PPM"
-    with atomic_file(image_path) as handle:
-        image.save(handle, format=fmt)
+    buffer = io.BytesIO()
+    image.save(buffer, format="PNG" if Path(image_name).suffix.lower() == ".png" else "PPM")
     meta = {
         "image": image_name,
         "mode": mode,
@@ -226,6 +217,49 @@ def save_map(grid: OccupancyGrid, path: str | os.PathLike, *, mode: str | None =
         "occupied_thresh": occupied_thresh,
         "free_thresh": free_thresh,
     }
-    with atomic_file(path, "w") as handle:
-        yaml.safe_dump(meta, handle, sort_keys=False, default_flow_style=None)
-    return image_path
+    return buffer.getvalue(), meta
+
+
+def map_yaml_text(meta: dict, image: str) -> bytes:
+    """The ``map.yaml`` text of ``meta`` (from :func:`encode_map`) naming the image file ``image``."""
+    text = yaml.safe_dump({**meta, "image": image}, sort_keys=False, default_flow_style=None)
+    return text.encode("utf-8")
+
+
+def default_image_name(path: str | os.PathLike, grid: OccupancyGrid, mode: str | None = None) -> str:
+    """The image name :func:`save_map` gives the map ``path`` (``map.yaml`` -> ``map.pgm``, or
+    ``map.png`` in scale mode)."""
+    if mode is None:
+        mode = "trinary" if _is_trinary(grid.data) else "scale"
+    return Path(path).with_suffix(".png" if mode == "scale" else ".pgm").name
+
+
+def committed_image(path: str | os.PathLike) -> str | None:
+    """The ``image:`` an existing map YAML names (as written), or None when there is none or
+    it cannot be read; for writers deciding what to replace, never raises."""
+    try:
+        doc = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
+    except (OSError, ValueError, yaml.YAMLError, RecursionError):
+        return None
+    image = doc.get("image") if isinstance(doc, dict) else None
+    return image if isinstance(image, str) and image.strip() else None
+
+
+def save_map(grid: OccupancyGrid, path: str | os.PathLike, *, mode: str | None = None,
+             image_name: str | None = None) -> Path:
+    """Write ``grid`` as ``path`` (YAML) plus an image next to it; returns the image path.
+
+    ``mode`` defaults to ``trinary`` (PGM) when every cell is -1, 0 or 100 and to ``scale``
+    (PNG with alpha) otherwise, so the saved map always loads back unchanged. The YAML is
+    the commit point (:func:`intellimove.io.atomic.replace_files`): over an existing map the
+    image is written and ``fsync``-ed under a hidden new name, the YAML is replaced to name
+    it, then the image takes its usual name and the YAML is replaced once more, so that the
+    YAML always names the complete old or new image.
+    """
+    path = Path(path)
+    if image_name is None:
+        image_name = default_image_name(path, grid, mode)
+    data, meta = encode_map(grid, mode=mode, image_name=image_name)
+    replace_files(path.parent, path.name, {image_name: data},
+                  lambda names: map_yaml_text(meta, names[image_name]))
+    return path.parent / image_name
