@@ -112,3 +112,26 @@ def test_room_image_of_the_wrong_size(tiny_map, tmp_path):
     (path / "rooms.png").write_bytes(b"\x89PNG\r\n\x1a\n broken")
     with pytest.raises(MapFormatError, match=r"rooms\.png: not a readable image"):
         load_bundle(path)
+
+
+def test_saving_where_a_file_stands_in_the_way_names_the_path(tiny_map, tmp_path):
+    from intellimove.io.atomic import OutputPathError
+
+    (tmp_path / "afile").write_text("x")
+    with pytest.raises(OutputPathError, match=r"afile/b: -o/--output \(a bundle\): .*afile is not a folder"):
+        save_bundle(tiny_map, tmp_path / "afile" / "b")
+    with pytest.raises(OutputPathError, match="must be a directory, but a file of that name exists"):
+        save_bundle(tiny_map, tmp_path / "afile")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile", "tiny.xml"]
+
+
+def test_an_interrupted_save_is_read_through_the_version_its_yaml_names(tiny_map, saved):
+    """The state a save killed after its commit point leaves: map.yaml names a hidden image
+    version, and the rooms and semantic document of that version are the ones read."""
+    token = "0123456789abcdef"
+    for name in ("map.pgm", "rooms.png", "semantic.json"):
+        (saved / f".{name.split('.')[0]}.v-{token}.{name.split('.')[1]}").write_bytes((saved / name).read_bytes())
+    edit_json(saved, lambda d: d.update(warnings=["the usual semantic.json is not the committed one"]))
+    yaml_text = (saved / "map.yaml").read_text()
+    (saved / "map.yaml").write_text(yaml_text.replace("image: map.pgm", f"image: .map.v-{token}.pgm"))
+    assert_same_map(tiny_map, load_bundle(saved))

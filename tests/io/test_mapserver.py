@@ -159,3 +159,15 @@ def test_corrupt_and_truncated_images(tmp_path):
     (tmp_path / "map.pgm").write_bytes(b"P5\n100 100\n255\n" + bytes(500))
     with pytest.raises(MapFormatError, match=r"map\.pgm: not a readable image"):
         load_map(path)
+
+
+def test_saving_over_a_map_leaves_the_two_files_and_the_yaml_names_the_image(tmp_path):
+    first = OccupancyGrid(np.array([[0, 100], [-1, 0]], np.int8), 0.05, (0.0, 0.0, 0.0))
+    second = OccupancyGrid(np.array([[100, 0], [0, -1]], np.int8), 0.05, (1.9, 0.0, 0.0))
+    save_map(first, tmp_path / "out.yaml")
+    image = save_map(second, tmp_path / "out.yaml")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.pgm", "out.yaml"]
+    assert image == tmp_path / "out.pgm"
+    assert yaml.safe_load((tmp_path / "out.yaml").read_text())["image"] == "out.pgm"
+    back = load_map(tmp_path / "out.yaml")
+    assert back.data.tolist() == second.data.tolist() and back.origin == second.origin

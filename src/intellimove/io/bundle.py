@@ -29,7 +29,15 @@ from PIL import Image, UnidentifiedImageError
 from ..core.errors import MapFormatError, MapValueError
 from ..core.semantic_map import Door, Edge, ObjectInstance, Room, SemanticMap
 from ..core.vocabulary import VOCABULARY
-from .atomic import atomic_directory, check_output_path, replace_files, version_name, version_token, write_file
+from .atomic import (
+    atomic_directory,
+    check_output_path,
+    clean_leftovers,
+    replace_files,
+    version_name,
+    version_token,
+    write_file,
+)
 from .mapserver import committed_image, default_image_name, encode_map, load_map, map_yaml_text
 
 SCHEMA_VERSION = 1
@@ -113,6 +121,7 @@ def save_bundle(smap: SemanticMap, path: str | os.PathLike) -> Path:
         old_image = committed_image(path / MAP_YAML)
         drop = [old_image] if old_image is not None and os.path.basename(old_image) == old_image else []
         replace_files(path, MAP_YAML, files, lambda names: map_yaml_text(meta, names[image_name]), drop=drop)
+        clean_leftovers(path.parent, [path.name])  # of killed runs that wrote a new directory
     else:
         with atomic_directory(path) as tmp:
             for name, data in files.items():
