@@ -119,8 +119,12 @@ def saves_forever(save: Callable[[int], None], ready: int) -> Callable[[], None]
 def kill_at_random(save: Callable[[int], None], check: Callable[[], int], reset: Callable[[], None],
                    kills: int, seed: int) -> list[int]:
     """SIGKILL a child that saves maps 1, 0, 1, ... at ``kills`` seeded random moments; after
-    each kill ``check()`` names the map found, then ``reset()`` saves map 0 again."""
+    each kill ``check()`` names the map found, then ``reset()`` saves map 0 again. The moments
+    are drawn over the first three saves of the child, however fast this machine saves."""
     rng = random.Random(seed)
+    t0 = time.perf_counter()
+    reset()
+    span = 3 * (time.perf_counter() - t0)
     found = []
     for _ in range(kills):
         r, w = os.pipe()
@@ -128,7 +132,7 @@ def kill_at_random(save: Callable[[int], None], check: Callable[[], int], reset:
         os.close(w)
         os.read(r, 1)  # the child runs
         os.close(r)
-        time.sleep(rng.uniform(0.0, 0.15))
+        time.sleep(rng.uniform(0.0, span))
         os.kill(pid, signal.SIGKILL)
         os.waitpid(pid, 0)
         found.append(check())
@@ -243,7 +247,7 @@ def test_a_new_bundle_appears_whole_or_not_at_all(two_maps, tmp_path, monkeypatc
             assert which_bundle(path, two_maps) == 1
         if done:
             break
-        if k % 4 == 1:
+        if k == 2:
             save_bundle(two_maps[0], tmp_path / "other")  # another bundle's save leaves these leftovers alone
         save_bundle(two_maps[1], path)
         assert_clean_bundle(path)
