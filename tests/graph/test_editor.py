@@ -84,3 +84,20 @@ def test_listeners_hear_every_change(smap):
     editor.close_door(1)
     assert heard == [("object added", "object:lamp#1"), ("object added", "object:lamp#1"),
                      ("object removed", "object:lamp#1"), ("door", "door:1")]
+
+
+def test_a_map_keeps_its_navigation_graph_and_not_the_reverse(tmp_path):
+    import gc
+    import weakref
+
+    smap = two_routes_map(tmp_path)  # not the fixture's: pytest keeps that one alive
+    copy = build_graph(smap)  # the copy's graph is the map's (same layers)
+    nav = weakref.ref(navgraph(copy))
+    del copy
+    gc.collect()
+    assert navgraph(smap) is nav()  # still the map's, now of the map itself
+    assert navgraph(smap).smap is smap
+    probe = weakref.ref(smap)
+    del smap
+    gc.collect()
+    assert probe() is None and nav() is None  # nothing keeps a map alive through its graph

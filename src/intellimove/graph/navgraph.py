@@ -37,6 +37,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import shortest_path
 
+from ..core.errors import MapValueError
 from ..core.geodesic import distance_fields, skip_links, trace
 from ..core.grid import COST_INSCRIBED, Costmap, inflate
 from ..core.semantic_map import ObjectInstance, SemanticMap, object_node, room_node
@@ -126,7 +127,7 @@ class NavGraph:
     are portal-to-portal metres inside one room; ``closed_by_radius`` the doors too narrow
     for the robot."""
 
-    smap: SemanticMap
+    map_ref: weakref.ReferenceType[SemanticMap]  # the map keeps its navigation graph, not the other way
     costmap: Costmap
     robot_radius: float
     portals: list[Portal]
@@ -137,6 +138,14 @@ class NavGraph:
     warnings: list[str] = field(default_factory=list)
     _routing: dict[tuple, Routing] = field(default_factory=dict)
     _hop_paths: dict[tuple[int, int, int], np.ndarray] = field(default_factory=dict)
+
+    @property
+    def smap(self) -> SemanticMap:
+        """The map this navigation graph is of."""
+        smap = self.map_ref()
+        if smap is None:
+            raise MapValueError("the map of this navigation graph no longer exists")
+        return smap
 
     # --- look-ups -----------------------------------------------------------------------
     def hop_path(self, i: int, j: int, room: int) -> np.ndarray:
@@ -414,7 +423,7 @@ def build_navgraph(smap: SemanticMap, *, robot_radius: float | None = None, open
                 d = float(t.via[row_j])
                 if math.isfinite(d):
                     hops[(i, j, rid)] = (d, int(t.seed_of[row_j]))
-    return NavGraph(smap, costmap, radius, portals, fields, targets, hops, closed, warnings)
+    return NavGraph(weakref.ref(smap), costmap, radius, portals, fields, targets, hops, closed, warnings)
 
 
 def skip_table(space: RoomSpace, pred: np.ndarray) -> np.ndarray:
@@ -435,8 +444,14 @@ def skip_table(space: RoomSpace, pred: np.ndarray) -> np.ndarray:
     return jump
 
 
-_CACHE: weakref.WeakKeyDictionary[SemanticMap, dict[tuple[float, float], tuple[Hashable, NavGraph]]] = \
-    weakref.WeakKeyDictionary()
+#: Where a map keeps its navigation graphs: an attribute of the map object itself (like its
+#: rustworkx graph), so they live exactly as long as the map; ``(radius, spacing) -> (signature, graph)``.
+_CACHE_ATTRIBUTE = "_navgraphs"
+
+
+def _cache(smap: SemanticMap) -> dict[tuple[float, float], tuple[Hashable, NavGraph]]:
+    cache: dict[tuple[float, float], tuple[Hashable, NavGraph]] = smap.__dict__.setdefault(_CACHE_ATTRIBUTE, {})
+    return cache
 
 
 def layers_signature(smap: SemanticMap) -> Hashable:
@@ -451,12 +466,14 @@ def navgraph(smap: SemanticMap, *, robot_radius: float | None = None, opening_sp
     """The :class:`NavGraph` of ``smap`` for ``robot_radius`` metres (default: the map's),
     built on first use and kept, per map object, while :func:`layers_signature` stays the same."""
     radius = smap.robot_radius if robot_radius is None else float(robot_radius)
-    per_map = _CACHE.setdefault(smap, {})
+    per_map = _cache(smap)
     signature = layers_signature(smap)
     hit = per_map.get((radius, opening_spacing))
     if hit is None or hit[0] != signature:
         hit = (signature, build_navgraph(smap, robot_radius=radius, opening_spacing=opening_spacing))
         per_map[(radius, opening_spacing)] = hit
+    elif hit[1].map_ref() is None:  # kept for a copy with the same layers that is gone
+        hit[1].map_ref = weakref.ref(smap)
     return hit[1]
 
 
@@ -464,5 +481,5 @@ def remember(nav: NavGraph, smap: SemanticMap, opening_spacing: float = 0.5) -> 
     """Keep ``nav`` as the :class:`NavGraph` of ``smap`` (a map with the same layers as the one
     it was built for, e.g. a copy with new edges, or the same map after an edit that ``nav``
     already reflects)."""
-    nav.smap = smap
-    _CACHE.setdefault(smap, {})[(nav.robot_radius, opening_spacing)] = (layers_signature(smap), nav)
+    nav.map_ref = weakref.ref(smap)
+    _cache(smap)[(nav.robot_radius, opening_spacing)] = (layers_signature(smap), nav)
