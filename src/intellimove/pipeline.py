@@ -149,7 +149,7 @@ def build_from_grid(
     map with its graph, weighted for a robot of ``robot_radius`` metres. ``categorize`` gives
     the rooms categories from their geometry and neighbours
     (:func:`intellimove.places.categorize_rooms`); otherwise they stay ``room``."""
-    segmentation = segment_rooms(grid, method, **(params or {}))
+    segmentation = segment_rooms(grid, method, source=(provenance or {}).get("source"), **(params or {}))
     smap = room_layer(grid, segmentation, robot_radius=robot_radius, provenance=provenance)
     if categorize:
         from .places.categorize import categorize_rooms

@@ -42,9 +42,10 @@ def test_colour_transparent_missing_and_bad_resolution(tmp_path):
 
 
 def test_huge_images_are_refused_before_decoding(tmp_path, monkeypatch):
-    import intellimove.io.image_map as im
+    import intellimove.io.imagefile as imf
 
     Image.fromarray(np.zeros((30, 30), np.uint8)).save(tmp_path / "big.png")
-    monkeypatch.setattr(im, "MAX_PIXELS", 100)
-    with pytest.raises(MapFormatError, match="too large"):
+    monkeypatch.setattr(imf, "MAX_CELLS", 100)
+    with pytest.raises(MapFormatError, match=r"big.png: image of 30 x 30 pixels \(900 cells\) is larger than the "
+                                             r"limit of 100 cells"):
         read_grey_image(tmp_path / "big.png")

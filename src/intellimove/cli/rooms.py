@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -46,8 +47,11 @@ def segment(map_path: Path, method: str, output: Path, resolution: float | None)
     else:
         if resolution is None:
             raise IntelliMoveError(f"{map_path}: an image needs --resolution (metres per pixel)")
+        if not (math.isfinite(resolution) and resolution > 0):
+            raise IntelliMoveError(f"{map_path}: --resolution must be a finite number > 0 (metres per pixel), "
+                                   f"got {resolution}")
         grid = load_image_map(map_path, resolution)
-    seg = segment_rooms(grid, method)
+    seg = segment_rooms(grid, method, source=str(map_path))
     if not output.parent.is_dir():
         raise IntelliMoveError(f"{output}: folder {output.parent} does not exist")
     with atomic_file(output) as handle:

@@ -42,3 +42,41 @@ class RecordingFormatError(IntelliMoveError):
 
 class SlamError(IntelliMoveError):
     """Mapping from a recording cannot proceed (e.g. no usable laser returns)."""
+
+
+
+def _small_scalar(value: object) -> bool:
+    """Whether ``value`` is a number, bool, None or a string of at most 20 characters."""
+    if isinstance(value, str):
+        return len(value) <= 20
+    if isinstance(value, bool) or value is None or isinstance(value, float):
+        return True
+    return isinstance(value, int) and value.bit_length() <= 64
+
+
+def brief(value: object, limit: int = 80) -> str:
+    """``repr(value)`` for an error message, at most ``limit`` characters (cut with ``...``).
+
+    Never formats an unbounded value whole: a container is shown whole only when it holds at
+    most 8 small scalars, otherwise by type and length, before any ``repr`` is taken (so a
+    YAML alias bomb of 9**9 items costs nothing); strings are cut before ``repr`` and huge
+    integers are summarised by their digit count. Use it for every piece of input an error
+    message quotes.
+    """
+    shown: str
+    if isinstance(value, str | bytes):
+        shown = repr(value[: limit + 1])
+    elif isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 256:
+        shown = f"<an integer of about {int(value.bit_length() * 0.30103)} digits>"
+    elif _small_scalar(value) or isinstance(value, int):
+        shown = repr(value)
+    elif isinstance(value, list | tuple | dict | set | frozenset):
+        items = list(value.items()) if isinstance(value, dict) else list(value) if len(value) <= 8 else []
+        flat = [x for kv in items for x in kv] if isinstance(value, dict) else items
+        if 0 < len(value) <= 8 and all(_small_scalar(x) for x in flat):
+            shown = repr(value)
+        else:
+            shown = f"<a {type(value).__name__} of {len(value)} item{'' if len(value) == 1 else 's'}>"
+    else:
+        shown = f"<{type(value).__name__}>"
+    return shown if len(shown) <= limit else shown[: limit - 3] + "..."

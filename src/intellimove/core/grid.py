@@ -34,6 +34,12 @@ COST_FREE = 0
 COST_INSCRIBED = 253
 COST_LETHAL = 254
 COST_UNKNOWN = 255
+#: Largest grid (cells) read from an image or segmented into rooms: 50 M cells (e.g. 7000 x 7000,
+#: 350 m x 350 m at 0.05 m). Segmentation keeps ~20 bytes of working arrays per cell and
+#: ``build`` (segmentation, then the navigation graph) peaks near 65 bytes per cell, so the
+#: limit costs at most ~3.5 GB; images claiming more are refused from their header, before
+#: decoding.
+MAX_CELLS = 50_000_000
 
 
 def _readonly(array: np.ndarray) -> np.ndarray:

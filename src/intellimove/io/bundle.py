@@ -18,13 +18,12 @@ from __future__ import annotations
 
 import io
 import json
-import math
 import os
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from PIL import Image, UnidentifiedImageError
+from PIL import Image
 
 from ..core.errors import MapFormatError, MapValueError
 from ..core.semantic_map import Door, Edge, ObjectInstance, Room, SemanticMap
@@ -38,6 +37,8 @@ from .atomic import (
     version_token,
     write_file,
 )
+from .imagefile import IMAGE_ERRORS, open_image
+from .jsontext import JsonProblem, is_finite_number, parse_json, show_json
 from .mapserver import committed_image, default_image_name, encode_map, load_map, map_yaml_text
 
 SCHEMA_VERSION = 1
@@ -150,9 +151,7 @@ class _Reader:
         self.where = where
 
     def fail(self, field: str, expected: str, got: Any) -> MapFormatError:
-        shown = json.dumps(got) if not isinstance(got, _Missing) else "nothing"
-        if len(shown) > 60:
-            shown = shown[:57] + "..."
+        shown = show_json(got) if not isinstance(got, _Missing) else "nothing"
         return MapFormatError(f"{self.where}: {field}: expected {expected}, got {shown}")
 
     def get(self, obj: Any, key: str) -> Any:
@@ -160,7 +159,7 @@ class _Reader:
 
     def number(self, obj: dict, key: str, field: str, *, minimum: float | None = None) -> float:
         v = self.get(obj, key)
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        if not is_finite_number(v):
             raise self.fail(f"{field}.{key}", "a finite number", v)
         if minimum is not None and v < minimum:
             raise self.fail(f"{field}.{key}", f"a number >= {minimum}", v)
@@ -183,7 +182,7 @@ class _Reader:
     def point(self, obj: dict, key: str, field: str, n: int = 2) -> tuple[float, ...]:
         v = self.get(obj, key)
         if (not isinstance(v, list) or len(v) != n
-                or any(isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x) for x in v)):
+                or any(not is_finite_number(x) for x in v)):
             raise self.fail(f"{field}.{key}", f"a list of {n} finite numbers", v)
         return tuple(float(x) for x in v)
 
@@ -208,12 +207,12 @@ def _read_rooms_png(path: Path) -> np.ndarray:
     if not path.is_file():
         raise MapFormatError(f"{path}: room image is missing")
     try:
-        with Image.open(path) as img:
+        with open_image(path) as img:
             img.load()
             if img.mode not in ("I;16", "I;16B", "I;16L", "I", "L"):
                 raise MapFormatError(f"{path}: expected a 16-bit grey PNG of room ids, got mode {img.mode!r}")
             arr = np.asarray(img)
-    except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as err:
+    except IMAGE_ERRORS as err:
         raise MapFormatError(f"{path}: not a readable image ({err})") from err
     if arr.min() < 0 or arr.max() > 65535:
         raise MapFormatError(f"{path}: room ids must lie in 0..65535")
@@ -240,9 +239,13 @@ def load_bundle(path: str | os.PathLike) -> SemanticMap:
     if not sem.is_file():
         raise MapFormatError(f"{sem}: missing; {path} is not a bundle")
     try:
-        doc = json.loads(sem.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        text = sem.read_text(encoding="utf-8")
+    except UnicodeDecodeError as err:
         raise MapFormatError(f"{sem}: not valid JSON ({err})") from err
+    try:
+        doc = parse_json(text)
+    except JsonProblem as err:
+        raise MapFormatError(f"{sem}: not valid JSON ({err.message})") from None
     rd = _Reader(str(sem))
     if not isinstance(doc, dict):
         raise rd.fail("(top level)", "a JSON object", doc)

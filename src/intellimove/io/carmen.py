@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.errors import RecordingFormatError
+from ..core.errors import RecordingFormatError, brief
 from ..core.recording import LaserScan, OdometryPose, Recording, finish_recording
 
 FLASER_MAX_RANGE = 81.83
@@ -76,17 +76,18 @@ class _Line:
             value = float(text)
         except ValueError:
             raise RecordingFormatError(
-                f"{self.where}: {self.kind} field '{name}' (field {index}) is {text!r}, expected a number"
+                f"{self.where}: {self.kind} field '{name}' (field {index}) is {brief(text)}, expected a number"
             ) from None
         if not math.isfinite(value):
-            raise RecordingFormatError(f"{self.where}: {self.kind} field '{name}' is {text}, expected a finite number")
+            raise RecordingFormatError(
+                f"{self.where}: {self.kind} field '{name}' is {brief(text)}, expected a finite number")
         return value
 
     def count(self, index: int, name: str) -> int:
         value = self.number(index, name)
         if value < 0 or value != int(value):
             raise RecordingFormatError(
-                f"{self.where}: {self.kind} field '{name}' is {self.fields[index]!r}, expected a count >= 0"
+                f"{self.where}: {self.kind} field '{name}' is {brief(self.fields[index])}, expected a count >= 0"
             )
         return int(value)
 
@@ -101,9 +102,14 @@ class _Line:
         bad = ~np.isfinite(values)
         if bad.any():
             k = int(np.flatnonzero(bad)[0])
-            raise RecordingFormatError(f"{self.where}: {self.kind} range {k + 1} is {self.fields[start + k]}, "
+            raise RecordingFormatError(f"{self.where}: {self.kind} range {k + 1} is {brief(self.fields[start + k])}, "
                                        "expected a finite number")
         return values
+
+
+#: Fields after a FLASER line's ranges: x y theta odom_x odom_y odom_theta ipc_timestamp ipc_hostname
+#: logger_timestamp.
+_FLASER_TAIL = 9
 
 
 def _flaser(line: _Line, max_range: float, offset: float) -> LaserScan:
@@ -113,6 +119,11 @@ def _flaser(line: _Line, max_range: float, offset: float) -> LaserScan:
     ranges = line.ranges(2, n)
     line.need(2 + n + 7, "x y theta odom_x odom_y odom_theta ipc_timestamp after the ranges")
     k = 2 + n
+    if len(line.fields) != k + _FLASER_TAIL:
+        raise RecordingFormatError(
+            f"{line.where}: FLASER line declares {n} readings but holds {len(line.fields) - 2} fields after the "
+            f"count; expected exactly {n} ranges + {_FLASER_TAIL} fields (x y theta odom_x odom_y odom_theta "
+            "ipc_timestamp ipc_hostname logger_timestamp)")
     odom = (line.number(k + 3, "odom_x"), line.number(k + 4, "odom_y"), line.number(k + 5, "odom_theta"))
     inc = math.pi / (n - 1) if n % 2 == 1 and n > 1 else math.pi / n
     return LaserScan(line.number(k + 6, "ipc_timestamp"), ranges, -math.pi / 2, inc, 0.0, max_range,

@@ -28,8 +28,9 @@ from typing import Any
 import numpy as np
 
 from ..core.detections import Detection, Frame, Sensor, rotate_cov
-from ..core.errors import DetectionFormatError, MapValueError
+from ..core.errors import DetectionFormatError, MapValueError, brief
 from .atomic import atomic_file
+from .jsontext import json_problem, show_json
 
 FORMAT = "intellimove-detections"
 VERSION = 1
@@ -75,11 +76,7 @@ _MISSING = object()
 
 
 def _show(value: Any) -> str:
-    try:
-        text = json.dumps(value)
-    except (TypeError, ValueError):
-        text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
+    return show_json(value)
 
 
 def _finite(v: Any) -> bool:
@@ -113,7 +110,8 @@ def _unknown_keys(obj: dict, allowed: set[str], where: str) -> None:
     extra = sorted(set(obj) - allowed)
     if extra:
         name = f"{where}.{extra[0]}" if where else extra[0]
-        raise _Bad(name, f"one of the known fields ({', '.join(sorted(allowed))})", shown=f"unknown field {extra[0]!r}")
+        raise _Bad(name, f"one of the known fields ({', '.join(sorted(allowed))})",
+                   shown=f"unknown field {brief(extra[0])}")
 
 
 def _sensor(rec: dict) -> Sensor:
@@ -246,6 +244,9 @@ def iter_detections(path: str | os.PathLike, *, skip_invalid: bool = False,
                 except json.JSONDecodeError as err:
                     raise _Bad("(line)", "one JSON object", shown=f"invalid JSON ({err.msg} at column {err.colno})")\
                         from None
+                except (ValueError, RecursionError) as err:
+                    raise _Bad("(line)", "one JSON object",
+                               shown=f"invalid JSON ({json_problem(err, text).message})") from None
                 if not isinstance(rec, dict):
                     raise _Bad("(line)", "one JSON object", rec)
                 if "format" in rec:
@@ -337,7 +338,7 @@ def frame_records(frame: Frame, *, position: str = "sensor-polar", digits: int =
     """The JSON records (one per detection, or one declaring an empty frame) of ``frame``,
     with positions and covariances expressed as ``position`` says (:data:`POSITION_MODES`)."""
     if position not in POSITION_MODES:
-        raise MapValueError(f"position mode must be one of {', '.join(POSITION_MODES)}, got {position!r}")
+        raise MapValueError(f"position mode must be one of {', '.join(POSITION_MODES)}, got {brief(position)}")
     s = frame.sensor
     sensor = {"x": _r(s.x, digits), "y": _r(s.y, digits), "yaw": _r(s.yaw, digits), "fov": _r(s.fov, digits),
               "range": _r(s.range, digits)}
@@ -368,7 +369,7 @@ def frame_records(frame: Frame, *, position: str = "sensor-polar", digits: int =
                 h = s.yaw + b
                 jac = np.array([[math.cos(h), -r * math.sin(h)], [math.sin(h), r * math.cos(h)]])
                 if r < 1e-9:
-                    raise MapValueError(f"detection of {d.label!r} lies on the sensor: no bearing to write")
+                    raise MapValueError(f"detection of {brief(d.label)} lies on the sensor: no bearing to write")
                 cov = rotate_cov(cov, np.linalg.inv(jac))
         if cov is not None:
             rec["covariance"] = [[float(f"{cov[0]:.{digits}g}"), float(f"{cov[1]:.{digits}g}")],

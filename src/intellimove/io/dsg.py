@@ -31,8 +31,9 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any, Literal, TypeGuard, overload
 
-from ..core.errors import MapFormatError, MissingExtraError
+from ..core.errors import MapFormatError, MissingExtraError, brief
 from .atomic import atomic_file
+from .jsontext import is_finite_number, json_problem
 from .quaternion import quaternion_yaw
 
 #: Spark-DSG's fixed layer ids (``spark_dsg.DsgLayers``).
@@ -105,7 +106,7 @@ def is_int(v: Any) -> TypeGuard[int]:
 
 def number(v: Any) -> float | None:
     """``v`` as a float when it is a finite JSON number (not a boolean), else ``None``."""
-    return float(v) if isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) else None
+    return float(v) if is_finite_number(v) else None
 
 
 def read_dsg(path: str | os.PathLike) -> DsgGraph:
@@ -132,6 +133,8 @@ def read_dsg(path: str | os.PathLike) -> DsgGraph:
                                  f"{' or '.join(BINARY_SUFFIXES)} file{house}") from err
         hint = " (truncated file?)" if _cut_at(text, err) else ""
         raise MapFormatError(f"{path}: not valid JSON{hint}: {err}") from err
+    except (ValueError, RecursionError) as err:
+        raise MapFormatError(f"{path}: not valid JSON: {json_problem(err, text).message}") from None
     return parse_dsg_json(doc, str(path))
 
 
@@ -152,7 +155,12 @@ def _binary_to_json(path: Path) -> Any:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "graph.json"
         graph.save(str(out), include_mesh=False)
-        return json.loads(out.read_text(encoding="utf-8"))
+        text = out.read_text(encoding="utf-8")
+        try:
+            return json.loads(text)
+        except (ValueError, RecursionError) as err:
+            raise MapFormatError(f"{path}: spark_dsg wrote unreadable JSON ({json_problem(err, text).message})") \
+                from None
 
 
 def import_spark_dsg(what: str) -> ModuleType:
@@ -182,9 +190,10 @@ def parse_dsg_json(doc: Any, where: str = "<graph>") -> DsgGraph:
             raise MapFormatError(f"{where}: nodes[{i}]: expected an object")
         nid, layer, attrs = n.get("id"), n.get("layer"), n.get("attributes")
         if not is_int(nid) or nid < 0:
-            raise MapFormatError(f"{where}: nodes[{i}].id: expected a non-negative integer, got {nid!r}")
+            raise MapFormatError(f"{where}: nodes[{i}].id: expected a non-negative integer, got {brief(nid)}")
         if not is_int(layer):
-            raise MapFormatError(f"{where}: nodes[{i}] ({node_symbol(nid)}).layer: expected an integer, got {layer!r}")
+            raise MapFormatError(
+                f"{where}: nodes[{i}] ({node_symbol(nid)}).layer: expected an integer, got {brief(layer)}")
         if not isinstance(attrs, dict):
             raise MapFormatError(f"{where}: nodes[{i}] ({node_symbol(nid)}).attributes: expected an object")
         if nid in nodes:
@@ -212,7 +221,7 @@ def _edge_end(edge: dict[str, Any], name: str, nodes: dict[int, DsgNode], where:
     """``edge[name]`` (``"source"`` or ``"target"``), checked to be the id of one of ``nodes``."""
     v = edge.get(name)
     if not is_int(v):
-        raise MapFormatError(f"{where}.{name}: expected a node id, got {v!r}")
+        raise MapFormatError(f"{where}.{name}: expected a node id, got {brief(v)}")
     if v not in nodes:
         raise MapFormatError(f"{where}.{name}: {v} ({node_symbol(v)}) names no node")
     return v
@@ -235,7 +244,7 @@ def _labelspaces(metadata: dict, where: str) -> dict[tuple[int, int], dict[int, 
                 try:
                     table[int(k)] = str(name)
                 except (TypeError, ValueError):
-                    raise MapFormatError(f"{where}: metadata.labelspaces.{key}: label id {k!r} is not an "
+                    raise MapFormatError(f"{where}: metadata.labelspaces.{key}: label id {brief(k)} is not an "
                                          "integer") from None
         out[(int(layer), int(part))] = table
     return out

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.errors import MapFormatError
+from ..core.errors import MapFormatError, brief
 
 #: Room-label categories of the R2V vocabulary (the original loader's list).
 ROOM_LABELS: frozenset[str] = frozenset({
@@ -98,16 +98,16 @@ def _num(text: str, where: str, field: str) -> float:
     try:
         v = float(text)
     except ValueError:
-        raise MapFormatError(f"{where}: {field} must be a number, got {text!r}") from None
+        raise MapFormatError(f"{where}: {field} must be a number, got {brief(text)}") from None
     if not math.isfinite(v):
-        raise MapFormatError(f"{where}: {field} must be finite, got {text!r}")
+        raise MapFormatError(f"{where}: {field} must be finite, got {brief(text)}")
     return v
 
 
 def _int(text: str, where: str, field: str) -> int:
     v = _num(text, where, field)
     if v != int(v):
-        raise MapFormatError(f"{where}: {field} must be an integer, got {text!r}")
+        raise MapFormatError(f"{where}: {field} must be an integer, got {brief(text)}")
     return int(v)
 
 
@@ -188,7 +188,7 @@ def read_r2v(path: str | os.PathLike, *, pixels_per_metre: float | None = None) 
         elif kind == "point":
             continue
         else:
-            raise MapFormatError(f"{where}: unknown category {kind!r} (expected wall, door, point, a room "
+            raise MapFormatError(f"{where}: unknown category {brief(kind)} (expected wall, door, point, a room "
                                  f"label such as bedroom or an icon such as toilet)")
     if not walls:
         raise MapFormatError(f"{path}: no wall rows")

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.errors import MapFormatError
+from ..core.errors import MapFormatError, brief
 from .floorplan import FloorPlan, PlanPortal, PlanSpace
 
 _UNITS_M = {"m": 1.0, "cm": 0.01, "mm": 0.001, "dm": 0.1, "in": 0.0254, "ft": 0.3048}
@@ -44,13 +44,13 @@ def _scale(root: ET.Element, where: str) -> float:
     except ValueError:
         raise MapFormatError(
             f"{where}: <scale> needs numeric represented_distance/value and real_distance/value, "
-            f"got {px!r} and {real!r}"
+            f"got {brief(px)} and {brief(real)}"
         ) from None
     if px_um not in ("pixel", "px", "pixels"):
-        raise MapFormatError(f"{where}: <scale> represented_distance/um must be 'pixel', got {px_um!r}")
+        raise MapFormatError(f"{where}: <scale> represented_distance/um must be 'pixel', got {brief(px_um)}")
     if real_um not in _UNITS_M:
         raise MapFormatError(
-            f"{where}: <scale> real_distance/um must be one of {', '.join(_UNITS_M)}, got {real_um!r}"
+            f"{where}: <scale> real_distance/um must be one of {', '.join(_UNITS_M)}, got {brief(real_um)}"
         )
     if not (np.isfinite(px_v) and np.isfinite(real_v) and px_v > 0 and real_v > 0):
         raise MapFormatError(f"{where}: <scale> values must be > 0, got {px_v} pixel = {real_v} {real_um}")

@@ -3,7 +3,7 @@
 Pixels with grey >= ``free_threshold`` (250) are free, every other pixel is an obstacle;
 there is no unknown class. Grey is ITU-R 601 luma. Images must be grey-valued: an RGB
 image in which some pixel's channels differ is rejected, as is an image with transparent
-pixels or one too large to decode safely.
+pixels or one larger than :data:`~intellimove.core.grid.MAX_CELLS` (checked from the header).
 """
 
 from __future__ import annotations
@@ -13,13 +13,11 @@ import os
 from pathlib import Path
 
 import numpy as np
-from PIL import Image, UnidentifiedImageError
+from PIL import Image
 
-from ..core.errors import MapFormatError, MapValueError
+from ..core.errors import MapFormatError, MapValueError, brief
 from ..core.grid import FREE, OCCUPIED, OccupancyGrid
-
-#: Images larger than this (pixels) are refused before decoding (~1.6 GB as 8-bit grey).
-MAX_PIXELS = 1_600_000_000
+from .imagefile import IMAGE_ERRORS, open_image
 
 
 def read_grey_image(path: str | os.PathLike) -> np.ndarray:
@@ -27,14 +25,9 @@ def read_grey_image(path: str | os.PathLike) -> np.ndarray:
     path = Path(path)
     if not path.is_file():
         raise MapFormatError(f"{path}: image file does not exist")
-    old = Image.MAX_IMAGE_PIXELS
-    Image.MAX_IMAGE_PIXELS = None  # we check the size ourselves, before decoding
     img: Image.Image  # the file's image, then the converted one
     try:
-        with Image.open(path) as img:
-            if img.width * img.height > MAX_PIXELS:
-                raise MapFormatError(f"{path}: image of {img.width} x {img.height} pixels is too large "
-                                     f"(more than {MAX_PIXELS:,} pixels)")
+        with open_image(path) as img:
             img.load()
             mode = img.mode
             if mode == "P":
@@ -43,12 +36,10 @@ def read_grey_image(path: str | os.PathLike) -> np.ndarray:
             if mode in ("I;16", "I;16B", "I;16L", "I"):
                 raise MapFormatError(f"{path}: {mode} image; expected an 8-bit grey map image")
             if mode not in ("1", "L", "LA", "RGB", "RGBA"):
-                raise MapFormatError(f"{path}: unsupported image mode {mode!r} (expected grey)")
+                raise MapFormatError(f"{path}: unsupported image mode {brief(mode)} (expected grey)")
             arr = np.asarray(img.convert("RGBA") if mode != "L" else img)
-    except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as err:
+    except IMAGE_ERRORS as err:
         raise MapFormatError(f"{path}: not a readable image ({err})") from err
-    finally:
-        Image.MAX_IMAGE_PIXELS = old
     if arr.ndim == 2:
         return arr.astype(np.uint8)
     rgb, alpha = arr[..., :3], arr[..., 3]
@@ -65,7 +56,7 @@ def load_image_map(path: str | os.PathLike, resolution: float, *, free_threshold
     occupied (100). ``resolution`` is metres per pixel (there is no YAML to say it)."""
     if isinstance(resolution, bool) or not isinstance(resolution, int | float) or not (
             math.isfinite(resolution) and resolution > 0):
-        raise MapValueError(f"resolution must be a finite number > 0 (metres/pixel), got {resolution!r}")
+        raise MapValueError(f"resolution must be a finite number > 0 (metres/pixel), got {brief(resolution)}")
     grey = read_grey_image(path)
     data = np.where(grey >= free_threshold, FREE, OCCUPIED).astype(np.int8)
     return OccupancyGrid(data, float(resolution), origin)

@@ -28,17 +28,18 @@ back unchanged in Nav2 and here.
 from __future__ import annotations
 
 import io
-import math
 import os
 from pathlib import Path
 
 import numpy as np
 import yaml
-from PIL import Image, UnidentifiedImageError
+from PIL import Image
 
-from ..core.errors import MapFormatError, MapValueError
+from ..core.errors import MapFormatError, MapValueError, brief
 from ..core.grid import OccupancyGrid
 from .atomic import replace_files
+from .imagefile import IMAGE_ERRORS, open_image
+from .jsontext import is_finite_number
 
 MODES = ("trinary", "scale", "raw")
 SAVE_OCCUPIED_THRESH = 0.65
@@ -51,10 +52,10 @@ def _number(doc: dict, key: str, where: str, *, lo: float | None = None, hi: flo
         raise MapFormatError(f"{where}: missing key '{key}'")
     value = doc[key]
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise MapFormatError(f"{where}: '{key}' must be a number, got {value!r}")
+        raise MapFormatError(f"{where}: '{key}' must be a number, got {brief(value)}")
+    if not is_finite_number(value):
+        raise MapFormatError(f"{where}: '{key}' must be finite, got {brief(value)}")
     value = float(value)
-    if not math.isfinite(value):
-        raise MapFormatError(f"{where}: '{key}' must be finite, got {value}")
     if positive and value <= 0:
         raise MapFormatError(f"{where}: '{key}' must be > 0, got {value}")
     if (lo is not None and value < lo) or (hi is not None and value > hi):
@@ -72,7 +73,7 @@ def read_image_channels(path: Path) -> tuple[np.ndarray, np.ndarray | None]:
         raise MapFormatError(f"{path}: image file does not exist")
     img: Image.Image  # the file's image, then the converted one
     try:
-        with Image.open(path) as img:
+        with open_image(path) as img:
             img.load()
             mode = img.mode
             if mode == "P":
@@ -86,9 +87,9 @@ def read_image_channels(path: Path) -> tuple[np.ndarray, np.ndarray | None]:
                 img = img.convert("L")
                 mode = "L"
             if mode not in ("L", "LA", "RGB", "RGBA"):
-                raise MapFormatError(f"{path}: unsupported image mode {mode!r} (expected grey or RGB)")
+                raise MapFormatError(f"{path}: unsupported image mode {brief(mode)} (expected grey or RGB)")
             arr = np.asarray(img, dtype=np.float64) / 255.0
-    except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as err:
+    except IMAGE_ERRORS as err:
         raise MapFormatError(f"{path}: not a readable image ({err})") from err
     if arr.ndim == 2:
         return arr, None
@@ -107,23 +108,25 @@ def parse_map_yaml(path: str | os.PathLike) -> dict:
         doc = yaml.safe_load(path.read_text(encoding="utf-8"))
     except (yaml.YAMLError, UnicodeDecodeError) as err:
         raise MapFormatError(f"{path}: not valid YAML ({' '.join(str(err).split())})") from err
+    except RecursionError:
+        raise MapFormatError(f"{path}: not valid map YAML (lists or mappings nested too deeply)") from None
     if not isinstance(doc, dict):
         raise MapFormatError(f"{path}: expected a YAML mapping of map_server keys, got {type(doc).__name__}")
     where = str(path)
     image = doc.get("image")
     if not isinstance(image, str) or not image.strip():
-        raise MapFormatError(f"{where}: 'image' must be a non-empty file name, got {image!r}")
+        raise MapFormatError(f"{where}: 'image' must be a non-empty file name, got {brief(image)}")
     origin = doc.get("origin")
     if (not isinstance(origin, list) or len(origin) != 3
-            or any(isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v)
-                   for v in origin)):
-        raise MapFormatError(f"{where}: 'origin' must be a list of three finite numbers [x, y, yaw], got {origin!r}")
+            or not all(is_finite_number(v) for v in origin)):
+        raise MapFormatError(
+            f"{where}: 'origin' must be a list of three finite numbers [x, y, yaw], got {brief(origin)}")
     negate = doc.get("negate")
     if negate not in (0, 1, True, False) or negate is None:
-        raise MapFormatError(f"{where}: 'negate' must be 0 or 1, got {negate!r}")
+        raise MapFormatError(f"{where}: 'negate' must be 0 or 1, got {brief(negate)}")
     mode = doc.get("mode", "trinary")
     if mode not in MODES:
-        raise MapFormatError(f"{where}: 'mode' must be one of {', '.join(MODES)}, got {mode!r}")
+        raise MapFormatError(f"{where}: 'mode' must be one of {', '.join(MODES)}, got {brief(mode)}")
     meta = {
         "image": (path.parent / image) if not os.path.isabs(image) else Path(image),
         "resolution": _number(doc, "resolution", where, positive=True),

@@ -32,7 +32,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
-from ..core.errors import MapFormatError
+from ..core.errors import MapFormatError, brief
 from .floorplan import FloorPlan, PlanPortal, PlanSpace
 
 #: Matterport3D region category codes -> (MP3D name, IntelliMove category).
@@ -117,7 +117,8 @@ def _floats(fields: list[str], start: int, n: int, where: str, what: str) -> lis
     try:
         values = [float(v) for v in fields[start:start + n]]
     except ValueError:
-        raise MapFormatError(f"{where}: {what} must be numbers, got {' '.join(fields[start:start + n])!r}") from None
+        shown = brief(' '.join(fields[start:start + n]))
+        raise MapFormatError(f"{where}: {what} must be numbers, got {shown}") from None
     if len(values) != n or not all(math.isfinite(v) for v in values):
         raise MapFormatError(f"{where}: {what} must be {n} finite numbers")
     return values
@@ -127,7 +128,7 @@ def _int(value: str, where: str, what: str) -> int:
     try:
         return int(value)
     except ValueError:
-        raise MapFormatError(f"{where}: {what} must be an integer, got {value!r}") from None
+        raise MapFormatError(f"{where}: {what} must be an integer, got {brief(value)}") from None
 
 
 def looks_like_house(path: str | os.PathLike) -> bool:
@@ -233,7 +234,7 @@ def read_house(path: str | os.PathLike, *, level: int | None = None, infer_openi
             continue
         name, category = REGION_CODES.get(code, (code, "room"))
         if code not in REGION_CODES:
-            warnings.append(f"region {idx}: unknown region code {code!r}, category 'room'")
+            warnings.append(f"region {idx}: unknown region code {brief(code)}, category 'room'")
         outline = floor_of.get(idx)
         if outline is None:
             warnings.append(f"region {idx} ({name}): no floor surface; used its bounding box")

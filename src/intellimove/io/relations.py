@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.errors import RecordingFormatError
+from ..core.errors import RecordingFormatError, brief
 from ..core.recording import Relations
 
 FIELDS = ("t1", "t2", "x", "y", "z", "roll", "pitch", "yaw")
@@ -40,7 +40,7 @@ def read_relations(path: str | os.PathLike) -> Relations:
                     v = float(value)
                 except ValueError:
                     raise RecordingFormatError(
-                        f"{path}:{lineno}: field '{name}' is {value!r}, expected a number"
+                        f"{path}:{lineno}: field '{name}' is {brief(value)}, expected a number"
                     ) from None
                 if not math.isfinite(v):
                     raise RecordingFormatError(f"{path}:{lineno}: field '{name}' is {value}, expected a finite number")

@@ -18,6 +18,7 @@ naming what was expected and what the bag holds.
 
 from __future__ import annotations
 
+import math
 import os
 from collections import deque
 from pathlib import Path
@@ -26,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from ..core.errors import MissingExtraError, RecordingFormatError
+from ..core.errors import MissingExtraError, RecordingFormatError, brief
 from ..core.recording import LaserScan, OdometryPose, Recording, finish_recording
 from .quaternion import quaternion_yaw
 
@@ -60,6 +61,14 @@ def _stamp(header: Any, fallback_ns: int) -> float:
     return sec + nsec * 1e-9 if (sec or nsec) else fallback_ns * 1e-9
 
 
+def _finite(where: str, topic: str, index: int, **values: float) -> None:
+    """Raise naming the bag, topic and message (1-based ``index``) when a value is NaN or infinite."""
+    for name, value in values.items():
+        if not math.isfinite(value):
+            raise RecordingFormatError(f"{where}: topic {brief(topic)} message {index}: {name} is {value}, "
+                                       "expected a finite number")
+
+
 def _frame(name: str) -> str:
     return name.lstrip("/")
 
@@ -68,7 +77,7 @@ def _pick(kind: str, wanted: str | None, conns: list, option: str, where: str, t
     if wanted is not None:
         chosen = [c for c in conns if c.topic == wanted]
         if not chosen:
-            raise RecordingFormatError(f"{where}: no {kind} topic {wanted!r} in the bag (topics: {topics})")
+            raise RecordingFormatError(f"{where}: no {kind} topic {brief(wanted)} in the bag (topics: {topics})")
         return chosen
     names = sorted({c.topic for c in conns})
     if len(names) > 1:
@@ -131,7 +140,7 @@ def _read(reader: Any, where: str, scan_topic: str | None, odom_topic: str | Non
     if scan_topic is None and not scans_c:
         raise RecordingFormatError(f"{where}: no sensor_msgs/LaserScan topic in the bag (topics: {topics})")
     if scan_topic is not None and any(c.msgtype != SCAN for c in scans_c):
-        raise RecordingFormatError(f"{where}: topic {scan_topic!r} is not a sensor_msgs/LaserScan topic")
+        raise RecordingFormatError(f"{where}: topic {brief(scan_topic)} is not a sensor_msgs/LaserScan topic")
     odom_c = [c for c in conns if c.msgtype == ODOMETRY]
     if odom_topic is not None:
         odom_c = _pick("nav_msgs/Odometry", odom_topic, odom_c, "odom_topic", where, topics)
@@ -147,32 +156,40 @@ def _read(reader: Any, where: str, scan_topic: str | None, odom_topic: str | Non
 
     static: dict[tuple[str, str], np.ndarray] = {}
     # (rosbags reads every connection when given an empty list: guard each call)
-    for conn, _, raw in (reader.messages(connections=static_c) if static_c else ()):
+    for index, (conn, _, raw) in enumerate(reader.messages(connections=static_c) if static_c else (), start=1):
         for tr in reader.deserialize(raw, conn.msgtype).transforms:
             t = tr.transform
-            static[(_frame(tr.header.frame_id), _frame(tr.child_frame_id))] = np.array(
-                [t.translation.x, t.translation.y, _yaw(t.rotation)])
+            pose = np.array([t.translation.x, t.translation.y, _yaw(t.rotation)], dtype=np.float64)
+            _finite(where, conn.topic, index, x=pose[0], y=pose[1], yaw=pose[2])
+            static[(_frame(tr.header.frame_id), _frame(tr.child_frame_id))] = pose
 
     odometry: list[OdometryPose] = []
     if odom_c:
-        for conn, ts, raw in reader.messages(connections=odom_c):
+        for index, (conn, ts, raw) in enumerate(reader.messages(connections=odom_c), start=1):
             msg = reader.deserialize(raw, conn.msgtype)
             p = msg.pose.pose
-            odometry.append(OdometryPose(_stamp(msg.header, ts), p.position.x, p.position.y, _yaw(p.orientation)))
+            pose = OdometryPose(_stamp(msg.header, ts), p.position.x, p.position.y, _yaw(p.orientation))
+            _finite(where, conn.topic, index, **{"pose.position.x": pose.x, "pose.position.y": pose.y,
+                                                 "yaw of pose.orientation": pose.theta})
+            odometry.append(pose)
             if base_frame is None and msg.child_frame_id:
                 base_frame = _frame(msg.child_frame_id)
     else:
         moving = []
-        for conn, ts, raw in reader.messages(connections=tf_c):
+        for index, (conn, ts, raw) in enumerate(reader.messages(connections=tf_c), start=1):
             for tr in reader.deserialize(raw, conn.msgtype).transforms:
                 if _frame(tr.header.frame_id) == odom_frame:
+                    t = tr.transform
+                    _finite(where, conn.topic, index, **{"transform.translation.x": t.translation.x,
+                                                         "transform.translation.y": t.translation.y,
+                                                         "yaw of transform.rotation": _yaw(t.rotation)})
                     moving.append((_frame(tr.child_frame_id), _stamp(tr.header, ts), tr.transform))
         children = sorted({m[0] for m in moving})
         if base_frame is None:
             if len(children) != 1:
                 found = ", ".join(children) if children else "none"
                 raise RecordingFormatError(
-                    f"{where}: cannot tell the base frame from /tf: children of {odom_frame!r} are {found}; "
+                    f"{where}: cannot tell the base frame from /tf: children of {brief(odom_frame)} are {found}; "
                     "name it with base_frame"
                 )
             base_frame = children[0]
@@ -181,21 +198,27 @@ def _read(reader: Any, where: str, scan_topic: str | None, odom_topic: str | Non
                 odometry.append(OdometryPose(stamp, t.translation.x, t.translation.y, _yaw(t.rotation)))
         if not odometry:
             raise RecordingFormatError(
-                f"{where}: /tf has no transform {odom_frame!r} -> {base_frame!r} (children of {odom_frame!r}: "
+                f"{where}: /tf has no transform {brief(odom_frame)} -> {brief(base_frame)} "
+                f"(children of {brief(odom_frame)}: "
                 f"{', '.join(children) or 'none'})"
             )
 
     warnings: list[str] = []
     offsets: dict[str, tuple[float, float, float]] = {}
     scans: list[LaserScan] = []
-    for conn, ts, raw in reader.messages(connections=scans_c):
+    for index, (conn, ts, raw) in enumerate(reader.messages(connections=scans_c), start=1):
         msg = reader.deserialize(raw, conn.msgtype)
+        _finite(where, conn.topic, index, angle_min=float(msg.angle_min),
+                angle_increment=float(msg.angle_increment))
+        if float(msg.angle_increment) == 0:
+            raise RecordingFormatError(f"{where}: topic {brief(conn.topic)} message {index}: angle_increment is 0, "
+                                       "expected the angle between beams (radians)")
         frame = _frame(msg.header.frame_id)
         if frame not in offsets:
             chain = None if base_frame is None else (np.zeros(3) if frame == base_frame
                                                      else _chain(static, base_frame, frame))
             if chain is None:
-                warnings.append(f"no /tf_static transform from {base_frame!r} to the laser frame {frame!r}; "
+                warnings.append(f"no /tf_static transform from {brief(base_frame)} to the laser frame {brief(frame)}; "
                                 "assuming the laser at the base origin")
                 chain = np.zeros(3)
             dx, dy, dyaw = (float(v) for v in chain)

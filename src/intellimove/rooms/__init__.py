@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from ..core.errors import MapValueError
+from ..core.grid import MAX_CELLS as GRID_MAX_CELLS
 from ..core.grid import OccupancyGrid
 from ..core.semantic_map import Door, Room, SemanticMap
 from . import constriction, distance, morphological, voronoi
@@ -38,8 +39,9 @@ METHODS: dict[str, Callable[..., np.ndarray]] = {
     "constriction": constriction.segment,
 }
 DEFAULT_METHOD = "constriction"
-#: Largest grid segmented (cells); the methods keep ~20 bytes of working arrays per cell.
-MAX_CELLS = 200_000_000
+#: Largest grid segmented (cells): the project's one grid limit (50 M cells); the methods keep
+#: ~20 bytes of working arrays per cell and ``build`` adds the navigation graph.
+MAX_CELLS = GRID_MAX_CELLS
 #: Coarsest resolution (m/cell) at which doors (>= ~0.7 m) still span a few cells.
 MAX_RESOLUTION = 0.2
 
@@ -79,16 +81,18 @@ def method_parameters(method: str) -> dict[str, float]:
     return {k: p.default for k, p in sig.parameters.items() if k not in ("free", "resolution")}
 
 
-def _check(grid: OccupancyGrid, method: str, params: dict[str, Any]) -> Callable[..., np.ndarray]:
+def _check(grid: OccupancyGrid, method: str, params: dict[str, Any],
+           source: str | None = None) -> Callable[..., np.ndarray]:
     if method not in METHODS:
         raise MapValueError(f"unknown segmentation method {method!r}; expected one of {', '.join(METHODS)}")
+    at = f"{source}: " if source else ""
     if grid.data.size > MAX_CELLS:
         gb = grid.data.size * 20 / 1e9
         raise MapValueError(
-            f"grid of {grid.height} x {grid.width} cells is too large to segment (> {MAX_CELLS:,} cells, "
+            f"{at}grid of {grid.height} x {grid.width} cells is too large to segment (> {MAX_CELLS:,} cells, "
             f"~{gb:.0f} GB of working memory); use a coarser resolution than {grid.resolution} m")
     if grid.resolution > MAX_RESOLUTION:
-        raise MapValueError(f"resolution {grid.resolution} m/cell is too coarse for room segmentation "
+        raise MapValueError(f"{at}resolution {grid.resolution} m/cell is too coarse for room segmentation "
                             f"(doors would span less than 4 cells); need <= {MAX_RESOLUTION} m/cell")
     fn = METHODS[method]
     allowed = set(method_parameters(method))
@@ -101,7 +105,8 @@ def _check(grid: OccupancyGrid, method: str, params: dict[str, Any]) -> Callable
     return fn
 
 
-def segment_rooms(grid: OccupancyGrid, method: str = DEFAULT_METHOD, **params: float) -> RoomSegmentation:
+def segment_rooms(grid: OccupancyGrid, method: str = DEFAULT_METHOD, *, source: str | None = None,
+                  **params: float) -> RoomSegmentation:
     """Segment the free space of ``grid`` into rooms and find the doors between them.
 
     Parameters
@@ -111,6 +116,8 @@ def segment_rooms(grid: OccupancyGrid, method: str = DEFAULT_METHOD, **params: f
         free. Only free cells are labelled.
     method : str
         One of :data:`METHODS` (default ``constriction``).
+    source : str, optional
+        The file the grid came from, named in the errors about its size and resolution.
     **params
         The method's parameters, in metres / square metres (see ``docs/rooms.md``).
 
@@ -129,7 +136,7 @@ def segment_rooms(grid: OccupancyGrid, method: str = DEFAULT_METHOD, **params: f
     >>> seg.n_rooms, len(seg.doors), seg.doors[0].rooms
     (2, 1, (1, 2))
     """
-    fn = _check(grid, method, params)
+    fn = _check(grid, method, params, source)
     t0 = time.perf_counter()
     free = grid.free
     labels = fn(free, grid.resolution, **params) if free.any() else np.zeros(grid.shape, np.int32)
