@@ -51,7 +51,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial.distance import pdist, squareform
 
-from ..core.errors import MapFormatError, MapValueError
+from ..core.errors import MapFormatError, MapValueError, brief
 from ..core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from ..core.semantic_map import Door, DoorKind, ObjectInstance, Room, SemanticMap
 from ..core.vocabulary import VOCABULARY, canonical_object_label, normalise_label
@@ -191,10 +191,16 @@ def dsg_to_map(
         d = number(given)
         if d is None or d < 0:
             raise MapFormatError(f"{where}: nodes[{p.index}] (place {p.symbol}): attributes.distance: expected "
-                                 f"a finite number >= 0 (metres to the nearest obstacle), got {given!r}")
+                                 f"a finite number >= 0 (metres to the nearest obstacle), got {brief(given)}")
         pos.append(xyz)
         dist.append(d)
     P, D = np.array(pos), np.array(dist)
+    bound = 1e100  # metres: beyond it squares and spans overflow; the cell limit below catches the rest
+    if (np.abs(P) > bound).any() or (bound < D).any():
+        i = int(np.argmax(np.maximum(np.abs(P).max(axis=1), D)))
+        raise MapFormatError(f"{where}: nodes[{places[i].index}] (place {places[i].symbol}): position or distance "
+                             f"beyond {bound:.0e} m (x = {P[i, 0]:.4g}, y = {P[i, 1]:.4g}, z = {P[i, 2]:.4g}, "
+                             f"distance = {D[i]:.4g}); check that place")
     warnings: list[str] = []
     if floor_z is None:
         meta = graph.metadata.get("intellimove")

@@ -32,11 +32,13 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
+from ..core.errors import MapFormatError, MapValueError, brief
 from ..core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from ..core.semantic_map import Door, DoorKind, Room, SemanticMap
 from ..core.vocabulary import OPEN_AREA, normalise_label
 from ..io.floorplan import FloorPlan, PlanPortal, PlanSpace
 from ..io.floorplan_xml import read_floorplan_xml
+from .limits import check_raster, check_resolution
 from .result import Importer, ImportResult
 
 
@@ -72,9 +74,19 @@ class _Canvas:
     """Grid geometry and the working arrays of one rasterisation."""
 
     def __init__(self, plan: FloorPlan, resolution: float, margin: float) -> None:
-        pts = np.array([p for s in plan.spaces for p in s.polygon], dtype=float)
+        where = plan.source or f"floor plan {plan.name!r}"
+        pts = np.array([p for s in plan.spaces for p in s.polygon], dtype=float).reshape(-1, 2)
+        if len(pts) == 0:
+            raise MapFormatError(f"{where}: the plan has no space polygon to draw; expected at least one space")
+        if not np.isfinite(pts).all():
+            raise MapFormatError(f"{where}: a space polygon has a coordinate too large to draw (not finite in "
+                                 "metres); check the scale and the coordinates")
         lo = pts.min(axis=0) - margin
         hi = pts.max(axis=0) + margin
+        far = int(np.argmax(np.abs(pts - np.median(pts, axis=0)).max(axis=1)))
+        check_raster(float(hi[0] - lo[0]), float(hi[1] - lo[1]), resolution, where,
+                     f"the vertex furthest out is at ({pts[far, 0]:.4g}, {pts[far, 1]:.4g}) m; check the scale, "
+                     "the coordinates or the resolution")
         self.res = resolution
         self.w = math.ceil((hi[0] - lo[0]) / resolution)
         self.h = math.ceil((hi[1] - lo[1]) / resolution)
@@ -150,6 +162,11 @@ def rasterise_floorplan(
     search_radius : float
         How far (m) from a portal point its shared wall or its rooms may be.
     """
+    where = plan.source or f"floor plan {plan.name!r}"
+    resolution = check_resolution(resolution, where)
+    for name, value in (("door_width", door_width), ("margin", margin), ("search_radius", search_radius)):
+        if isinstance(value, bool) or not isinstance(value, int | float) or not (math.isfinite(value) and value >= 0):
+            raise MapValueError(f"{where}: {name} must be a finite number >= 0 (metres), got {brief(value)}")
     cv = _Canvas(plan, resolution, margin)
     warnings = list(plan.warnings)
     spaces = list(plan.spaces)

@@ -38,12 +38,12 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
-from ..core.errors import MapFormatError
+from ..core.errors import MapFormatError, MapValueError, brief
 from ..core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from ..core.semantic_map import Door, DoorKind, ObjectInstance, Room, SemanticMap
 from ..core.vocabulary import normalise_label
 from ..io.floorplan_r2v import R2VBox, R2VPlan, R2VSegment, looks_like_r2v, read_r2v
-from .limits import MAX_CELLS
+from .limits import MAX_CELLS, check_resolution
 from .result import Importer, ImportResult
 
 
@@ -73,6 +73,12 @@ class _Frame:
         self.res = resolution
         self.minx, self.miny = min(xs), min(ys)
         self.pad = math.ceil(margin / resolution)
+        span_x, span_y = (max(xs) - self.minx) / self.ppm, (max(ys) - self.miny) / self.ppm
+        if not (math.isfinite(span_x / resolution) and math.isfinite(span_y / resolution)):
+            raise MapFormatError(
+                f"{plan.source}: the plan's coordinates span x {self.minx:.4g}..{max(xs):.4g}, y {self.miny:.4g}.."
+                f"{max(ys):.4g} px: too far apart to draw at {resolution} m (more than {MAX_CELLS:,} cells); "
+                "check the coordinates and the scale")
         self.w = math.ceil((max(xs) - self.minx) / self.ppm / resolution) + 2 * self.pad + 1
         self.h = math.ceil((max(ys) - self.miny) / self.ppm / resolution) + 2 * self.pad + 1
         if self.w * self.h > MAX_CELLS:
@@ -128,6 +134,10 @@ def rasterise_wallplan(plan: R2VPlan, *, resolution: float = 0.05, wall_thicknes
     ``margin`` the unknown border (m), ``min_room_area`` (m^2) the smallest unlabelled closed
     region kept as a room.
     """
+    resolution = check_resolution(resolution, plan.source or "R2V plan")
+    for name, value in (("wall_thickness", wall_thickness), ("margin", margin), ("min_room_area", min_room_area)):
+        if isinstance(value, bool) or not isinstance(value, int | float) or not (math.isfinite(value) and value >= 0):
+            raise MapValueError(f"{plan.source or 'R2V plan'}: {name} must be a finite number >= 0, got {brief(value)}")
     fr = _Frame(plan, resolution, margin)
     warnings = list(plan.warnings)
     thick = max(2, round(wall_thickness / resolution))

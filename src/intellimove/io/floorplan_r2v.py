@@ -94,6 +94,11 @@ class R2VPlan:
     warnings: tuple[str, ...] = ()
 
 
+#: Largest coordinate (image pixels) a plan row may hold: R2V plans are drawn on images of a few
+#: thousand pixels; a million is already absurd, and refusing it keeps every span finite.
+MAX_COORDINATE = 1e6
+
+
 def _num(text: str, where: str, field: str) -> float:
     try:
         v = float(text)
@@ -174,6 +179,10 @@ def read_r2v(path: str | os.PathLike, *, pixels_per_metre: float | None = None) 
             raise MapFormatError(f"{where}: expected 7 tab-separated fields (x1 y1 x2 y2 category a b), "
                                  f"got {len(parts)}")
         x1, y1, x2, y2 = (_num(parts[i], where, name) for i, name in enumerate(("x1", "y1", "x2", "y2")))
+        for name, v in (("x1", x1), ("y1", y1), ("x2", x2), ("y2", y2)):
+            if abs(v) > MAX_COORDINATE:
+                raise MapFormatError(f"{where}: {name} is {v:.4g} px, beyond the +-{MAX_COORDINATE:.0e} px of any "
+                                     "plan image; expected image pixel coordinates")
         kind = parts[4].strip()
         a, b = _int(parts[5], where, "a"), _int(parts[6], where, "b")
         if kind in ("wall", "door"):

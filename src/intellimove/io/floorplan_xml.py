@@ -61,9 +61,9 @@ def _point(p: ET.Element, where: str) -> tuple[float, float]:
     try:
         x, y = float(p.get("x", "")), float(p.get("y", ""))  # a missing attribute fails like a bad one
     except ValueError:
-        raise MapFormatError(f"{where}: <point> needs numeric x and y, got {p.attrib}") from None
+        raise MapFormatError(f"{where}: <point> needs numeric x and y, got {brief(p.attrib)}") from None
     if not (np.isfinite(x) and np.isfinite(y)):
-        raise MapFormatError(f"{where}: <point> has a non-finite coordinate {p.attrib}")
+        raise MapFormatError(f"{where}: <point> has a non-finite coordinate {brief(p.attrib)}")
     return x, y
 
 
@@ -138,6 +138,9 @@ def read_floorplan_xml(path: str | os.PathLike) -> FloorPlan:
                             f"{len(pts)} point(s), skipped")
             continue
         spaces.append(PlanSpace(sid, label, tuple(map(tuple, poly)), kind))
+    if not spaces:
+        raise MapFormatError(f"{where}: every space polygon is degenerate (fewer than 3 points or no area; "
+                             f"{len(raw_spaces)} space(s)); expected at least one space with an area")
     kept = {s.id for s in spaces}
 
     portals: list[PlanPortal] = []
