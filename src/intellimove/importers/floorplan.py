@@ -179,6 +179,9 @@ def rasterise_floorplan(
     interior = (cv2.dilate(lab, _K3) == lab) & (cv2.erode(lab, _K3) == lab)
     lab[cv2.dilate(np.where(interior, lab, 0).astype(np.uint16), _K3) != lab] = 0
     present = set(np.unique(lab).tolist()) - {0}
+    if not present:
+        raise MapFormatError(f"{where}: no space covers a cell at {resolution} m (all {len(spaces)} space polygon(s) "
+                             "are degenerate or thinner than 3 cells); expected at least one room")
     for i, s in enumerate(spaces):
         if i + 1 not in present:
             warnings.append(f"space {s.id} ({s.label}): no cells at {resolution} m, dropped")

@@ -27,6 +27,9 @@ class StaticVectors:
         if vectors.ndim != 2 or len(tokens) != len(vectors) or len(scales) != len(vectors):
             raise MapFormatError("static vectors: tokens, vectors and scales do not match")
         self.index = {str(t): i for i, t in enumerate(tokens.tolist())}
+        #: Longest token, in letters (a ``##`` continuation prefix not counted): no longer piece
+        #: can match, so :meth:`pieces` never tries one (linear time in the word's length).
+        self.max_piece = max((len(t) - 2 if t.startswith("##") else len(t) for t in self.index), default=0)
         self.vectors = vectors.astype(np.float32) * scales.astype(np.float32)[:, None]
         self._cache: dict[str, np.ndarray | None] = {}
 
@@ -35,11 +38,14 @@ class StaticVectors:
         return int(self.vectors.shape[1])
 
     def pieces(self, word: str) -> list[str]:
-        """Greedy longest-match-first WordPiece split of one lower-case word ([] if impossible)."""
+        """Greedy longest-match-first WordPiece split of one lower-case word ([] if impossible).
+
+        Only pieces up to the longest token (:attr:`max_piece` letters) are tried, so a word
+        of n letters costs O(n * max_piece**2), not O(n**3)."""
         out: list[str] = []
         start = 0
         while start < len(word):
-            end = len(word)
+            end = min(len(word), start + self.max_piece)
             piece = None
             while end > start:
                 sub = word[start:end] if start == 0 else "##" + word[start:end]

@@ -33,6 +33,10 @@ from ..core.semantic_map import NodeKind, SemanticMap, door_node, object_node, r
 from ..core.vocabulary import FUNCTION_WORDS, KINDS, RELATION_WORDS, STAND_INS, category_table, synonym_table, words
 from ..places.rankers import RoomRanker
 
+#: Longest goal (characters) resolved: no room name, object label or "X in Y" is near it, and
+#: longer text (a pasted paragraph, a 10,000-digit ``room:`` id) is refused before any work.
+MAX_GOAL_LENGTH = 200
+
 _LEADING = re.compile(r"^(?:(?:please|go|navigate|drive|move|head|get|take me|bring me|find|search for|"
                       r"look for|fetch|to|towards|the|a|an|any|some|nearest|closest)\s+)+")
 
@@ -143,6 +147,13 @@ def _singulars(word: str) -> list[str]:
     return out
 
 
+def _check_length(text: str | None, what: str) -> None:
+    """:class:`GoalNotFound` when ``text`` is longer than :data:`MAX_GOAL_LENGTH` characters."""
+    if text is not None and len(text) > MAX_GOAL_LENGTH:
+        raise GoalNotFound(f"{what} {text[:40]!r}... is {len(text):,} characters long; a goal may have at most "
+                           f"{MAX_GOAL_LENGTH} (a room name, an object label, or 'X in Y')")
+
+
 class GoalResolver:
     """Resolves goals against one semantic map (see module docstring)."""
 
@@ -218,8 +229,11 @@ class GoalResolver:
     # --- resolution ----------------------------------------------------------------------
     def resolve(self, goal: str | Goal) -> ResolvedGoal:
         if isinstance(goal, Goal):
+            for name in ("label", "instance", "room"):
+                _check_length(getattr(goal, name), f"goal {name}")
             return self._resolve_structured(goal)
         text = goal
+        _check_length(text, "goal")
         raw = text.strip()
         if not raw:
             raise GoalNotFound("goal is empty")
