@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import io
 import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -44,6 +45,27 @@ from .jsontext import is_finite_number
 MODES = ("trinary", "scale", "raw")
 SAVE_OCCUPIED_THRESH = 0.65
 SAVE_FREE_THRESH = 0.196
+
+
+#: Largest map YAML read (bytes): map_server's seven keys take ~200 bytes.
+MAX_YAML_BYTES = 1 << 20
+#: Deepest ``[``/``{`` nesting read: PyYAML's scanner is quadratic in it (5,000 levels: seconds).
+MAX_YAML_DEPTH = 64
+_YAML_TOKENS = re.compile(r"\"(?:[^\"\\]|\\.)*\"|'(?:[^']|'')*'|#[^\n]*|[\[{]|[\]}]")
+
+
+def _flow_depth(text: str) -> int:
+    """Deepest nesting of YAML flow collections (``[``, ``{``) in ``text``, outside quotes and
+    comments: a linear scan, run before the parser."""
+    depth = deepest = 0
+    for m in _YAML_TOKENS.finditer(text):
+        ch = m.group()
+        if ch in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif ch in "]}":
+            depth = max(0, depth - 1)
+    return deepest
 
 
 def _number(doc: dict, key: str, where: str, *, lo: float | None = None, hi: float | None = None,
@@ -104,8 +126,17 @@ def parse_map_yaml(path: str | os.PathLike) -> dict:
     path = Path(path)
     if not path.is_file():
         raise MapFormatError(f"{path}: map YAML file does not exist")
+    size = path.stat().st_size
+    if size > MAX_YAML_BYTES:
+        raise MapFormatError(f"{path}: {size:,} bytes, larger than the {MAX_YAML_BYTES:,} a map YAML may have "
+                             "(it holds seven short keys)")
     try:
-        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+        text = path.read_text(encoding="utf-8")
+        depth = _flow_depth(text)
+        if depth > MAX_YAML_DEPTH:
+            raise MapFormatError(f"{path}: not valid map YAML ([ ] or {{ }} nested {depth} levels deep; "
+                                 f"at most {MAX_YAML_DEPTH})")
+        doc = yaml.safe_load(text)
     except (yaml.YAMLError, UnicodeDecodeError) as err:
         raise MapFormatError(f"{path}: not valid YAML ({' '.join(str(err).split())})") from err
     except RecursionError:

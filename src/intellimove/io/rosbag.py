@@ -159,9 +159,9 @@ def _read(reader: Any, where: str, scan_topic: str | None, odom_topic: str | Non
     for index, (conn, _, raw) in enumerate(reader.messages(connections=static_c) if static_c else (), start=1):
         for tr in reader.deserialize(raw, conn.msgtype).transforms:
             t = tr.transform
-            pose = np.array([t.translation.x, t.translation.y, _yaw(t.rotation)], dtype=np.float64)
-            _finite(where, conn.topic, index, x=pose[0], y=pose[1], yaw=pose[2])
-            static[(_frame(tr.header.frame_id), _frame(tr.child_frame_id))] = pose
+            mount = np.array([t.translation.x, t.translation.y, _yaw(t.rotation)], dtype=np.float64)
+            _finite(where, conn.topic, index, x=mount[0], y=mount[1], yaw=mount[2])
+            static[(_frame(tr.header.frame_id), _frame(tr.child_frame_id))] = mount
 
     odometry: list[OdometryPose] = []
     if odom_c:
