@@ -76,9 +76,18 @@ def refused(call: Callable[[], Any], error: type[IntelliMoveError], *fragments: 
     return message
 
 
+_ROOT = tempfile.TemporaryDirectory(prefix="hostile-")  # removed at the end of the module (or at exit)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _remove_scratch():
+    yield
+    _ROOT.cleanup()
+
+
 def scratch() -> Path:
     """A fresh folder for one generated case (Hypothesis runs many cases per test)."""
-    return Path(tempfile.mkdtemp(prefix="hostile-"))
+    return Path(tempfile.mkdtemp(dir=_ROOT.name))
 
 
 # ----------------------------------------------------------------------------- messages
