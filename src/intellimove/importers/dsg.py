@@ -198,9 +198,10 @@ def dsg_to_map(
     bound = 1e100  # metres: beyond it squares and spans overflow; the cell limit below catches the rest
     if (np.abs(P) > bound).any() or (bound < D).any():
         worst = int(np.argmax(np.maximum(np.abs(P).max(axis=1), D)))
-        raise MapFormatError(f"{where}: nodes[{places[worst].index}] (place {places[worst].symbol}): position or distance "
-                             f"beyond {bound:.0e} m (x = {P[worst, 0]:.4g}, y = {P[worst, 1]:.4g}, z = {P[worst, 2]:.4g}, "
-                             f"distance = {D[worst]:.4g}); check that place")
+        place = places[worst]
+        raise MapFormatError(f"{where}: nodes[{place.index}] (place {place.symbol}): position or distance "
+                             f"beyond {bound:.0e} m (x = {P[worst, 0]:.4g}, y = {P[worst, 1]:.4g}, "
+                             f"z = {P[worst, 2]:.4g}, distance = {D[worst]:.4g}); check that place")
     warnings: list[str] = []
     if floor_z is None:
         meta = graph.metadata.get("intellimove")
