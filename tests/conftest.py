@@ -98,3 +98,35 @@ def two_routes_map(tmp_path: Path):
         ObjectInstance("bookcase#1", "bookcase", 0.6, 2.8, room=1),
         ObjectInstance("sink#1", "sink", 5.4, 3.0, room=2),
     ])
+
+
+# A tiny Matterport3D house: two 3 m x 3 m regions (kitchen and `code`) joined by `portal`,
+# a fridge and a bed.
+TINY = """ASCII 1.1
+H  tiny  -  0 0 8 2 0 3 3 2 {n_portals} 1  0 0 0 0 0  0 0 0  6 3 3  0 0 0 0 0
+L  0  2  -  3 1.5 0  0 0 0  6 3 3  0 0 0 0 0
+R  0 0  0 0  k  1.5 1.5 0  0 0 0  2.9 3 2.5  2.5  0 0 0 0
+R  1 0  0 0  {code}  4.5 1.5 0  3.05 0 0  6 3 2.5  2.5  0 0 0 0
+S  0 0  0  F  1.5 1.5 0  0 0 1  0 0 0  2.9 3 0  0 0 0 0 0
+S  1 1  0  F  4.5 1.5 0  0 0 1  3.05 0 0  6 3 0  0 0 0 0 0
+V  0 0  F  0 0 0  0 0 1  0 0 0
+V  1 0  F  2.9 0 0  0 0 1  0 0 0
+V  2 0  F  2.9 3 0  0 0 1  0 0 0
+V  3 0  F  0 3 0  0 0 1  0 0 0
+V  4 1  F  3.05 0 0  0 0 1  0 0 0
+V  5 1  F  6 0 0  0 0 1  0 0 0
+V  6 1  F  6 3 0  0 0 1  0 0 0
+V  7 1  F  3.05 3 0  0 0 1  0 0 0
+{portal}C  0  1 wall  1 wall  0 0 0 0 0
+C  1  2 refrigerator  37 appliances  0 0 0 0 0
+C  2  3 bed  11 bed  0 0 0 0 0
+O  0 0 1  0.5 2.5 0.9  0 0 1  1 0 0  0.9 0.4 0.35  0 0 0 0 0 0 0 0
+O  1 1 2  4.5 1.5 0.3  0 0 1  0 1 0  0.3 1.0 0.8  0 0 0 0 0 0 0 0
+O  2 0 0  1.5 0 1  0 0 1  1 0 0  1.2 1.5 0.1  0 0 0 0 0 0 0 0
+"""
+PORTAL = "P  0 0 1  -  2.85 1.0 0  3.15 1.9 2.1  0 0 0 0\n"
+
+
+def tiny_house(code: str = "b", portal: str = PORTAL) -> str:
+    """The tiny house, its H line counting what it holds."""
+    return TINY.format(code=code, portal=portal, n_portals=portal.count("\n"))

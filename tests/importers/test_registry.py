@@ -5,7 +5,7 @@ import json
 
 import pytest
 
-from conftest import TINY_PORTALS, TINY_SPACES, floorplan_xml
+from conftest import TINY_PORTALS, TINY_SPACES, floorplan_xml, tiny_house
 from intellimove.core.errors import MapFormatError, MapValueError
 from intellimove.importers.dsg import DsgReport
 from intellimove.importers.floorplan import FloorplanReport
@@ -23,28 +23,6 @@ R2V = "".join(f"{row}\t\n" for row in [
     "0\t60\t0\t100\tdoor\t2\t1", "30\t60\t70\t80\tbedroom\t1\t1", "130\t100\t170\t120\trestroom\t1\t1",
     "120\t20\t160\t40\ttoilet\t1\t1",
 ])
-# Two 3 m x 3 m regions (kitchen, bedroom) joined by one portal, a fridge and a bed.
-HOUSE = """ASCII 1.1
-H  tiny  -  0 0 8 2 0 2 2 2 1 1  0 0 0 0 0  0 0 0  6 3 3  0 0 0 0 0
-L  0  2  -  3 1.5 0  0 0 0  6 3 3  0 0 0 0 0
-R  0 0  0 0  k  1.5 1.5 0  0 0 0  2.9 3 2.5  2.5  0 0 0 0
-R  1 0  0 0  b  4.5 1.5 0  3.05 0 0  6 3 2.5  2.5  0 0 0 0
-S  0 0  0  F  1.5 1.5 0  0 0 1  0 0 0  2.9 3 0  0 0 0 0 0
-S  1 1  0  F  4.5 1.5 0  0 0 1  3.05 0 0  6 3 0  0 0 0 0 0
-V  0 0  F  0 0 0  0 0 1  0 0 0
-V  1 0  F  2.9 0 0  0 0 1  0 0 0
-V  2 0  F  2.9 3 0  0 0 1  0 0 0
-V  3 0  F  0 3 0  0 0 1  0 0 0
-V  4 1  F  3.05 0 0  0 0 1  0 0 0
-V  5 1  F  6 0 0  0 0 1  0 0 0
-V  6 1  F  6 3 0  0 0 1  0 0 0
-V  7 1  F  3.05 3 0  0 0 1  0 0 0
-P  0 0 1  -  2.85 1.0 0  3.15 1.9 2.1  0 0 0 0
-C  0  2 refrigerator  37 appliances  0 0 0 0 0
-C  1  3 bed  11 bed  0 0 0 0 0
-O  0 0 0  0.5 2.5 0.9  0 0 1  1 0 0  0.9 0.4 0.35  0 0 0 0 0 0 0 0
-O  1 1 1  4.5 1.5 0.3  0 0 1  0 1 0  0.3 1.0 0.8  0 0 0 0 0 0 0 0
-"""
 
 
 def dsg_json() -> str:
@@ -63,7 +41,7 @@ def dsg_json() -> str:
 CONTENTS = {
     "xml": lambda: floorplan_xml(TINY_SPACES, TINY_PORTALS),
     "r2v": lambda: R2V,
-    "house": lambda: HOUSE,
+    "house": tiny_house,
     "dsg": dsg_json,
 }
 REPORTS = {"xml": FloorplanReport, "r2v": WallplanReport, "house": HouseReport, "dsg": DsgReport}

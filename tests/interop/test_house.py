@@ -2,7 +2,7 @@
 
 import pytest
 
-from conftest import SHARED_DATA
+from conftest import PORTAL, SHARED_DATA, tiny_house
 from intellimove.core.errors import MapFormatError, MapValueError
 from intellimove.io.mp3d_house import read_house
 from intellimove.pipeline import floorplan_format, import_floorplan, import_house
@@ -59,36 +59,6 @@ def test_house_cannot_be_furnished():
         import_floorplan(HOUSE, furnished=True)
 
 
-TINY = """ASCII 1.1
-H  tiny  -  0 0 8 2 0 3 3 2 {n_portals} 1  0 0 0 0 0  0 0 0  6 3 3  0 0 0 0 0
-L  0  2  -  3 1.5 0  0 0 0  6 3 3  0 0 0 0 0
-R  0 0  0 0  k  1.5 1.5 0  0 0 0  2.9 3 2.5  2.5  0 0 0 0
-R  1 0  0 0  {code}  4.5 1.5 0  3.05 0 0  6 3 2.5  2.5  0 0 0 0
-S  0 0  0  F  1.5 1.5 0  0 0 1  0 0 0  2.9 3 0  0 0 0 0 0
-S  1 1  0  F  4.5 1.5 0  0 0 1  3.05 0 0  6 3 0  0 0 0 0 0
-V  0 0  F  0 0 0  0 0 1  0 0 0
-V  1 0  F  2.9 0 0  0 0 1  0 0 0
-V  2 0  F  2.9 3 0  0 0 1  0 0 0
-V  3 0  F  0 3 0  0 0 1  0 0 0
-V  4 1  F  3.05 0 0  0 0 1  0 0 0
-V  5 1  F  6 0 0  0 0 1  0 0 0
-V  6 1  F  6 3 0  0 0 1  0 0 0
-V  7 1  F  3.05 3 0  0 0 1  0 0 0
-{portal}C  0  1 wall  1 wall  0 0 0 0 0
-C  1  2 refrigerator  37 appliances  0 0 0 0 0
-C  2  3 bed  11 bed  0 0 0 0 0
-O  0 0 1  0.5 2.5 0.9  0 0 1  1 0 0  0.9 0.4 0.35  0 0 0 0 0 0 0 0
-O  1 1 2  4.5 1.5 0.3  0 0 1  0 1 0  0.3 1.0 0.8  0 0 0 0 0 0 0 0
-O  2 0 0  1.5 0 1  0 0 1  1 0 0  1.2 1.5 0.1  0 0 0 0 0 0 0 0
-"""
-PORTAL = "P  0 0 1  -  2.85 1.0 0  3.15 1.9 2.1  0 0 0 0\n"
-
-
-def tiny(code="b", portal=PORTAL):
-    """The tiny house, its H line counting what it holds."""
-    return TINY.format(code=code, portal=portal, n_portals=portal.count("\n"))
-
-
 def write(tmp_path, text, name="tiny.house"):
     path = tmp_path / name
     path.write_text(text)
@@ -96,7 +66,7 @@ def write(tmp_path, text, name="tiny.house"):
 
 
 def test_portal_lines_make_doors_of_their_width(tmp_path):
-    smap, report = import_house(write(tmp_path, tiny("b", PORTAL)))
+    smap, report = import_house(write(tmp_path, tiny_house("b", PORTAL)))
     assert [(r.name, r.label) for r in smap.rooms.values()] == [("kitchen 1", "kitchen"), ("bedroom 1", "bedroom")]
     (door,) = smap.doors.values()
     assert door.rooms == (1, 2) and door.width == pytest.approx(0.9, abs=0.06) and report.portals[0].connected
@@ -107,22 +77,22 @@ def test_portal_lines_make_doors_of_their_width(tmp_path):
 
 
 def test_no_portals_no_doors_infers_one_opening(tmp_path):
-    smap, _ = import_house(write(tmp_path, tiny("b", "")))
+    smap, _ = import_house(write(tmp_path, tiny_house("b", "")))
     (door,) = smap.doors.values()
     assert door.source_id == "inferred opening region 0 - region 1" and door.width == pytest.approx(3.0, abs=0.1)
     assert any("inferred an opening between region 0 and region 1" in w for w in smap.warnings)
-    house = read_house(write(tmp_path, tiny("b", "")), infer_openings=False)
+    house = read_house(write(tmp_path, tiny_house("b", "")), infer_openings=False)
     assert house.plan.portals == ()
 
 
 def test_only_floor_surfaces_shape_regions(tmp_path):
-    text = tiny("b", PORTAL).replace("S  1 1  0  F", "S  1 1  0  C")   # region 1's surface is a ceiling
+    text = tiny_house("b", PORTAL).replace("S  1 1  0  F", "S  1 1  0  C")   # region 1's surface is a ceiling
     house = read_house(write(tmp_path, text))
     assert "region 1 (bedroom): no floor surface; used its bounding box" in house.plan.warnings
 
 
 def test_unknown_region_code_is_a_room(tmp_path):
-    house = read_house(write(tmp_path, tiny("Q", PORTAL)))
+    house = read_house(write(tmp_path, tiny_house("Q", PORTAL)))
     assert house.plan.spaces[1].category == "room"
     assert "region 1: unknown region code 'Q', category 'room'" in house.plan.warnings
 
@@ -130,7 +100,7 @@ def test_unknown_region_code_is_a_room(tmp_path):
 def test_bad_house_files(tmp_path):
     with pytest.raises(MapFormatError, match=r"bad.house:1: expected the 'ASCII 1.1' line"):
         read_house(write(tmp_path, "H x\n", "bad.house"))
-    text = tiny("b", PORTAL)
+    text = tiny_house("b", PORTAL)
     cut = text[: text.index("O  1 1 2") + 30]
     with pytest.raises(MapFormatError, match=r"cut.house:21: a O line needs at least 16 fields, got \d+ \(truncated"):
         read_house(write(tmp_path, cut, "cut.house"))

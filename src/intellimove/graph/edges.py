@@ -28,10 +28,9 @@ def _edge(u: str, v: str, room_node: str, d: float) -> Edge:
     return Edge(key[0], key[1], kind, round(d, 4))
 
 
-def _live_rows(rf: RoomField) -> list[tuple[str, int]]:
-    """The sources of ``rf`` that have a field: ``(node, row of rf.edge_dist)``."""
-    live = [n for n, s in zip(rf.edge_nodes, rf.edge_seeds, strict=True) if len(s[0])]
-    return [(n, i) for i, n in enumerate(live)]
+def _live(rf: RoomField) -> list[tuple[str, tuple[np.ndarray, np.ndarray]]]:
+    """The sources of ``rf`` that have a field, ``(node, seeds)``; the k-th is row k of ``rf.edge_dist``."""
+    return [(n, s) for n, s in zip(rf.edge_nodes, rf.edge_seeds, strict=True) if len(s[0])]
 
 
 def object_edges(nav: NavGraph, obj: ObjectInstance) -> list[Edge]:
@@ -42,7 +41,7 @@ def object_edges(nav: NavGraph, obj: ObjectInstance) -> list[Edge]:
         return []
     room_node = rf.edge_nodes[0]
     out = []
-    for u, row in _live_rows(rf):
+    for row, (u, _) in enumerate(_live(rf)):
         d = float(np.min(rf.edge_dist[row][target.seeds] + target.offsets))
         if math.isfinite(d):
             out.append(_edge(u, obj.node_id, room_node, d))
@@ -75,7 +74,7 @@ def semantic_edges(nav: NavGraph) -> tuple[list[Edge], list[str]]:
             if len(nodes) == 0:
                 warnings.append(f"graph: {node} cannot be reached from {room.name} (room:{rid}) by a "
                                 f"robot of radius {radius} m")
-        live = [(n, s) for n, s in zip(rf.edge_nodes, rf.edge_seeds, strict=True) if len(s[0])]
+        live = _live(rf)
         ends = live + targets
         for i, (u, _) in enumerate(live):
             for j in range(i + 1, len(ends)):
