@@ -30,6 +30,7 @@ from ..core.semantic_map import Room
 from ..core.vocabulary import VOCABULARY, candidates, function_words_only, normal_form, words
 from ..objects.furnish import FURNISHING
 from .priors import PriorTables, shipped_tables
+from .wordnet import WordNetNouns
 
 #: Score every room keeps whatever the evidence (so a search tour still visits it last).
 FLOOR = 0.01
@@ -114,32 +115,85 @@ def neighbour_scores(q: np.ndarray, key_vectors: np.ndarray, rows: Sequence[Mapp
     return {c: math.exp(v - top_logit) for c, v in logits.items()}
 
 
-class PriorsRanker:
-    """The shipped priors tables with a lexical fallback (see module docstring).
+def knn_vote(sims: np.ndarray, rows: Sequence[Mapping[str, float]], *, k: int, tau: float,
+             strength: np.ndarray | None = None) -> dict[str, float]:
+    """Category plausibilities voted by the ``k`` rows most similar to a query: weights
+    ``strength * exp((s - s_max) / tau)`` of similarity ``s``, weighted mean per category
+    over the rows that cover it. Empty when there are no rows."""
+    if len(sims) == 0:
+        return {}
+    top = np.argsort(-sims, kind="stable")[:k]
+    w = np.exp((sims[top] - sims[top].max()) / tau)
+    if strength is not None:
+        w = w * strength[top]
+    return _mean_rows([(float(wi), rows[i]) for wi, i in zip(w, top, strict=True)])
 
-    The last step of the fallback, for a label no table, head or word matches, is the
-    static word vectors (:mod:`.static_vectors`): the same nearest-neighbour vote as
-    :class:`EmbeddingRanker`, on vectors that cost microseconds. They count only when every
-    word of the label looks like a word (at most two WordPiece tokens), so a string of
-    letters that is no word stays unknown. ``beta`` = 0 (no category-name term: without
-    context, static vectors of room names mislead) and ``tau`` = 0.3 are the best on the
-    Housekeep objects left out one at a time for every ``k`` of 10-40; ``k`` stays 20, as
-    Housekeep cannot tell those apart (``docs/places.md``).
+
+def combine(parts: Sequence[tuple[float, Mapping[str, float]]], categories: Sequence[str]) -> dict[str, float]:
+    """Log-linear pool of category plausibilities: ``exp(sum w_s log(p_s(c) + UNCOVERED))``
+    over the sources (a category a source does not cover counts as ``UNCOVERED`` there),
+    scaled so the best category is 1. Empty when no source says anything."""
+    parts = [(w, p) for w, p in parts if p and w > 0]
+    if not parts:
+        return {}
+    cats = [c for c in categories if any(c in p for _, p in parts)]
+    logit = {c: sum(w * math.log(p.get(c, UNCOVERED) + UNCOVERED) for w, p in parts) for c in cats}
+    top = max(logit.values())
+    return {c: math.exp(v - top) for c, v in logit.items()}
+
+
+#: The weights of :class:`PriorsRanker`'s sources for a label no table holds, chosen on the
+#: tuning half of the objects (``benchmarks/discovery.py --tune``; ``docs/places.md``).
+DEFAULT_WEIGHTS: dict[str, float] = {"lexical": 1.0, "wordnet": 1.0, "vectors": 0.5}
+#: How much a table label counts as a neighbour, by the strongest source holding it: the
+#: expert ProcTHOR weights and the R2V counts fully, Housekeep's saturated crowd votes and the
+#: synthetic furnishing table less (tuned with :data:`DEFAULT_WEIGHTS`).
+SOURCE_STRENGTH: dict[str, float] = {"procthor": 1.0, "r2v": 1.0, "housekeep": 0.3, "furnishing": 0.3}
+
+
+class PriorsRanker:
+    """The shipped priors tables, generalised by lexical knowledge (see module docstring).
+
+    A label a table holds gets the table's plausibilities. Any other label is scored by three
+    sources, pooled log-linearly (:func:`combine`) with :data:`DEFAULT_WEIGHTS`:
+
+    * ``lexical`` -- compound heads, table labels sharing a word, words naming a category
+      (:meth:`lexical_evidence`);
+    * ``wordnet`` -- the ``k_wn`` table labels whose WordNet senses share most hypernyms with
+      the label's (:mod:`.wordnet`: ``lettuce`` is a vegetable, like the table's tomato and
+      potato) vote with weights ``exp((s - s_max) / tau_wn)``; a later WordNet sense counts
+      ``sense_decay`` per rank less;
+    * ``vectors`` -- the same vote by the static word vectors (:mod:`.static_vectors`), only
+      when every word of the label looks like a word (at most two WordPiece tokens).
+
+    A label is known (:meth:`knows`) when a table, WordNet (the whole phrase or its head noun)
+    or the lexical rules know it; a phrase of function words alone never is, nor a string
+    of letters no source knows (``xqzv``).
     """
 
     name = "priors"
 
     def __init__(self, tables: PriorTables | None = None, *,
-                 vectors: WordVectors | Literal["shipped"] | None = "shipped", k: int = 20, tau: float = 0.3,
-                 beta: float = 0.0) -> None:
+                 vectors: WordVectors | Literal["shipped"] | None = "shipped",
+                 wordnet: WordNetNouns | Literal["shipped"] | None = "shipped",
+                 weights: Mapping[str, float] | None = None, k: int = 20, tau: float = 0.3,
+                 k_wn: int = 10, tau_wn: float = 0.05, sense_decay: float = 0.85,
+                 strength: Mapping[str, float] | None = None, beta: float = 0.0) -> None:
         from .static_vectors import shipped_vectors
+        from .wordnet import shipped_wordnet
 
         self.tables = tables or shipped_tables()
         self.vectors = shipped_vectors() if vectors == "shipped" else vectors
+        self.wordnet = shipped_wordnet() if wordnet == "shipped" else wordnet
+        self.weights = dict(DEFAULT_WEIGHTS if weights is None else weights)
         self.k, self.tau, self.beta = k, tau, beta
+        self.k_wn, self.tau_wn, self.sense_decay = k_wn, tau_wn, sense_decay
+        self.categories = self.tables.categories
+        self.strength = dict(SOURCE_STRENGTH if strength is None else strength)
+        labels = sorted(self.tables.labels())
         self._keys: list[str] = []
         if self.vectors is not None:
-            embedded = [(key, self.vectors.embed(key)) for key in sorted(self.tables.labels())]
+            embedded = [(key, self.vectors.embed(key)) for key in labels]
             known = [(key, v) for key, v in embedded if v is not None]
             self._keys = [key for key, _ in known]
             self._key_vectors = np.stack([v for _, v in known]) if known else np.zeros((0, self.vectors.dims))
@@ -147,33 +201,121 @@ class PriorsRanker:
             cats = [(c, self.vectors.embed(c)) for c in self.tables.categories]
             self._cats = [c for c, v in cats if v is not None]
             self._cat_vectors = np.stack([v for c, v in cats if v is not None])
-        self._coverage = {c: {c: 1.0} for c in self.tables.categories}
+        self._wn_labels: list[str] = []
+        if self.wordnet is not None:
+            self._build_wordnet_index(labels)
         self._by_word: dict[str, list[str]] = {}
         for key in self.tables.labels():
             for w in set(key.split()) - _STOP:
                 self._by_word.setdefault(w, []).append(key)
         self._cache: dict[str, dict[str, float]] = {}
 
-    def evidence(self, label: str) -> list[tuple[float, str, dict[str, float]]]:
-        """``(weight, what, plausibilities)`` the tables give for ``label``: the label itself
-        (alone, when a table holds it), else compound heads, labels sharing a word, and
-        words naming a category. Nothing for a phrase of function words alone (``"in"``,
-        ``"the"``: :func:`~intellimove.core.vocabulary.function_words_only`), which names no
-        object even where word vectors know its words."""
-        if function_words_only(label):
+    # --- WordNet ---------------------------------------------------------------------------
+    def label_senses(self, label: str, max_senses: int = 3) -> list[tuple[int, float]]:
+        """``(synset, weight)`` for a label: WordNet's senses of the whole phrase, else of its
+        longest tail WordNet knows (the compound's head, ``"desk lamp"`` -> lamp, weight 0.8),
+        ``sense_decay`` less per later sense; at most ``max_senses``."""
+        wn = self.wordnet
+        if wn is None:
             return []
-        tables = self.tables
+        ws = words(label)
+        for k in range(len(ws)):
+            syn = wn.senses(" ".join(ws[k:]))
+            if syn:
+                base = 1.0 if k == 0 else 0.8
+                return [(s, base * self.sense_decay ** i) for i, s in enumerate(syn[:max_senses])]
+        return []
+
+    def _build_wordnet_index(self, labels: Sequence[str]) -> None:
+        from scipy.sparse import csr_matrix
+
+        wn = self.wordnet
+        assert wn is not None
+        owner, weight, indptr, indices = [], [], [0], []
+        self._wn_labels = []
+        for key in labels:
+            senses = self.label_senses(key)
+            if not senses:
+                continue
+            li = len(self._wn_labels)
+            self._wn_labels.append(key)
+            for s, w in senses:
+                anc = sorted(wn.ancestors(s))
+                owner.append(li)
+                weight.append(w)
+                indices.extend(anc)
+                indptr.append(len(indices))
+        idx = np.array(indices, np.int64)
+        self._wn_owner = np.array(owner, np.int64)
+        self._wn_weight = np.array(weight)
+        self._wn_matrix = csr_matrix((wn.information[idx], idx, np.array(indptr)), shape=(len(owner), wn.n_synsets))
+        self._wn_size = np.asarray(self._wn_matrix.sum(axis=1)).ravel()
+        self._wn_rows = [self.tables.plausibility(key) for key in self._wn_labels]
+        self._wn_strength = np.array([self.label_strength(key) for key in self._wn_labels])
+
+    def label_strength(self, key: str) -> float:
+        """How much a table label's row counts as a neighbour: the largest
+        :data:`SOURCE_STRENGTH` of the sources that hold it."""
+        return max((self.strength.get(s.name, 1.0) for s in self.tables.sources if key in s.objects), default=0.0)
+
+    def wordnet_similarities(self, label: str) -> np.ndarray:
+        """Similarity of ``label`` to every table label WordNet knows (``_wn_labels`` order):
+        the best pair of senses, ``2|A∩B| / (|A|+|B|)`` of their hypernym closures times both
+        senses' weights. Empty when WordNet does not know the label."""
+        wn = self.wordnet
+        senses = self.label_senses(label)
+        if wn is None or not senses or not self._wn_labels:
+            return np.zeros(0)
+        best = np.zeros(len(self._wn_labels))
+        q = np.zeros(wn.n_synsets)
+        for s, w in senses:
+            anc = np.fromiter(wn.ancestors(s), np.int64)
+            q[:] = 0.0
+            q[anc] = 1.0
+            inter = self._wn_matrix @ q
+            sim = 2.0 * inter / np.maximum(self._wn_size + wn.information[anc].sum(), 1e-9) * self._wn_weight * w
+            np.maximum.at(best, self._wn_owner, sim)
+        return best
+
+    def wordnet_scores(self, label: str) -> dict[str, float]:
+        sims = self.wordnet_similarities(label)
+        if len(sims) == 0 or sims.max() <= 0:
+            return {}
+        return knn_vote(sims, self._wn_rows, k=self.k_wn, tau=self.tau_wn, strength=self._wn_strength)
+
+    # --- the other sources -----------------------------------------------------------------
+    def vector_scores(self, label: str) -> dict[str, float]:
+        """The static word vectors' neighbour vote (empty when a word of the label looks like no word)."""
+        if not self._keys or self.vectors is None:
+            return {}
+        ws = words(label)
+        q = self.vectors.embed(label) if ws and all(self.vectors.is_word(w) for w in ws) else None
+        if q is None:
+            return {}
+        return neighbour_scores(q, self._key_vectors, self._rows, self._cats, self._cat_vectors,
+                                k=self.k, tau=self.tau, beta=self.beta)
+
+    def direct(self, label: str) -> tuple[str, dict[str, float]] | None:
+        """``(key, plausibilities)`` when a table holds the label itself (or a synonym of it)."""
         cands = candidates(label)
-        if cands and tables.knows(cands[0][0]):
-            return [(1.0, cands[0][0], tables.plausibility(cands[0][0]))]
+        if cands and self.tables.knows(cands[0][0]):
+            return cands[0][0], self.tables.plausibility(cands[0][0])
         key = normal_form(label)
-        if key != (cands[0][0] if cands else "") and tables.knows(key):
-            return [(1.0, key, tables.plausibility(key))]
+        if self.tables.knows(key):
+            return key, self.tables.plausibility(key)
+        return None
+
+    def lexical_evidence(self, label: str) -> list[tuple[float, str, dict[str, float]]]:
+        """``(weight, what, plausibilities)`` from the tables' words for a label they do not
+        hold: the longest compound head a table holds, table labels sharing a word, words
+        naming a category."""
+        tables = self.tables
         out: list[tuple[float, str, dict[str, float]]] = []
-        for cand, weight in cands[1:]:
+        for cand, weight in candidates(label)[1:]:
             if tables.knows(cand):
                 out.append((weight, cand, tables.plausibility(cand)))
                 break  # the longest known head says most
+        key = normal_form(label)
         ws = [w for w in key.split() if w not in _STOP]
         seen = {o for _, o, _ in out}
         for w in ws:
@@ -187,20 +329,39 @@ class PriorsRanker:
         for cat in VOCABULARY:
             if cat != "room" and (f" {cat} " in f" {phrase} " or f" {cat} " in f" {key} "):
                 out.append((1.0, f"category {cat}", {cat: 1.0}))
-        if self._keys and self.vectors is not None:  # (keys come from the vectors)
-            ws = words(label)
-            q = self.vectors.embed(label) if ws and all(self.vectors.is_word(w) for w in ws) else None
-            if q is not None:
-                scores = neighbour_scores(q, self._key_vectors, self._rows, self._cats, self._cat_vectors,
-                                          k=self.k, tau=self.tau, beta=self.beta)
-                out.append((0.5 if out else 1.0, "word vectors", scores))
         return out
+
+    def sources(self, label: str) -> dict[str, dict[str, float]]:
+        """Each source's category plausibilities for ``label`` (``table`` alone when a table
+        holds it; nothing for a phrase of function words alone, ``"in"``, ``"the"``)."""
+        if function_words_only(label):
+            return {}
+        hit = self.direct(label)
+        if hit is not None:
+            return {"table": hit[1]}
+        out = {"lexical": _mean_rows([(w, row) for w, _, row in self.lexical_evidence(label)]),
+               "wordnet": self.wordnet_scores(label), "vectors": self.vector_scores(label)}
+        return {k: v for k, v in out.items() if v}
+
+    def evidence(self, label: str) -> list[tuple[float, str, dict[str, float]]]:
+        """``(weight, source, plausibilities)`` behind :meth:`category_scores`."""
+        src = self.sources(label)
+        if "table" in src:
+            return [(1.0, "table", src["table"])]
+        return [(self.weights.get(k, 0.0), k, v) for k, v in src.items()]
 
     def category_scores(self, label: str) -> dict[str, float]:
         """``{category: plausibility in [0, 1]}`` for ``label`` (empty when nothing is known)."""
         hit = self._cache.get(label)
         if hit is None:
-            hit = self._cache[label] = _mean_rows([(w, row) for w, _, row in self.evidence(label)])
+            src = self.sources(label)
+            if "table" in src:
+                hit = src["table"]
+            elif "lexical" in src or "wordnet" in src or (src and self.wordnet is None):
+                hit = combine([(w, row) for w, _, row in self.evidence(label)], self.categories)
+            else:
+                hit = {}  # word vectors alone: a word WordNet and the tables do not know is no object name
+            self._cache[label] = hit
         return hit
 
     def knows(self, label: str) -> bool:
