@@ -30,7 +30,7 @@ from ..core.semantic_map import Room
 from ..core.vocabulary import VOCABULARY, candidates, function_words_only, normal_form, words
 from ..objects.furnish import FURNISHING
 from .priors import PriorTables, shipped_tables
-from .wordnet import WordNetNouns
+from .wordnet import LEXNAMES, WordNetNouns
 
 #: Score every room keeps whatever the evidence (so a search tour still visits it last).
 FLOOR = 0.01
@@ -144,11 +144,16 @@ def combine(parts: Sequence[tuple[float, Mapping[str, float]]], categories: Sequ
 
 #: The weights of :class:`PriorsRanker`'s sources for a label no table holds, chosen on the
 #: tuning half of the objects (``benchmarks/discovery.py --tune``; ``docs/places.md``).
-DEFAULT_WEIGHTS: dict[str, float] = {"lexical": 1.0, "wordnet": 1.0, "vectors": 0.5}
+DEFAULT_WEIGHTS: dict[str, float] = {"lexical": 1.0, "wordnet": 0.0, "vectors": 1.0}
+#: WordNet noun files of things a detector can see: a phrase counts as an object name through
+#: WordNet only in one of these senses (``find`` is a noun.act, ``in`` a noun.quantity).
+THING_LEXNAMES: frozenset[str] = frozenset({
+    "noun.artifact", "noun.food", "noun.plant", "noun.animal", "noun.object", "noun.substance", "noun.body",
+    "noun.person", "noun.possession", "noun.communication"})
 #: How much a table label counts as a neighbour, by the strongest source holding it: the
 #: expert ProcTHOR weights and the R2V counts fully, Housekeep's saturated crowd votes and the
 #: synthetic furnishing table less (tuned with :data:`DEFAULT_WEIGHTS`).
-SOURCE_STRENGTH: dict[str, float] = {"procthor": 1.0, "r2v": 1.0, "housekeep": 0.3, "furnishing": 0.3}
+SOURCE_STRENGTH: dict[str, float] = {"procthor": 1.0, "r2v": 1.0, "housekeep": 1.0, "furnishing": 1.0}
 
 
 class PriorsRanker:
@@ -177,8 +182,9 @@ class PriorsRanker:
                  vectors: WordVectors | Literal["shipped"] | None = "shipped",
                  wordnet: WordNetNouns | Literal["shipped"] | None = "shipped",
                  weights: Mapping[str, float] | None = None, k: int = 20, tau: float = 0.3,
-                 k_wn: int = 10, tau_wn: float = 0.05, sense_decay: float = 0.85,
-                 strength: Mapping[str, float] | None = None, beta: float = 0.0) -> None:
+                 k_wn: int = 20, tau_wn: float = 0.1, sense_decay: float = 0.85,
+                 strength: Mapping[str, float] | None = None, sharpen: float = 6.0,
+                 beta: float = 0.0) -> None:
         from .static_vectors import shipped_vectors
         from .wordnet import shipped_wordnet
 
@@ -190,6 +196,7 @@ class PriorsRanker:
         self.k_wn, self.tau_wn, self.sense_decay = k_wn, tau_wn, sense_decay
         self.categories = self.tables.categories
         self.strength = dict(SOURCE_STRENGTH if strength is None else strength)
+        self.sharpen = sharpen
         labels = sorted(self.tables.labels())
         self._keys: list[str] = []
         if self.vectors is not None:
@@ -197,7 +204,7 @@ class PriorsRanker:
             known = [(key, v) for key, v in embedded if v is not None]
             self._keys = [key for key, _ in known]
             self._key_vectors = np.stack([v for _, v in known]) if known else np.zeros((0, self.vectors.dims))
-            self._rows = [self.tables.plausibility(key) for key in self._keys]
+            self._rows = [self.neighbour_row(key) for key in self._keys]
             cats = [(c, self.vectors.embed(c)) for c in self.tables.categories]
             self._cats = [c for c, v in cats if v is not None]
             self._cat_vectors = np.stack([v for c, v in cats if v is not None])
@@ -220,7 +227,9 @@ class PriorsRanker:
             return []
         ws = words(label)
         for k in range(len(ws)):
-            syn = wn.senses(" ".join(ws[k:]))
+            if function_words_only(" ".join(ws[k:])):
+                break  # "find a": the tail "a" (vitamin A in WordNet) is a function word here
+            syn = [x for x in wn.senses(label if k == 0 else " ".join(ws[k:])) if LEXNAMES[wn.lexname[x]] in THING_LEXNAMES]
             if syn:
                 base = 1.0 if k == 0 else 0.8
                 return [(s, base * self.sense_decay ** i) for i, s in enumerate(syn[:max_senses])]
@@ -250,8 +259,16 @@ class PriorsRanker:
         self._wn_weight = np.array(weight)
         self._wn_matrix = csr_matrix((wn.information[idx], idx, np.array(indptr)), shape=(len(owner), wn.n_synsets))
         self._wn_size = np.asarray(self._wn_matrix.sum(axis=1)).ravel()
-        self._wn_rows = [self.tables.plausibility(key) for key in self._wn_labels]
+        self._wn_rows = [self.neighbour_row(key) for key in self._wn_labels]
         self._wn_strength = np.array([self.label_strength(key) for key in self._wn_labels])
+
+    def neighbour_row(self, key: str) -> dict[str, float]:
+        """A table label's plausibilities as a neighbour votes them: divided by the row's
+        largest and raised to ``sharpen``, so a saturated row (Housekeep: 10/10 in three rooms,
+        9/10 in a fourth) still says which rooms it prefers."""
+        row = self.tables.plausibility(key)
+        top = max(row.values(), default=0.0)
+        return {c: (v / top) ** self.sharpen for c, v in row.items()} if top > 0 else row
 
     def label_strength(self, key: str) -> float:
         """How much a table label's row counts as a neighbour: the largest
@@ -340,7 +357,8 @@ class PriorsRanker:
         if hit is not None:
             return {"table": hit[1]}
         out = {"lexical": _mean_rows([(w, row) for w, _, row in self.lexical_evidence(label)]),
-               "wordnet": self.wordnet_scores(label), "vectors": self.vector_scores(label)}
+               "wordnet": self.wordnet_scores(label) if self.weights.get("wordnet", 0.0) > 0 else {},
+               "vectors": self.vector_scores(label)}
         return {k: v for k, v in out.items() if v}
 
     def evidence(self, label: str) -> list[tuple[float, str, dict[str, float]]]:
@@ -353,14 +371,19 @@ class PriorsRanker:
     def category_scores(self, label: str) -> dict[str, float]:
         """``{category: plausibility in [0, 1]}`` for ``label`` (empty when nothing is known)."""
         hit = self._cache.get(label)
+        if hit is None and function_words_only(label):
+            hit = self._cache[label] = {}
         if hit is None:
             src = self.sources(label)
             if "table" in src:
                 hit = src["table"]
-            elif "lexical" in src or "wordnet" in src or (src and self.wordnet is None):
+            elif "lexical" in src or (src and self.wordnet is None):
                 hit = combine([(w, row) for w, _, row in self.evidence(label)], self.categories)
+            elif self.label_senses(label):  # WordNet knows the thing: its neighbours speak if nothing else does
+                hit = combine([(w, row) for w, _, row in self.evidence(label)], self.categories) if src else {}
+                hit = hit or self.wordnet_scores(label)
             else:
-                hit = {}  # word vectors alone: a word WordNet and the tables do not know is no object name
+                hit = {}  # a phrase WordNet and the tables do not know (nor its head noun) is no object name
             self._cache[label] = hit
         return hit
 

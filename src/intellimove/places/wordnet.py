@@ -75,10 +75,11 @@ class WordNetNouns:
         ws = words(phrase)
         if not ws:
             return []
+        raw = self._lvis.get(" ".join(phrase.lower().replace("_", " ").split()))  # "cap (headwear)"
         forms = [" ".join(ws), " ".join([*ws[:-1], singular(ws[-1])]), " ".join(singular(w) for w in ws)]
         if len(ws) > 1:
             forms.append("".join(ws))
-        out: list[int] = []
+        out: list[int] = [] if raw is None else [raw]
         for f in forms:
             s = self._lvis.get(f)
             if s is not None and s not in out:

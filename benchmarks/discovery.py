@@ -1,0 +1,261 @@
+"""Discovery benchmark: rankings on objects no source holds, and closed-loop discovery.
+
+    python benchmarks/discovery.py [--data ../shared/data] [--tune] [--skip-loop] [--queries 40]
+
+**Protocol (held out from every source at once).** The objects of the ProcTHOR and Housekeep
+tables are split in two halves by a hash of their normal form (:func:`half`, the same name
+on the same side in both tables): the *tuning* half, on which the priors ranker's weights were
+chosen (``--tune`` reruns that search), and the *report* half, never used to choose anything.
+An object is scored with tables from which it and its near-duplicates (:func:`near_duplicates`:
+its synonyms, labels with the same first WordNet sense, the same letters without spaces, or a
+string ratio >= 0.9) are removed from every source at once -- ProcTHOR, Housekeep, R2V and the
+furnishing table -- and every table the ranker derives (its neighbour indexes) is rebuilt from
+what is left. Report half: all of its objects are removed together (as for a user's new
+objects); tuning half: five folds, each removed together along with the whole report half.
+
+Figures: top-1 / top-2 on ProcTHOR's four room types (ties: any room with the largest weight;
+objects whose weights are all 0 skipped), Housekeep plausibility of the top room (share of 10
+annotators who called it a correct place, over one room of each covered category), how many
+objects no source knows, LVIS coverage (every name and synonym answered; function words and
+non-words refused), load and ranking time, and the Matterport house and closed-loop discovery
+(``--skip-loop`` leaves those out; see :func:`closed_loop`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import difflib
+import hashlib
+import itertools
+import statistics
+import sys
+import time
+from collections.abc import Callable, Iterable
+from pathlib import Path
+
+import numpy as np
+
+from intellimove.core.semantic_map import Room
+from intellimove.core.vocabulary import normal_form, synonym_table
+from intellimove.places.build import HOUSEKEEP_ROOMS, PROCTHOR_ROOMS
+from intellimove.places.priors import PriorTables, shipped_tables
+from intellimove.places.rankers import DEFAULT_WEIGHTS, SOURCE_STRENGTH, PriorsRanker, combine
+from intellimove.places.wordnet import shipped_wordnet
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from places import read_truth  # noqa: E402
+
+ROOMS4 = list(PROCTHOR_ROOMS.values())
+SALT = "intellimove-discovery-split-v1:"
+
+
+def half(key: str) -> str:
+    """``"tune"`` or ``"report"``: the first hex digit of sha256(salt + key), even or odd."""
+    return "tune" if int(hashlib.sha256((SALT + key).encode()).hexdigest()[:8], 16) % 2 == 0 else "report"
+
+
+def _rooms(categories):
+    return [Room(i + 1, c, c, (0.0, 0.0), 10.0) for i, c in enumerate(categories)]
+
+
+def near_duplicates(keys: Iterable[str], labels: Iterable[str]) -> set[str]:
+    """``keys``, their synonyms and every table label that is a near-duplicate of one of them:
+    the same normal form, the same letters without spaces, the same first WordNet sense, or a
+    difflib ratio >= 0.9."""
+    wn = shipped_wordnet()
+    syn = synonym_table()
+    labels = sorted(set(labels))
+    out: set[str] = set()
+    first = {lab: (wn.senses(lab)[:1] if wn else []) for lab in labels}
+    for key in keys:
+        k = normal_form(key)
+        group = {key, k} | {s for s, c in syn.items() if c == k or normal_form(s) == k}
+        if k in syn:
+            group.add(syn[k])
+        sense = wn.senses(k)[:1] if wn else []
+        for lab in labels:
+            if (lab.replace(" ", "") == k.replace(" ", "") or (sense and first[lab] == sense)
+                    or difflib.SequenceMatcher(None, lab, k).ratio() >= 0.9):
+                group.add(lab)
+        out |= group
+    return out
+
+
+def score(rank_scores: Callable[[str], dict[str, float]], procthor: dict, housekeep: dict,
+          objects: Iterable[str]) -> dict:
+    """Top-1/top-2 on ProcTHOR and Housekeep plausibility for ``objects`` (the ones in each table)."""
+    rooms4 = _rooms(ROOMS4)
+    hk_cats = sorted(set(HOUSEKEEP_ROOMS.values()))
+    t1 = t2 = n = unknown = 0
+    plaus: list[float] = []
+    wrong: list[str] = []
+    for obj in objects:
+        cs = rank_scores(obj)
+        unknown += not cs
+        if obj in procthor:
+            w = procthor[obj]
+            order = sorted(ROOMS4, key=lambda c: (-cs.get(c, 0.0), ROOMS4.index(c)))
+            best = {c for c in ROOMS4 if w.get(c, 0) == max(w.values())}
+            n += 1
+            t1 += order[0] in best
+            t2 += bool(best & set(order[:2]))
+            if order[0] not in best:
+                wrong.append(f"{obj} -> {order[0]}")
+        if obj in housekeep:
+            order = sorted(hk_cats, key=lambda c: (-cs.get(c, 0.0), hk_cats.index(c)))
+            plaus.append(housekeep[obj].get(order[0], 0.0) / 10.0)
+    del rooms4
+    return {"n": n, "t1": t1, "t2": t2, "hk_n": len(plaus), "plaus": float(np.mean(plaus)) if plaus else 0.0,
+            "half": float(np.mean([p >= 0.5 for p in plaus])) if plaus else 0.0, "unknown": unknown,
+            "wrong": wrong}
+
+
+def report_split(tables: PriorTables, procthor, housekeep, make: Callable[[PriorTables], PriorsRanker]) -> dict:
+    """The report half, all held out at once (with near-duplicates) from every source."""
+    objs = sorted(o for o in set(procthor) | set(housekeep) if half(o) == "report")
+    drop = near_duplicates(objs, tables.labels())
+    ranker = make(tables.without(drop))
+    return score(ranker.category_scores, procthor, housekeep, objs)
+
+
+def tune_folds(tables: PriorTables, procthor, housekeep, folds: int = 5) -> list[tuple[list[str], PriorTables]]:
+    objs = sorted(o for o in set(procthor) | set(housekeep) if half(o) == "tune")
+    rep = sorted(o for o in set(procthor) | set(housekeep) if half(o) == "report")
+    rep_drop = near_duplicates(rep, tables.labels())
+    out = []
+    for f in range(folds):
+        fold = [o for i, o in enumerate(objs) if i % folds == f]
+        out.append((fold, tables.without(rep_drop | near_duplicates(fold, tables.labels()))))
+    return out
+
+
+def tune_split(folds, procthor, housekeep, make) -> dict:
+    parts = [score(make(t).category_scores, procthor, housekeep, objs) for objs, t in folds]
+    return _sum(parts)
+
+
+def _sum(parts: list[dict]) -> dict:
+    out = {k: sum(p[k] for p in parts) for k in ("n", "t1", "t2", "unknown")}
+    hk = sum(p["hk_n"] for p in parts)
+    out["hk_n"] = hk
+    out["plaus"] = sum(p["plaus"] * p["hk_n"] for p in parts) / max(1, hk)
+    out["half"] = sum(p["half"] * p["hk_n"] for p in parts) / max(1, hk)
+    out["wrong"] = [w for p in parts for w in p["wrong"]]
+    return out
+
+
+def tune(folds, procthor, housekeep) -> None:
+    """Grid search on the tuning half alone: neighbour parameters, then the pool's weights
+    (sources are computed once per neighbour setting and pooled for every weight choice)."""
+    results = []
+    for k_wn, tau_wn, hk, sharpen, beta in itertools.product((10, 20), (0.1, 0.3), (0.3, 1.0), (3.0, 6.0),
+                                                             (0.0, 0.02)):
+        strength = {**SOURCE_STRENGTH, "housekeep": hk, "furnishing": hk}
+        per_fold = []
+        for objs, t in folds:
+            r = PriorsRanker(t, k_wn=k_wn, tau_wn=tau_wn, strength=strength, sharpen=sharpen, beta=beta)
+            per_fold.append((objs, {o: r.sources(o) for o in objs}, r.categories))
+        for wl, ww, wv in itertools.product((1.0, 2.0, 4.0), (0.0, 0.25, 0.5, 1.0), (0.5, 1.0, 2.0)):
+            weights = {"lexical": wl, "wordnet": ww, "vectors": wv}
+
+            def pooled(src, cats, weights=weights):
+                if "table" in src:
+                    return src["table"]
+                if "lexical" not in src and "wordnet" not in src:
+                    return {}
+                return combine([(weights[k], v) for k, v in src.items()], cats)
+
+            parts = [score(lambda o, s=s, c=c: pooled(s[o], c), procthor, housekeep, objs) for objs, s, c in per_fold]
+            tot = _sum(parts)
+            results.append((tot["t1"] / tot["n"] + tot["t2"] / tot["n"] / 2 + tot["plaus"] / 2,
+                            tot, dict(k_wn=k_wn, tau_wn=tau_wn, housekeep=hk, sharpen=sharpen, beta=beta, **weights)))
+    results.sort(key=lambda r: -r[0])
+    for obj, tot, params in results[:10]:
+        print(f"  {obj:.3f} top-1 {tot['t1']}/{tot['n']} top-2 {tot['t2']}/{tot['n']} HK {tot['plaus']:.2f} {params}")
+
+
+def lvis_coverage(ranker: PriorsRanker, path: Path) -> tuple[int, int, list[str]]:
+    names: list[str] = []
+    with path.open(newline="", encoding="utf-8") as f:
+        for row in csv.DictReader(f):
+            names.extend(dict.fromkeys([row["name"], *row["synonyms"].split(";")]))
+    names = [n for n in dict.fromkeys(n.strip() for n in names) if n]
+    missed = [n for n in names if not ranker.knows(n)]
+    return len(names) - len(missed), len(names), missed
+
+
+NON_OBJECTS = ("in", "a", "the", "an", "of the", "find a", "xqzv", "qwrtp", "zzkx", "blorf", "asdfgh", "")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--data", type=Path, default=Path(__file__).resolve().parents[1] / ".." / "shared" / "data")
+    ap.add_argument("--tune", action="store_true", help="rerun the grid search on the tuning half")
+    ap.add_argument("--skip-loop", action="store_true", help="rankings only (no house, no closed loop)")
+    ap.add_argument("--queries", type=int, default=40, help="closed-loop queries per furnished floor")
+    ap.add_argument("--floors", type=int, default=0, help="furnished floors (0: all)")
+    args = ap.parse_args()
+    disc = args.data / "discovery"
+    if not (disc / "procthor_object_room.csv").is_file():
+        print(f"no discovery data under {disc}", file=sys.stderr)
+        return 1
+    procthor = read_truth(disc / "procthor_object_room.csv", PROCTHOR_ROOMS)
+    housekeep = read_truth(disc / "housekeep_object_room.csv", HOUSEKEEP_ROOMS)
+    tables = shipped_tables()
+    halves = {h: sum(half(o) == h for o in procthor) for h in ("tune", "report")}
+    print(f"## Discovery rankings, objects held out of every source (with near-duplicates): ProcTHOR "
+          f"{len(procthor)} objects ({halves['tune']} tuning / {halves['report']} report), Housekeep "
+          f"{len(housekeep)}")
+    folds = tune_folds(tables, procthor, housekeep)
+    if args.tune:
+        tune(folds, procthor, housekeep)
+    print(f"{'ranker':22s} {'split':7s} {'top-1':>12s} {'top-2':>12s} {'HK plaus@1':>11s} {'HK >=5/10':>10s} "
+          f"{'unknown':>8s}")
+    variants: list[tuple[str, Callable[[PriorTables], PriorsRanker]]] = [
+        ("priors (default)", lambda t: PriorsRanker(t)),
+        ("  tables+lexical only", lambda t: PriorsRanker(t, wordnet=None, vectors=None)),
+        ("  without WordNet", lambda t: PriorsRanker(t, wordnet=None)),
+        ("  without vectors", lambda t: PriorsRanker(t, weights={**DEFAULT_WEIGHTS, "vectors": 0.0})),
+    ]
+    wrong: list[str] = []
+    for name, make in variants:
+        for split, r in (("tune", tune_split(folds, procthor, housekeep, make)),
+                         ("report", report_split(tables, procthor, housekeep, make))):
+            print(f"{name:22s} {split:7s} {r['t1'] / r['n']:6.1%} {r['t1']:2d}/{r['n']:2d} "
+                  f"{r['t2'] / r['n']:6.1%} {r['t2']:2d}/{r['n']:2d} {r['plaus']:11.2f} {r['half']:10.1%} "
+                  f"{r['unknown']:8d}")
+            if name.startswith("priors") and split == "report":
+                wrong = r["wrong"]
+    print(f"report half, wrong first rooms: {', '.join(wrong) or 'none'}")
+
+    t0 = time.perf_counter()
+    ranker = PriorsRanker()
+    load = time.perf_counter() - t0
+    lvis = disc / "lvis_v1_categories.csv"
+    if lvis.is_file():
+        ok, n, missed = lvis_coverage(ranker, lvis)
+        print(f"LVIS names and synonyms answered: {ok}/{n} ({ok / n:.1%})"
+              + (f"; not: {', '.join(missed[:10])}" if missed else ""))
+    accepted = [p for p in NON_OBJECTS if ranker.knows(p)]
+    print(f"non-objects accepted: {len(accepted)}/{len(NON_OBJECTS)} {accepted if accepted else ''}")
+    rooms4 = _rooms(ROOMS4)
+    names = [n for n in (missed if lvis.is_file() else [])] or []
+    sample = sorted(set(procthor) | set(housekeep))
+    times = []
+    for obj in [*sample, *names]:
+        ranker._cache.pop(obj, None)
+        t0 = time.perf_counter()
+        ranker.rank(obj, rooms4)
+        times.append(time.perf_counter() - t0)
+    print(f"load {load * 1000:.0f} ms (tables, WordNet, vectors, indexes); cold rank median "
+          f"{1000 * statistics.median(times):.2f} ms, max {1000 * max(times):.2f} ms over {len(times)} labels")
+    if not args.skip_loop:
+        from discovery_loop import run_loop  # the closed-loop part, beside this file
+
+        run_loop(args)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
