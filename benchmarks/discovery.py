@@ -28,6 +28,7 @@ import csv
 import difflib
 import hashlib
 import itertools
+import math
 import statistics
 import sys
 import time
@@ -188,6 +189,116 @@ def lvis_coverage(ranker: PriorsRanker, path: Path) -> tuple[int, int, list[str]
 NON_OBJECTS = ("in", "a", "the", "an", "of the", "find a", "xqzv", "qwrtp", "zzkx", "blorf", "asdfgh", "")
 
 
+def _hide(planner, label: str) -> list:
+    """Remove every instance the label names (then compounds it names), as benchmarks/planning.py does."""
+    from intellimove.core.semantic_map import parse_node
+
+    hidden = []
+    resolved = planner.resolve(label)
+    while resolved.nodes:
+        for n in resolved.nodes:
+            hidden.append(planner.smap.objects[parse_node(n)[1]])
+            planner.remove_object(hidden[-1].id)
+        resolved = planner.resolve(label)
+    return hidden
+
+
+def loop_map(name: str, path: Path, queries: int, seed: int, furnished: bool, budget: int,
+             held_out: bool = False) -> dict:
+    """Closed-loop discovery queries on one map: a random label the ranker knows, all its
+    instances hidden, a random walkable start; search with the whole visiting order, success =
+    seen within ``budget`` rooms. ``held_out``: each query's label (with near-duplicates) is
+    also removed from every table the ranker uses."""
+    import random
+
+    from intellimove.core.errors import GoalNotFound, NoPathError
+    from intellimove.evaluation.discovery import search, shortest_to
+    from intellimove.pipeline import import_floorplan
+    from intellimove.planning import SemanticPlanner
+
+    smap, _ = import_floorplan(path, furnished=furnished, seed=0)
+    planner = SemanticPlanner(smap)
+    smap = planner.smap
+    rng = random.Random(seed)
+    free = np.argwhere(planner.navgraph.costmap.traversable & (smap.room_labels > 0))
+    default = planner.ranker
+    labels = sorted({o.label for o in smap.objects.values() if default.knows(o.label)})
+    tables = shipped_tables()
+    rows = []
+    for _ in range(queries):
+        label = rng.choice(labels)
+        r, c = free[rng.randrange(len(free))]
+        x, y = smap.grid.cell_to_world(r, c)
+        start = (float(x), float(y))
+        targets = [smap.objects[i] for i in sorted(smap.objects) if i in
+                   {n.partition(":")[2] for n in planner.resolve(label).nodes}]
+        shortest = shortest_to(planner, start, targets)
+        hidden = _hide(planner, label)
+        if held_out:
+            planner.ranker = PriorsRanker(tables.without(near_duplicates([label], tables.labels())))
+        try:
+            res = search(planner, start, label, hidden, budget=len(smap.rooms), shortest_m=shortest)
+        except (NoPathError, GoalNotFound):
+            res = None
+        planner.ranker = default
+        for o in hidden:
+            planner.add_object(o)
+        if res is None or not math.isfinite(shortest):
+            continue
+        holding = {o.room for o in hidden}
+        ok = res.found and len(res.rooms) <= budget
+        rows.append({"label": label, "ok": ok, "found": res.found, "rooms": len(res.rooms),
+                     "top": res.first_room in holding, "path": res.path_m, "short": shortest,
+                     "spl": res.spl if ok else 0.0})
+    return {"name": name, "rows": rows, "n_rooms": len(smap.rooms)}
+
+
+def _loop_line(name: str, rows: list[dict]) -> str:
+    n = len(rows)
+    if not n:
+        return f"{name[:34]:34s} no queries"
+    ok = sum(r["ok"] for r in rows)
+    top = sum(r["top"] for r in rows)
+    found = [r["rooms"] for r in rows if r["found"]]
+    path = [r["path"] for r in rows if r["ok"]]
+    return (f"{name[:34]:34s} {n:4d} {ok / n:8.1%} {np.mean([r['spl'] for r in rows]):6.3f} "
+            f"{top / n:9.1%} {statistics.median(found) if found else math.nan:8.1f} "
+            f"{statistics.median(path) if path else math.nan:9.1f} "
+            f"{statistics.median(r['short'] for r in rows):9.1f}")
+
+
+def run_loop(args) -> None:
+    """Closed-loop discovery on the furnished shared floors and the Matterport house."""
+    floors = sorted((args.data / "floorplans" / "offices").glob("*.xml"))
+    if args.floors:
+        floors = floors[: args.floors]
+    house = args.data / "scene_graphs" / "example_mp3d_scene.house"
+    print(f"\n## Closed-loop discovery: visit rooms in the planned order, the simulated camera "
+          f"(90 deg, 4 m, line of sight) looks, stop when seen; success = seen within {args.budget} rooms")
+    head = (f"{'map':34s} {'n':>4s} {'success':>8s} {'SPL':>6s} {'top room':>9s} {'rooms med':>8s} "
+            f"{'path m med':>9s} {'short m':>9s}")
+    print(head)
+    t0 = time.perf_counter()
+    allrows: list[dict] = []
+    for p in floors:
+        r = loop_map(p.stem, p, args.queries, args.seed, True, args.budget)
+        allrows += r["rows"]
+    print(_loop_line(f"furnished floors ({len(floors)})", allrows) + f"   ({time.perf_counter() - t0:.0f} s)")
+    if house.is_file():
+        for held, what in ((False, "mp3d house (real objects)"), (True, "mp3d house, label held out")):
+            r = loop_map(what, house, 50, args.seed, False, args.budget, held_out=held)
+            print(_loop_line(what, r["rows"]))
+            if not held:
+                hrows = r["rows"]
+        print(f"house: top-ranked room held the hidden object in {sum(x['top'] for x in hrows)}/{len(hrows)}; "
+              f"rooms entered until seen (found runs): "
+              f"mean {np.mean([x['rooms'] for x in hrows if x['found']]):.2f}; "
+              f"found at all (any number of rooms): {sum(x['found'] for x in hrows)}/{len(hrows)}")
+    else:
+        print(f"note: no Matterport3D house at {house}; skipped")
+    print("paper (discovery mode, real robot): 55 % success")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--data", type=Path, default=Path(__file__).resolve().parents[1] / ".." / "shared" / "data")
@@ -195,6 +306,8 @@ def main() -> int:
     ap.add_argument("--skip-loop", action="store_true", help="rankings only (no house, no closed loop)")
     ap.add_argument("--queries", type=int, default=40, help="closed-loop queries per furnished floor")
     ap.add_argument("--floors", type=int, default=0, help="furnished floors (0: all)")
+    ap.add_argument("--budget", type=int, default=3, help="rooms the search may enter")
+    ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
     disc = args.data / "discovery"
     if not (disc / "procthor_object_room.csv").is_file():
@@ -229,9 +342,13 @@ def main() -> int:
                 wrong = r["wrong"]
     print(f"report half, wrong first rooms: {', '.join(wrong) or 'none'}")
 
-    t0 = time.perf_counter()
+    import subprocess
+
+    code = ("import time; t0 = time.perf_counter(); from intellimove.places.rankers import PriorsRanker; "
+            "t1 = time.perf_counter(); PriorsRanker().rank; print(t1 - t0, time.perf_counter() - t1)")
+    imp, load = (float(v) for v in subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                                                  check=True).stdout.split())
     ranker = PriorsRanker()
-    load = time.perf_counter() - t0
     lvis = disc / "lvis_v1_categories.csv"
     if lvis.is_file():
         ok, n, missed = lvis_coverage(ranker, lvis)
@@ -239,20 +356,22 @@ def main() -> int:
               + (f"; not: {', '.join(missed[:10])}" if missed else ""))
     accepted = [p for p in NON_OBJECTS if ranker.knows(p)]
     print(f"non-objects accepted: {len(accepted)}/{len(NON_OBJECTS)} {accepted if accepted else ''}")
+    # cold rankings of labels no table holds: the report half's ranker, caches cleared
+    rep = sorted(o for o in set(procthor) | set(housekeep) if half(o) == "report")
+    cold = PriorsRanker(tables.without(near_duplicates(rep, tables.labels())))
     rooms4 = _rooms(ROOMS4)
-    names = [n for n in (missed if lvis.is_file() else [])] or []
-    sample = sorted(set(procthor) | set(housekeep))
     times = []
-    for obj in [*sample, *names]:
-        ranker._cache.pop(obj, None)
+    for obj in rep:
+        cold._cache.pop(obj, None)
+        if cold.vectors is not None:
+            cold.vectors.forget(obj)
         t0 = time.perf_counter()
-        ranker.rank(obj, rooms4)
+        cold.rank(obj, rooms4)
         times.append(time.perf_counter() - t0)
-    print(f"load {load * 1000:.0f} ms (tables, WordNet, vectors, indexes); cold rank median "
-          f"{1000 * statistics.median(times):.2f} ms, max {1000 * max(times):.2f} ms over {len(times)} labels")
+    print(f"load (fresh process): import {imp * 1000:.0f} ms, tables + WordNet + vectors + indexes {load * 1000:.0f} ms; "
+          f"cold rank of an unseen label: median {1000 * statistics.median(times):.2f} ms, "
+          f"max {1000 * max(times):.2f} ms over {len(times)} labels")
     if not args.skip_loop:
-        from discovery_loop import run_loop  # the closed-loop part, beside this file
-
         run_loop(args)
     return 0
 
