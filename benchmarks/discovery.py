@@ -1,6 +1,6 @@
 """Discovery benchmark: rankings on objects no source holds, and closed-loop discovery.
 
-    python benchmarks/discovery.py [--data ../shared/data] [--tune] [--skip-loop] [--queries 40]
+    python benchmarks/discovery.py [--data ../shared/data] [--tune] [--skip-loop] [--queries 10] [--budget 3]
 
 **Protocol (held out from every source at once).** The objects of the ProcTHOR and Housekeep
 tables are split in two halves by a hash of their normal form (:func:`half`, the same name
@@ -45,7 +45,7 @@ from intellimove.places.rankers import DEFAULT_WEIGHTS, SOURCE_STRENGTH, PriorsR
 from intellimove.places.wordnet import shipped_wordnet
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from places import read_truth  # noqa: E402
+from places import read_truth
 
 ROOMS4 = list(PROCTHOR_ROOMS.values())
 SALT = "intellimove-discovery-split-v1:"
@@ -304,7 +304,7 @@ def main() -> int:
     ap.add_argument("--data", type=Path, default=Path(__file__).resolve().parents[1] / ".." / "shared" / "data")
     ap.add_argument("--tune", action="store_true", help="rerun the grid search on the tuning half")
     ap.add_argument("--skip-loop", action="store_true", help="rankings only (no house, no closed loop)")
-    ap.add_argument("--queries", type=int, default=40, help="closed-loop queries per furnished floor")
+    ap.add_argument("--queries", type=int, default=10, help="closed-loop queries per furnished floor")
     ap.add_argument("--floors", type=int, default=0, help="furnished floors (0: all)")
     ap.add_argument("--budget", type=int, default=3, help="rooms the search may enter")
     ap.add_argument("--seed", type=int, default=0)
@@ -368,7 +368,8 @@ def main() -> int:
         t0 = time.perf_counter()
         cold.rank(obj, rooms4)
         times.append(time.perf_counter() - t0)
-    print(f"load (fresh process): import {imp * 1000:.0f} ms, tables + WordNet + vectors + indexes {load * 1000:.0f} ms; "
+    print(f"load (fresh process): import {imp * 1000:.0f} ms, tables + WordNet + vectors + indexes "
+          f"{load * 1000:.0f} ms; "
           f"cold rank of an unseen label: median {1000 * statistics.median(times):.2f} ms, "
           f"max {1000 * max(times):.2f} ms over {len(times)} labels")
     if not args.skip_loop:

@@ -1,3 +1,5 @@
+import math
+
 import numpy as np
 import pytest
 
@@ -5,7 +7,7 @@ from intellimove.core.errors import IntelliMoveError
 from intellimove.core.semantic_map import Room
 from intellimove.places.backends import make_ranker
 from intellimove.places.priors import PriorTables, Source
-from intellimove.places.rankers import FLOOR, UNCOVERED, PriorsRanker, RoomRanker, scores_for_rooms
+from intellimove.places.rankers import FLOOR, UNCOVERED, PriorsRanker, RoomRanker, combine, scores_for_rooms
 from intellimove.places.static_vectors import StaticVectors
 from intellimove.planning import SemanticPlanner
 
@@ -34,12 +36,26 @@ def test_known_label_and_lexical_fallbacks():
     r = PriorsRanker(tables(), vectors=None)
     assert isinstance(r, RoomRanker)
     assert r.rank("mugs", ROOMS)[0][0] == 1
-    assert r.category_scores("coffee mug") == pytest.approx(r.tables.plausibility("mug"))  # its head
     assert r.tables.plausibility("mug") == pytest.approx({"kitchen": 0.8, "bathroom": 0.0, "bedroom": 0.4})  # /1.25
+    assert r.category_scores("mugs") == pytest.approx(r.tables.plausibility("mug"))  # a table holds it
+    # its head: the lexical source alone, pooled (best category 1)
+    assert r.sources("coffee mug") == {"lexical": pytest.approx(r.tables.plausibility("mug"))}
+    assert r.category_scores("coffee mug") == pytest.approx(combine([(1.0, r.tables.plausibility("mug"))],
+                                                                    r.categories))
+    assert [e[1] for e in r.lexical_evidence("coffee mug")] == ["mug"]
+    assert [w for w, *_ in r.lexical_evidence("coffee mug")] == [0.8]
     assert r.rank("soap bar", ROOMS)[0][0] == 2  # shares a word with "soap dish"
     assert r.rank("bedroom lamp", ROOMS)[0][0] == 3  # names a category
     assert not r.knows("xyzzy") and r.knows("Pillows")
-    assert [w for w, *_ in r.evidence("coffee mug")] == [0.8]
+
+
+def test_combine_is_a_log_linear_pool():
+    got = combine([(1.0, {"a": 1.0, "b": 0.5}), (2.0, {"b": 1.0})], ["a", "b", "c"])
+    u = UNCOVERED
+    la = math.log(1.0 + u) + 2.0 * math.log(u + u)
+    lb = math.log(0.5 + u) + 2.0 * math.log(1.0 + u)
+    assert got == pytest.approx({"a": math.exp(la - lb), "b": 1.0})  # "c": no source covers it
+    assert combine([], ["a"]) == {} and combine([(0.0, {"a": 1.0})], ["a"]) == {}
 
 
 def test_word_vectors_fallback_exact():
@@ -50,8 +66,8 @@ def test_word_vectors_fallback_exact():
                      [-100, 0], [1, 1], [1, -1], [-1, 1]], np.int8)
     sv = StaticVectors(toks, vecs, np.full(len(toks), 0.01, np.float32))
     assert sv.pieces("xqz") == ["x", "##q", "##z"] and not sv.is_word("xqz") and sv.is_word("cup")
-    r = PriorsRanker(tables(), vectors=sv, k=1, beta=0.0)
-    assert [e[1] for e in r.evidence("cup")] == ["word vectors"]
+    r = PriorsRanker(tables(), vectors=sv, wordnet=None, k=1, beta=0.0)
+    assert [e[1] for e in r.evidence("cup")] == ["vectors"]
     assert r.rank("cup", ROOMS)[0][0] == 1 and r.rank("towel", ROOMS)[0][0] == 2
     assert not r.knows("xqz")
 

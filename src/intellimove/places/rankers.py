@@ -229,7 +229,8 @@ class PriorsRanker:
         for k in range(len(ws)):
             if function_words_only(" ".join(ws[k:])):
                 break  # "find a": the tail "a" (vitamin A in WordNet) is a function word here
-            syn = [x for x in wn.senses(label if k == 0 else " ".join(ws[k:])) if LEXNAMES[wn.lexname[x]] in THING_LEXNAMES]
+            syn = [x for x in wn.senses(label if k == 0 else " ".join(ws[k:]))
+                   if LEXNAMES[wn.lexname[x]] in THING_LEXNAMES]
             if syn:
                 base = 1.0 if k == 0 else 0.8
                 return [(s, base * self.sense_decay ** i) for i, s in enumerate(syn[:max_senses])]
