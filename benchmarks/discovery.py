@@ -1,6 +1,6 @@
 """Discovery benchmark: rankings on objects no source holds, and closed-loop discovery.
 
-    python benchmarks/discovery.py [--data ../shared/data] [--tune] [--skip-loop] [--queries 10] [--budget 3]
+    python benchmarks/discovery.py [--data ../shared/data] [--tune] [--skip-loop] [--floors 12] [--queries 10]
 
 **Protocol (held out from every source at once).** The objects of the ProcTHOR and Housekeep
 tables are split in two halves by a hash of their normal form (:func:`half`, the same name
@@ -34,6 +34,7 @@ import sys
 import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -270,8 +271,8 @@ def _loop_line(name: str, rows: list[dict]) -> str:
 def run_loop(args) -> None:
     """Closed-loop discovery on the furnished shared floors and the Matterport house."""
     floors = sorted((args.data / "floorplans" / "offices").glob("*.xml"))
-    if args.floors:
-        floors = floors[: args.floors]
+    if args.floors and args.floors < len(floors):  # evenly spread over the sorted list
+        floors = [floors[round(i * len(floors) / args.floors)] for i in range(args.floors)]
     house = args.data / "scene_graphs" / "example_mp3d_scene.house"
     print(f"\n## Closed-loop discovery: visit rooms in the planned order, the simulated camera "
           f"(90 deg, 4 m, line of sight) looks, stop when seen; success = seen within {args.budget} rooms")
@@ -305,7 +306,8 @@ def main() -> int:
     ap.add_argument("--tune", action="store_true", help="rerun the grid search on the tuning half")
     ap.add_argument("--skip-loop", action="store_true", help="rankings only (no house, no closed loop)")
     ap.add_argument("--queries", type=int, default=10, help="closed-loop queries per furnished floor")
-    ap.add_argument("--floors", type=int, default=0, help="furnished floors (0: all)")
+    ap.add_argument("--floors", type=int, default=12,
+                    help="furnished floors, evenly spread over the 48 (0: all; ~20 s a floor, mostly the import)")
     ap.add_argument("--budget", type=int, default=3, help="rooms the search may enter")
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
@@ -325,12 +327,20 @@ def main() -> int:
         tune(folds, procthor, housekeep)
     print(f"{'ranker':22s} {'split':7s} {'top-1':>12s} {'top-2':>12s} {'HK plaus@1':>11s} {'HK >=5/10':>10s} "
           f"{'unknown':>8s}")
-    variants: list[tuple[str, Callable[[PriorTables], PriorsRanker]]] = [
+    variants: list[tuple[str, Callable[[PriorTables], Any]]] = [
         ("priors (default)", lambda t: PriorsRanker(t)),
         ("  tables+lexical only", lambda t: PriorsRanker(t, wordnet=None, vectors=None)),
         ("  without WordNet", lambda t: PriorsRanker(t, wordnet=None)),
         ("  without vectors", lambda t: PriorsRanker(t, weights={**DEFAULT_WEIGHTS, "vectors": 0.0})),
     ]
+    try:
+        from intellimove.places.minilm import load_encoder
+        from intellimove.places.rankers import EmbeddingRanker
+
+        load_encoder()
+        variants.append(("embedding ([embed])", lambda t: EmbeddingRanker(t)))
+    except Exception as err:  # the extra is not installed: say so and go on
+        print(f"embedding backend skipped: {err}")
     wrong: list[str] = []
     for name, make in variants:
         for split, r in (("tune", tune_split(folds, procthor, housekeep, make)),

@@ -145,6 +145,9 @@ def combine(parts: Sequence[tuple[float, Mapping[str, float]]], categories: Sequ
 #: The weights of :class:`PriorsRanker`'s sources for a label no table holds, chosen on the
 #: tuning half of the objects (``benchmarks/discovery.py --tune``; ``docs/places.md``).
 DEFAULT_WEIGHTS: dict[str, float] = {"lexical": 1.0, "wordnet": 0.0, "vectors": 1.0}
+#: Weight of a fallback table's row (the synthetic furnishing table) pooled with the other
+#: sources: it decides where it speaks (office furniture in offices), the others order the rest.
+FALLBACK_TABLE_WEIGHT = 3.0
 #: WordNet noun files of things a detector can see: a phrase counts as an object name through
 #: WordNet only in one of these senses (``find`` is a noun.act, ``in`` a noun.quantity).
 THING_LEXNAMES: frozenset[str] = frozenset({
@@ -323,6 +326,13 @@ class PriorsRanker:
             return key, self.tables.plausibility(key)
         return None
 
+    def only_fallback(self, key: str) -> bool:
+        """Whether only fallback sources (the synthetic furnishing table) hold ``key``: then the
+        other sources are pooled with it, so a ``desk`` the table puts only in offices still
+        gets an order over the rooms of a home."""
+        holders = [s for s in self.tables.sources if key in s.objects]
+        return bool(holders) and all(s.fallback for s in holders)
+
     def lexical_evidence(self, label: str) -> list[tuple[float, str, dict[str, float]]]:
         """``(weight, what, plausibilities)`` from the tables' words for a label they do not
         hold: the longest compound head a table holds, table labels sharing a word, words
@@ -355,9 +365,9 @@ class PriorsRanker:
         if function_words_only(label):
             return {}
         hit = self.direct(label)
-        if hit is not None:
+        if hit is not None and not self.only_fallback(hit[0]):
             return {"table": hit[1]}
-        out = {"lexical": _mean_rows([(w, row) for w, _, row in self.lexical_evidence(label)]),
+        out = {"table": hit[1] if hit is not None else {}, "lexical": _mean_rows([(w, row) for w, _, row in self.lexical_evidence(label)]),
                "wordnet": self.wordnet_scores(label) if self.weights.get("wordnet", 0.0) > 0 else {},
                "vectors": self.vector_scores(label)}
         return {k: v for k, v in out.items() if v}
@@ -365,9 +375,9 @@ class PriorsRanker:
     def evidence(self, label: str) -> list[tuple[float, str, dict[str, float]]]:
         """``(weight, source, plausibilities)`` behind :meth:`category_scores`."""
         src = self.sources(label)
-        if "table" in src:
+        if list(src) == ["table"]:
             return [(1.0, "table", src["table"])]
-        return [(self.weights.get(k, 0.0), k, v) for k, v in src.items()]
+        return [(self.weights.get(k, FALLBACK_TABLE_WEIGHT if k == "table" else 0.0), k, v) for k, v in src.items()]
 
     def category_scores(self, label: str) -> dict[str, float]:
         """``{category: plausibility in [0, 1]}`` for ``label`` (empty when nothing is known)."""
@@ -376,8 +386,10 @@ class PriorsRanker:
             hit = self._cache[label] = {}
         if hit is None:
             src = self.sources(label)
-            if "table" in src:
+            if list(src) == ["table"]:
                 hit = src["table"]
+            elif "table" in src:  # a fallback table's row, pooled with the other sources
+                hit = combine([(w, row) for w, _, row in self.evidence(label)], self.categories)
             elif "lexical" in src or (src and self.wordnet is None):
                 hit = combine([(w, row) for w, _, row in self.evidence(label)], self.categories)
             elif self.label_senses(label):  # WordNet knows the thing: its neighbours speak if nothing else does

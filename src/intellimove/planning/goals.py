@@ -133,7 +133,7 @@ def object_label_error(label: str, ranker: RoomRanker) -> IntelliMoveError | Non
     if why is not None:
         return IntelliMoveError(f"OBJECT {label[:100]!r}: {phrase[:100]!r} {why}{closest(phrase, vocab)}")
     return IntelliMoveError(f"the {ranker.name} ranker knows nothing about {label[:100]!r} (no table, synonym "
-                            f"or word of it is known; try --ranker embedding){closest(phrase, vocab, always=False)}")
+                            f"or word of it is known; try --ranker embedding){closest(phrase, vocab, always=True)}")
 
 
 def _singulars(word: str) -> list[str]:
