@@ -388,9 +388,7 @@ class PriorsRanker:
             src = self.sources(label)
             if list(src) == ["table"]:
                 hit = src["table"]
-            elif "table" in src:  # a fallback table's row, pooled with the other sources
-                hit = combine([(w, row) for w, _, row in self.evidence(label)], self.categories)
-            elif "lexical" in src or (src and self.wordnet is None):
+            elif "table" in src or "lexical" in src or (src and self.wordnet is None):  # a fallback table's row, pooled with the other sources
                 hit = combine([(w, row) for w, _, row in self.evidence(label)], self.categories)
             elif self.label_senses(label):  # WordNet knows the thing: its neighbours speak if nothing else does
                 hit = combine([(w, row) for w, _, row in self.evidence(label)], self.categories) if src else {}
