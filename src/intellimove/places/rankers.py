@@ -367,7 +367,9 @@ class PriorsRanker:
         hit = self.direct(label)
         if hit is not None and not self.only_fallback(hit[0]):
             return {"table": hit[1]}
-        out = {"table": hit[1] if hit is not None else {}, "lexical": _mean_rows([(w, row) for w, _, row in self.lexical_evidence(label)]),
+        out = {"table": hit[1] if hit is not None else {},
+               "lexical": _mean_rows([(w, row) for w, what, row in self.lexical_evidence(label)
+                                      if hit is None or what != hit[0]]),
                "wordnet": self.wordnet_scores(label) if self.weights.get("wordnet", 0.0) > 0 else {},
                "vectors": self.vector_scores(label)}
         return {k: v for k, v in out.items() if v}
@@ -377,7 +379,8 @@ class PriorsRanker:
         src = self.sources(label)
         if list(src) == ["table"]:
             return [(1.0, "table", src["table"])]
-        return [(self.weights.get(k, FALLBACK_TABLE_WEIGHT if k == "table" else 0.0), k, v) for k, v in src.items()]
+        return [(self.weights.get(k, FALLBACK_TABLE_WEIGHT if k == "table" else 0.0), k, v)
+                for k, v in src.items()]
 
     def category_scores(self, label: str) -> dict[str, float]:
         """``{category: plausibility in [0, 1]}`` for ``label`` (empty when nothing is known)."""
