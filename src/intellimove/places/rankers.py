@@ -391,9 +391,10 @@ class PriorsRanker:
             src = self.sources(label)
             if list(src) == ["table"]:
                 hit = src["table"]
-            elif "table" in src or "lexical" in src or (src and self.wordnet is None):  # a fallback table's row, pooled with the other sources
+            elif "table" in src or "lexical" in src or (src and self.wordnet is None):
+                # (a fallback table's row, pooled with the other sources; or the lexical rules)
                 hit = combine([(w, row) for w, _, row in self.evidence(label)], self.categories)
-            elif self.label_senses(label):  # WordNet knows the thing: its neighbours speak if nothing else does
+            elif self.label_senses(label):  # WordNet knows the thing: its neighbours speak if nothing else
                 hit = combine([(w, row) for w, _, row in self.evidence(label)], self.categories) if src else {}
                 hit = hit or self.wordnet_scores(label)
             else:
