@@ -172,8 +172,12 @@ def test_visiting_order_trades_probability_against_travel():
     between = np.array([[0, 1, 9, 2], [1, 0, 9, 2], [9, 9, 0, inf], [2, 2, inf, 0]], float)
     # from the start: room 7 is likely but far (0.5 / 21), room 3 less likely but near (0.3 / 2);
     # from room 3, 5 (0.1 / 2) beats 7 (0.5 / 10); 9 is unreachable from the start and scores 0
-    order = visiting_order([3, 5, 7, 9], np.array([0.3, 0.1, 0.5, 0.0]), np.array([1.0, 4.0, 20.0, inf]), between)
+    order = visiting_order([3, 5, 7, 9], np.array([0.3, 0.1, 0.5, 0.0]), np.array([1.0, 4.0, 20.0, inf]), between,
+                           offset=1.0)
     assert order == [3, 5, 7]
+    # the default offset (20 m) follows the ranking more: from room 3, 7 (0.5 / 29) beats 5 (0.1 / 21)
+    assert visiting_order([3, 5, 7, 9], np.array([0.3, 0.1, 0.5, 0.0]), np.array([1.0, 4.0, 20.0, inf]),
+                          between) == [3, 7, 5]
     # a tie goes to the lower id; a room unreachable from where the robot is ends the tour
     assert visiting_order([4, 2], np.array([0.5, 0.5]), np.array([1.0, 1.0]), np.array([[0, inf], [inf, 0]])) == [2]
 

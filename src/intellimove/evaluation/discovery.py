@@ -43,7 +43,8 @@ Point = tuple[float, float]
 class SearchResult:
     """One closed-loop search: ``found`` within the budget, ``path_m`` travelled (m),
     ``rooms`` entered in order, ``shortest_m`` the shortest path to the nearest instance
-    (``inf``: none reachable), ``spl`` (0 on failure), ``first_room`` the top-ranked room."""
+    (``inf``: none reachable), ``spl`` (0 on failure), ``first_room`` the top-ranked room (the
+    ranker's best, which the visiting order may put later when it is far)."""
 
     found: bool
     path_m: float
@@ -153,7 +154,7 @@ def search(planner: SemanticPlanner, start: Point, label: str, targets: list[Obj
     plan = planner.plan(start, label)
     order = list(plan.visiting_order)
     walker = _Walker(start, targets, LineOfSight(smap.grid), camera, step)
-    first = order[0] if order else None
+    first = plan.ranked_rooms[0].room if plan.ranked_rooms else None
     if walker.look_around():  # what the robot sees before it moves
         return SearchResult(True, 0.0, [], shortest_m, first)
     entered: list[int] = []

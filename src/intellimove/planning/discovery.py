@@ -19,11 +19,19 @@ from collections.abc import Sequence
 import numpy as np
 
 
+#: Added to every travel cost in :func:`visiting_order` (cost units: metres for the distance
+#: cost model): the larger, the more the order follows the ranking rather than proximity.
+#: 20 (of 1, 5, 20) gave the best SPL of closed-loop discovery on six furnished shared floors
+#: (seed 1, not the benchmark's queries; success within 3 rooms was the same for all three):
+#: ``benchmarks/discovery.py``, docs/places.md.
+TRAVEL_OFFSET = 20.0
+
+
 def visiting_order(rooms: Sequence[int], scores: np.ndarray, start_cost: np.ndarray, between: np.ndarray, *,
-                   min_score: float = 1e-9) -> list[int]:
+                   min_score: float = 1e-9, offset: float | None = None) -> list[int]:
     """Greedy search tour: repeatedly go to the unvisited room with the highest
-    probability per unit of travel cost (+ 1 m) from where the robot is; ties go to the lower
-    room id.
+    probability per unit of travel cost (+ ``offset``, default :data:`TRAVEL_OFFSET`) from
+    where the robot is; ties go to the lower room id.
 
     ``rooms`` are room ids; ``scores[i]`` is room i's probability, ``start_cost[i]`` the cost
     from the start to it, ``between[i, j]`` from room i to room j (``inf``: unreachable).
@@ -35,8 +43,9 @@ def visiting_order(rooms: Sequence[int], scores: np.ndarray, start_cost: np.ndar
     cost = np.asarray(start_cost, dtype=float)
     todo = (scores >= min_score) & np.isfinite(cost)
     order: list[int] = []
+    off = TRAVEL_OFFSET if offset is None else offset
     while todo.any():
-        rate = np.where(todo, scores / (cost + 1.0), -np.inf)
+        rate = np.where(todo, scores / (cost + off), -np.inf)
         top = rate.max()
         if top <= 0.0:
             break
