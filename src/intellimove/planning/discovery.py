@@ -18,7 +18,6 @@ from collections.abc import Sequence
 
 import numpy as np
 
-
 #: Added to every travel cost in :func:`visiting_order` (cost units: metres for the distance
 #: cost model): the larger, the more the order follows the ranking rather than proximity.
 #: 20 (of 1, 5, 20) gave the best SPL of closed-loop discovery on six furnished shared floors
