@@ -151,27 +151,27 @@ def tune(folds, procthor, housekeep) -> None:
     """Grid search on the tuning half alone: neighbour parameters, then the pool's weights
     (sources are computed once per neighbour setting and pooled for every weight choice)."""
     results = []
-    for k_wn, tau_wn, hk, sharpen, beta in itertools.product((10, 20), (0.1, 0.3), (0.3, 1.0), (3.0, 6.0),
-                                                             (0.0, 0.02)):
+    for sharpen, beta_ph, hk in itertools.product((1.0, 3.0, 6.0), (0.0, 0.02, 0.05), (0.3, 1.0)):
         strength = {**SOURCE_STRENGTH, "housekeep": hk, "furnishing": hk}
         per_fold = []
         for objs, t in folds:
-            r = PriorsRanker(t, k_wn=k_wn, tau_wn=tau_wn, strength=strength, sharpen=sharpen, beta=beta)
+            r = PriorsRanker(t, strength=strength, sharpen=sharpen, beta_ph=beta_ph,
+                             weights={"lexical": 1.0, "wordnet": 1.0, "vectors": 1.0, "minilm": 1.0})
             per_fold.append((objs, {o: r.sources(o) for o in objs}, r.categories))
-        for wl, ww, wv in itertools.product((1.0, 2.0, 4.0), (0.0, 0.25, 0.5, 1.0), (0.5, 1.0, 2.0)):
-            weights = {"lexical": wl, "wordnet": ww, "vectors": wv}
+        for wl, ww, wv, wm in itertools.product((1.0, 2.0), (0.0, 0.5), (0.0, 0.5, 1.0), (0.0, 1.0, 2.0, 4.0)):
+            weights = {"lexical": wl, "wordnet": ww, "vectors": wv, "minilm": wm}
 
             def pooled(src, cats, weights=weights):
-                if "table" in src:
+                if list(src) == ["table"]:
                     return src["table"]
-                if "lexical" not in src and "wordnet" not in src:
+                if not ({"lexical", "wordnet", "minilm"} & set(src)):
                     return {}
-                return combine([(weights[k], v) for k, v in src.items()], cats)
+                return combine([(weights.get(k, 3.0), v) for k, v in src.items()], cats)
 
             parts = [score(lambda o, s=s, c=c: pooled(s[o], c), procthor, housekeep, objs) for objs, s, c in per_fold]
             tot = _sum(parts)
             results.append((tot["t1"] / tot["n"] + tot["t2"] / tot["n"] / 2 + tot["plaus"] / 2,
-                            tot, dict(k_wn=k_wn, tau_wn=tau_wn, housekeep=hk, sharpen=sharpen, beta=beta, **weights)))
+                            tot, dict(sharpen=sharpen, beta_ph=beta_ph, housekeep=hk, **weights)))
     results.sort(key=lambda r: -r[0])
     for obj, tot, params in results[:10]:
         print(f"  {obj:.3f} top-1 {tot['t1']}/{tot['n']} top-2 {tot['t2']}/{tot['n']} HK {tot['plaus']:.2f} {params}")
@@ -329,9 +329,11 @@ def main() -> int:
           f"{'unknown':>8s}")
     variants: list[tuple[str, Callable[[PriorTables], Any]]] = [
         ("priors (default)", lambda t: PriorsRanker(t)),
-        ("  tables+lexical only", lambda t: PriorsRanker(t, wordnet=None, vectors=None)),
-        ("  without WordNet", lambda t: PriorsRanker(t, wordnet=None)),
-        ("  without vectors", lambda t: PriorsRanker(t, weights={**DEFAULT_WEIGHTS, "vectors": 0.0})),
+        ("  tables+lexical only", lambda t: PriorsRanker(t, wordnet=None, vectors=None, phrases=None)),
+        ("  without MiniLM phrases", lambda t: PriorsRanker(t, phrases=None,
+                                                            weights={**DEFAULT_WEIGHTS, "vectors": 1.0})),
+        ("  without WordNet", lambda t: PriorsRanker(t, weights={**DEFAULT_WEIGHTS, "wordnet": 0.0})),
+        ("  with static vectors", lambda t: PriorsRanker(t, weights={**DEFAULT_WEIGHTS, "vectors": 1.0})),
     ]
     try:
         from intellimove.places.minilm import load_encoder

@@ -29,6 +29,7 @@ import numpy as np
 from ..core.semantic_map import Room
 from ..core.vocabulary import VOCABULARY, candidates, function_words_only, normal_form, words
 from ..objects.furnish import FURNISHING
+from .phrase_vectors import PhraseVectors
 from .priors import PriorTables, shipped_tables
 from .wordnet import LEXNAMES, WordNetNouns
 
@@ -144,7 +145,7 @@ def combine(parts: Sequence[tuple[float, Mapping[str, float]]], categories: Sequ
 
 #: The weights of :class:`PriorsRanker`'s sources for a label no table holds, chosen on the
 #: tuning half of the objects (``benchmarks/discovery.py --tune``; ``docs/places.md``).
-DEFAULT_WEIGHTS: dict[str, float] = {"lexical": 1.0, "wordnet": 0.0, "vectors": 1.0}
+DEFAULT_WEIGHTS: dict[str, float] = {"lexical": 1.0, "wordnet": 0.5, "vectors": 0.0, "minilm": 4.0}
 #: Weight of a fallback table's row (the synthetic furnishing table) pooled with the other
 #: sources: it decides where it speaks (office furniture in offices), the others order the rest.
 FALLBACK_TABLE_WEIGHT = 3.0
@@ -156,7 +157,7 @@ THING_LEXNAMES: frozenset[str] = frozenset({
 #: How much a table label counts as a neighbour, by the strongest source holding it: the
 #: expert ProcTHOR weights and the R2V counts fully, Housekeep's saturated crowd votes and the
 #: synthetic furnishing table less (tuned with :data:`DEFAULT_WEIGHTS`).
-SOURCE_STRENGTH: dict[str, float] = {"procthor": 1.0, "r2v": 1.0, "housekeep": 1.0, "furnishing": 1.0}
+SOURCE_STRENGTH: dict[str, float] = {"procthor": 1.0, "r2v": 1.0, "housekeep": 0.3, "furnishing": 0.3}
 
 
 class PriorsRanker:
@@ -184,16 +185,21 @@ class PriorsRanker:
     def __init__(self, tables: PriorTables | None = None, *,
                  vectors: WordVectors | Literal["shipped"] | None = "shipped",
                  wordnet: WordNetNouns | Literal["shipped"] | None = "shipped",
+                 phrases: PhraseVectors | Literal["shipped"] | None = "shipped",
+                 k_ph: int = 20, tau_ph: float = 0.1, beta_ph: float = 0.02,
                  weights: Mapping[str, float] | None = None, k: int = 20, tau: float = 0.3,
                  k_wn: int = 20, tau_wn: float = 0.1, sense_decay: float = 0.85,
-                 strength: Mapping[str, float] | None = None, sharpen: float = 6.0,
+                 strength: Mapping[str, float] | None = None, sharpen: float = 1.0,
                  beta: float = 0.0) -> None:
+        from .phrase_vectors import shipped_phrase_vectors
         from .static_vectors import shipped_vectors
         from .wordnet import shipped_wordnet
 
         self.tables = tables or shipped_tables()
         self.vectors = shipped_vectors() if vectors == "shipped" else vectors
         self.wordnet = shipped_wordnet() if wordnet == "shipped" else wordnet
+        self.phrases = shipped_phrase_vectors() if phrases == "shipped" else phrases
+        self.k_ph, self.tau_ph, self.beta_ph = k_ph, tau_ph, beta_ph
         self.weights = dict(DEFAULT_WEIGHTS if weights is None else weights)
         self.k, self.tau, self.beta = k, tau, beta
         self.k_wn, self.tau_wn, self.sense_decay = k_wn, tau_wn, sense_decay
@@ -214,6 +220,16 @@ class PriorsRanker:
         self._wn_labels: list[str] = []
         if self.wordnet is not None:
             self._build_wordnet_index(labels)
+        self._ph_keys: list[str] = []
+        if self.phrases is not None:
+            known_ph = [(key, self.phrases.embed(key)) for key in labels]
+            self._ph_keys = [key for key, v in known_ph if v is not None]
+            self._ph_vectors = np.stack([v for _, v in known_ph if v is not None]) if self._ph_keys else \
+                np.zeros((0, self.phrases.dims))
+            self._ph_rows = [self.neighbour_row(key) for key in self._ph_keys]
+            pc = {c: i for i, c in enumerate(self.phrases.categories)}
+            self._ph_cats = [c for c in self.tables.categories if c in pc]
+            self._ph_cat_vectors = self.phrases.category_vectors[[pc[c] for c in self._ph_cats]]
         self._by_word: dict[str, list[str]] = {}
         for key in self.tables.labels():
             for w in set(key.split()) - _STOP:
@@ -305,6 +321,25 @@ class PriorsRanker:
         return knn_vote(sims, self._wn_rows, k=self.k_wn, tau=self.tau_wn, strength=self._wn_strength)
 
     # --- the other sources -----------------------------------------------------------------
+    def phrase_scores(self, label: str) -> dict[str, float]:
+        """The distilled MiniLM vectors' neighbour vote (:mod:`.phrase_vectors`): the label's
+        vector (or that of its longest tail the table holds) against the table labels', with
+        the category phrases' term (``beta_ph``), as :class:`EmbeddingRanker` votes."""
+        if self.phrases is None or not self._ph_keys:
+            return {}
+        ws = words(label)
+        q = None
+        for k in range(len(ws)):
+            if function_words_only(" ".join(ws[k:])):
+                break
+            q = self.phrases.embed(label if k == 0 else " ".join(ws[k:]))
+            if q is not None:
+                break
+        if q is None:
+            return {}
+        return neighbour_scores(q, self._ph_vectors, self._ph_rows, self._ph_cats, self._ph_cat_vectors,
+                                k=self.k_ph, tau=self.tau_ph, beta=self.beta_ph)
+
     def vector_scores(self, label: str) -> dict[str, float]:
         """The static word vectors' neighbour vote (empty when a word of the label looks like no word)."""
         if not self._keys or self.vectors is None:
@@ -371,7 +406,9 @@ class PriorsRanker:
                "lexical": _mean_rows([(w, row) for w, what, row in self.lexical_evidence(label)
                                       if hit is None or what != hit[0]]),
                "wordnet": self.wordnet_scores(label) if self.weights.get("wordnet", 0.0) > 0 else {},
-               "vectors": self.vector_scores(label)}
+               "vectors": self.vector_scores(label) if self.weights.get("vectors", 0.0) > 0 or self.wordnet is None
+               else {},
+               "minilm": self.phrase_scores(label) if self.weights.get("minilm", 0.0) > 0 else {}}
         return {k: v for k, v in out.items() if v}
 
     def evidence(self, label: str) -> list[tuple[float, str, dict[str, float]]]:
@@ -391,7 +428,7 @@ class PriorsRanker:
             src = self.sources(label)
             if list(src) == ["table"]:
                 hit = src["table"]
-            elif "table" in src or "lexical" in src or (src and self.wordnet is None):
+            elif "table" in src or "lexical" in src or "minilm" in src or (src and self.wordnet is None):
                 # (a fallback table's row, pooled with the other sources; or the lexical rules)
                 hit = combine([(w, row) for w, _, row in self.evidence(label)], self.categories)
             elif self.label_senses(label):  # WordNet knows the thing: its neighbours speak if nothing else

@@ -61,6 +61,10 @@ class WordNetNouns:
         #: [0, 1] (Seco et al. 2004: a leaf says most, ``entity`` nothing; all paths counted).
         self.information = information.astype(np.float64)
 
+    def lemmas(self) -> list[str]:
+        """Every noun lemma (words joined by single spaces), sorted."""
+        return sorted(self._index)
+
     def lemma_senses(self, lemma: str) -> list[int]:
         """Synsets of one lemma (words joined by single spaces), WordNet's sense order."""
         i = self._index.get(lemma)
