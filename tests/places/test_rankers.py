@@ -33,7 +33,7 @@ def test_scores_for_rooms_exact():
 
 
 def test_known_label_and_lexical_fallbacks():
-    r = PriorsRanker(tables(), vectors=None)
+    r = PriorsRanker(tables(), vectors=None, phrases=None, wordnet=None)
     assert isinstance(r, RoomRanker)
     assert r.rank("mugs", ROOMS)[0][0] == 1
     assert r.tables.plausibility("mug") == pytest.approx({"kitchen": 0.8, "bathroom": 0.0, "bedroom": 0.4})  # /1.25
@@ -66,7 +66,7 @@ def test_word_vectors_fallback_exact():
                      [-100, 0], [1, 1], [1, -1], [-1, 1]], np.int8)
     sv = StaticVectors(toks, vecs, np.full(len(toks), 0.01, np.float32))
     assert sv.pieces("xqz") == ["x", "##q", "##z"] and not sv.is_word("xqz") and sv.is_word("cup")
-    r = PriorsRanker(tables(), vectors=sv, wordnet=None, k=1, beta=0.0)
+    r = PriorsRanker(tables(), vectors=sv, wordnet=None, phrases=None, weights={"vectors": 1.0}, k=1, beta=0.0)
     assert [e[1] for e in r.evidence("cup")] == ["vectors"]
     assert r.rank("cup", ROOMS)[0][0] == 1 and r.rank("towel", ROOMS)[0][0] == 2
     assert not r.knows("xqz")

@@ -71,9 +71,9 @@ def test_wordnet_neighbours_when_nothing_else_speaks(tmp_path):
     wn = tiny_wordnet(tmp_path)
     t = PriorTables((Source("procthor", ("kitchen", "bathroom"), 1.0, {
         "tomato": {"kitchen": 1.0}, "soap dish": {"bathroom": 1.0}}),))
-    r = PriorsRanker(t, vectors=None, wordnet=wn)
+    r = PriorsRanker(t, vectors=None, wordnet=wn, phrases=None)
     rooms = [Room(1, "bath", "bathroom", (0.0, 0.0), 5.0), Room(2, "kit", "kitchen", (0.0, 0.0), 5.0)]
-    assert r.sources("lettuce") == {}  # no table or word of it: WordNet is the last resort
+    assert set(r.sources("lettuce")) == {"wordnet"}  # no table or word of it: WordNet alone
     assert r.rank("lettuce", rooms)[0][0] == 2  # a vegetable, like the tomato
     assert r.knows("salad green")  # through its LVIS synset
     assert not r.knows("find") and not r.knows("find a")  # a noun.act is no thing; "a" a function word
