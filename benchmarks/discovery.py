@@ -380,7 +380,7 @@ def main() -> int:
         t0 = time.perf_counter()
         cold.rank(obj, rooms4)
         times.append(time.perf_counter() - t0)
-    print(f"load (fresh process): import {imp * 1000:.0f} ms, tables + WordNet + vectors + indexes "
+    print(f"load (fresh process): import {imp * 1000:.0f} ms, tables + WordNet + vectors + phrases + indexes "
           f"{load * 1000:.0f} ms; "
           f"cold rank of an unseen label: median {1000 * statistics.median(times):.2f} ms, "
           f"max {1000 * max(times):.2f} ms over {len(times)} labels")
