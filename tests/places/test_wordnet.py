@@ -92,3 +92,13 @@ def test_shipped_wordnet_knows_the_issue_examples():
     for phrase in ("in", "a", "the", "find a", "xqzv", "qwrtp"):
         assert not r.knows(phrase), phrase
     assert np.all((wn.information >= 0) & (wn.information <= 1))
+
+
+def test_non_objects_get_an_error_with_suggestions():
+    from intellimove.planning.goals import object_label_error
+
+    r = PriorsRanker()
+    for phrase in ("in", "find a", "xqzv"):
+        err = object_label_error(phrase, r)
+        assert err is not None and "closest known" in str(err), phrase
+    assert object_label_error("lettuce", r) is None and object_label_error("chandelier", r) is None
