@@ -388,6 +388,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="also distil phrase_vectors.npz: MiniLM vectors of WordNet's household nouns, the LVIS "
                          "names and the table labels (needs the [embed] extra and wordnet_nouns.npz; minutes of CPU)")
     args = ap.parse_args(argv)
+    os.makedirs(args.out, exist_ok=True)
     if args.wordnet is not None:
         import numpy as np
 
@@ -398,25 +399,6 @@ def main(argv: list[str] | None = None) -> int:
             np.savez_compressed(f, **arrays)
         print(f"wrote {args.out / 'wordnet_nouns.npz'} ({len(arrays['lemmas'])} lemmas, "
               f"{len(arrays['lexname'])} synsets, {len(arrays['lvis_names'])} LVIS names)")
-    if args.phrases:
-        import numpy as np
-
-        from ..io.atomic import atomic_file
-        from .priors import tables_from_document
-        from .wordnet import shipped_wordnet
-
-        wn = shipped_wordnet()
-        if wn is None:
-            raise MapFormatError("--phrases needs wordnet_nouns.npz (build it with --wordnet first)")
-        doc = json.loads((args.out / "priors.json").read_text(encoding="utf-8"))
-        cats = list(tables_from_document(doc).categories)
-        v = distill_phrase_vectors(phrase_vocabulary(wn, doc, args.data / "discovery" / "lvis_v1_categories.csv"),
-                                   cats)
-        explained = v.pop("explained")
-        with atomic_file(args.out / "phrase_vectors.npz") as f:
-            np.savez_compressed(f, **v)
-        print(f"wrote {args.out / 'phrase_vectors.npz'} ({len(v['phrases'])} phrases, {explained:.1%} of the "
-              "variance kept)")
     if args.vectors:
         import numpy as np
 
@@ -435,6 +417,27 @@ def main(argv: list[str] | None = None) -> int:
     _write_json(priors, args.out / "priors.json")
     _write_json(build_categorizer_document(args.data, maps, priors), args.out / "categorizer.json")
     print(f"wrote {args.out / 'priors.json'} and {args.out / 'categorizer.json'}")  # a script, not the library
+    if args.phrases:
+        import numpy as np
+
+        from ..io.atomic import atomic_file
+        from .priors import tables_from_document
+        from .wordnet import WordNetNouns
+
+        path = args.out / "wordnet_nouns.npz"
+        if not path.is_file():
+            raise MapFormatError(f"--phrases needs {path} (build it with --wordnet first)")
+        with np.load(path) as z:
+            wn = WordNetNouns(*(z[k] for k in ("lemmas", "lemma_ptr", "lemma_synsets", "hyper_ptr", "hypernyms",
+                                               "lexname", "lvis_names", "lvis_synsets", "information")))
+        cats = list(tables_from_document(priors).categories)
+        v = distill_phrase_vectors(phrase_vocabulary(wn, priors, args.data / "discovery" / "lvis_v1_categories.csv"),
+                                   cats)
+        explained = v.pop("explained")
+        with atomic_file(args.out / "phrase_vectors.npz") as f:
+            np.savez_compressed(f, **v)
+        print(f"wrote {args.out / 'phrase_vectors.npz'} ({len(v['phrases'])} phrases, {explained:.1%} of the "
+              "variance kept)")
     return 0
 
 
