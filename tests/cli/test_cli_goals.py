@@ -71,3 +71,12 @@ def test_neither_start_is_one_line(monkeypatch, capsys, bundle):
 def test_start_naming_nothing_is_one_line(monkeypatch, capsys, bundle):
     code, _, err = _main(monkeypatch, capsys, "plan", str(bundle), "--from", "the", "--to", "kitchen")
     assert code == 2 and len(err.strip().splitlines()) == 1 and "'the' names no object" in err
+
+
+@pytest.mark.parametrize("goal", ["room 3", "office 12", "corridor 9"])
+def test_plan_to_a_room_the_map_lacks_is_one_line(monkeypatch, capsys, bundle, goal):
+    code, out, err = _main(monkeypatch, capsys, "plan", str(bundle), "--from", "office 1", "--to", goal)
+    assert code == 2 and out == ""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"intellimove: error: goal {goal!r}: this map has no room named")
+    assert "closest room names: 'corridor" in lines[0] or "closest room names: 'office" in lines[0], err

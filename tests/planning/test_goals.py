@@ -100,3 +100,34 @@ def test_structured_goals(resolver):
 def test_normalise():
     assert normalise("  Please go to the  Desk! ") == "desk"
     assert normalise("find some chairs") == "chairs"
+
+
+@pytest.mark.parametrize("text", ["room 3", "go to room 3", "office 12", "corridor 9", "the hallway 4",
+                                  "meeting room 2", "office #7", "room no 5"])
+def test_a_room_name_the_map_lacks_is_not_found_with_the_closest_names(resolver, text):
+    """A category (or a synonym of one) and a number names a room; when the map has no such
+    room the goal fails -- it never becomes a discovery of an object called "room 3"."""
+    with pytest.raises(GoalNotFound, match="this map has no room named") as err:
+        resolver.resolve(text)
+    assert "closest room names: '" in str(err.value)
+    assert "\n" not in str(err.value)
+
+
+def test_the_missing_room_suggests_its_category_nearest_in_number_first(resolver):
+    with pytest.raises(GoalNotFound) as err:
+        resolver.resolve("corridor 9")
+    msg = str(err.value)
+    assert "2 room(s) of category 'corridor'" in msg
+    assert "closest room names: 'corridor 2', 'corridor 1'" in msg  # nearest number first
+    with pytest.raises(GoalNotFound, match="it has no room of category 'lab'"):
+        resolver.resolve("lab 1")
+
+
+def test_room_shaped_phrases_still_resolve_when_the_map_has_them(resolver):
+    assert resolver.resolve("corridor 2").nodes == ("room:3",)
+    assert resolver.resolve("a hallway").kind == "category"
+    smap = resolver.smap.with_objects([ObjectInstance("room_3#1", "room 3", 2.0, 1.3, room=1)])
+    assert GoalResolver(smap).resolve("room 3").nodes == ("object:room_3#1",)  # a map's own label wins
+    # an unknown object (no category word) is still a discovery
+    r = resolver.resolve("find a microwave")
+    assert r.is_discovery and r.label == "microwave"

@@ -12,6 +12,12 @@ A goal (string or :class:`Goal`) resolves to candidate nodes, tried in this orde
    (:data:`~intellimove.core.vocabulary.CATEGORY_SYNONYMS`);
 6. an object label the map lacks but the discovery ranker knows -> discovery.
 
+A phrase shaped like a room name -- a category or one of its synonyms and a number, ``room 3``,
+``office 12``, ``corridor 9``, ``meeting room 2`` -- that names no room of the map raises
+:class:`GoalNotFound` listing the closest room names the map has (:meth:`GoalResolver.missing_room`);
+it never becomes a discovery of an *object* called "room 3". A map whose objects carry that very
+label still resolves it as those objects.
+
 Leading verbs and articles ("go to the", "find a") are ignored. A phrase that names nothing
 raises :class:`GoalNotFound` before discovery is tried (:func:`why_names_nothing`): only
 request verbs (``"go to"``), only function words (``"in"``, ``"find a"``:
@@ -36,6 +42,9 @@ from ..places.rankers import RoomRanker
 #: Longest goal (characters) resolved: no room name, object label or "X in Y" is near it, and
 #: longer text (a pasted paragraph, a 10,000-digit ``room:`` id) is refused before any work.
 MAX_GOAL_LENGTH = 200
+
+#: ``<category words> <number>``: the shape of a room name (``room 3``, ``office #12``, ``corridor no. 9``).
+_ROOM_NAME = re.compile(r"^(?P<head>[a-z][a-z ]*?)(?:\s+(?:no\.?|number))?\s*#?\s*(?P<number>\d+)$")
 
 _LEADING = re.compile(r"^(?:(?:please|go|navigate|drive|move|head|get|take me|bring me|find|search for|"
                       r"look for|fetch|to|towards|the|a|an|any|some|nearest|closest)\s+)+")
@@ -147,6 +156,12 @@ def _singulars(word: str) -> list[str]:
     return out
 
 
+def _number(name: str) -> int:
+    """The number a room name ends with (``"room 12"`` -> 12), else 0."""
+    m = re.search(r"(\d+)$", name)
+    return int(m.group(1)) if m else 0
+
+
 def _check_length(text: str | None, what: str) -> None:
     """:class:`GoalNotFound` when ``text`` is longer than :data:`MAX_GOAL_LENGTH` characters."""
     if text is not None and len(text) > MAX_GOAL_LENGTH:
@@ -206,6 +221,29 @@ class GoalResolver:
                 return "category", list(self.by_category.get(cat, []))
         return None
 
+    def missing_room(self, text: str, phrase: str) -> GoalNotFound | None:
+        """The error for a phrase shaped like a room name (a category or a synonym of one, then
+        a number: ``room 3``, ``office 12``) that names no room of this map, or ``None`` when the
+        phrase has another shape or the map has such a room. The message lists up to five room
+        names of the map: those of the same category nearest in number first, then the names
+        closest in spelling (difflib)."""
+        m = _ROOM_NAME.match(phrase)
+        if m is None or phrase in self.room_names:
+            return None
+        head, number = m.group("head").strip(), int(m.group("number"))
+        category = next((self.category_of[c] for c in _singulars(head) if c in self.category_of), None)
+        if category is None:
+            return None
+        same = sorted(((abs(_number(n) - number), n) for n, r in self.room_names.items()
+                       if self.smap.rooms[r].category == category), key=lambda t: (t[0], t[1]))
+        names = [n for _, n in same[:3]]
+        names += [n for n in difflib.get_close_matches(phrase, list(self.room_names), n=5, cutoff=0.0)
+                  if n not in names]
+        has = (f"its {len(same)} room(s) of category {category!r} are named {same[0][1]!r} ..."
+               if same else f"it has no room of category {category!r}")
+        hint = f"; closest room names: {', '.join(repr(n) for n in names[:5])}" if names else ""
+        return GoalNotFound(f"goal {text[:100]!r}: this map has no room named {phrase!r} ({has}){hint}")
+
     def vocabulary(self) -> list[str]:
         words = set(self.labels) | set(self.room_names) | set(self.category_of) | set(self.synonym_of)
         return sorted(words)
@@ -262,12 +300,15 @@ class GoalResolver:
                 kind = "instance" if len(ids) == 1 and phrase == ids[0] else "object"
                 return ResolvedGoal(text, kind, tuple(object_node(i) for i in ids), label=canon)
             if named is None:
+                missing = self.missing_room(text, phrase)
+                if missing is not None:
+                    raise missing
                 return ResolvedGoal(text, "unknown object", (), label=canon, rooms=tuple(self.smap.rooms))
         if named is not None:
             if not named[1]:
                 raise GoalNotFound(f"goal {text!r}: this map has no {phrase}")
             return ResolvedGoal(text, "category", tuple(room_node(r) for r in named[1]), rooms=tuple(named[1]))
-        raise self._not_found(text, phrase)
+        raise self.missing_room(text, phrase) or self._not_found(text, phrase)
 
     def _node(self, phrase: str) -> ResolvedGoal | None:
         kind, sep, key = phrase.partition(":")
