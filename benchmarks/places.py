@@ -16,6 +16,12 @@ the label is encoded afresh each time); median and 95th percentile over all call
 rooms from fixtures + geometry + neighbours (vocabulary categories and the R2V labels), and
 the office/school floors from geometry and topology alone and with synthetic furniture.
 
+(c) Corridor or room from geometry alone (what a room without objects becomes, see
+``intellimove.places.categorize.is_corridor``): the office/school floors split in two by a hash
+of the file name; the rule's thresholds are the best grid point on the *tuned* half
+(``--tune-corridor`` prints the grid) and are measured on both halves, the *held-out* half
+never having been looked at for tuning.
+
 The llm backend runs only when INTELLIMOVE_LLM_BASE_URL and INTELLIMOVE_LLM_MODEL are set.
 """
 
@@ -36,6 +42,9 @@ from intellimove.core.semantic_map import Room
 from intellimove.core.vocabulary import normal_form
 from intellimove.places.build import HOUSEKEEP_ROOMS, PROCTHOR_ROOMS, r2v_maps
 from intellimove.places.categorize import (
+    CORRIDOR_MIN_AREA,
+    CORRIDOR_MIN_SLENDERNESS,
+    is_corridor,
     labelled_rooms,
     labelled_rooms_r2v,
     office_maps,
@@ -202,6 +211,8 @@ def categorization(data: Path, folds: int) -> None:
     labels = [labelled_rooms(m) for m in offices]
     preds, _ = cross_validate(offices, labels, folds, "office", fallback)
     per_category(preds, "geometry + topology alone")
+    two = sum((t == "corridor") == (p == "corridor") for _, _, t, p, _ in preds) / len(preds)
+    print(f"  corridor or not, from this model's category: {two:.1%} (the geometry rule: part (c))")
     print(f"  (without the neighbour pass: {sum(p[2] == p[4] for p in preds) / len(preds):.1%}; "
           f"majority class alone: {Counter(p[2] for p in preds).most_common(1)[0][1] / len(preds):.1%})")
     from intellimove.objects.furnish import furnish
@@ -211,13 +222,74 @@ def categorization(data: Path, folds: int) -> None:
     per_category(preds, "with synthetic furniture (furnish seed 0; object counts learned on the training folds)")
 
 
+def corridor_split(name: str) -> str:
+    """``"tuned"`` or ``"held-out"`` for an office/school floor file name (a fixed hash split)."""
+    import hashlib
+
+    return "tuned" if int(hashlib.sha256(name.encode()).hexdigest(), 16) % 2 == 0 else "held-out"
+
+
+def corridor_rule(data: Path, tune: bool) -> None:
+    """Corridor vs everything else on the office/school floors, by the geometry rule."""
+    import math
+
+    names = sorted(p.name for p in (data / "floorplans" / "offices").glob("*.xml"))
+    offices = office_maps(data)
+    rows = []  # (split, geometry, is corridor)
+    for name, m in zip(names, offices, strict=True):
+        feats = room_features(m)
+        for r, c in labelled_rooms(m).items():
+            rows.append((corridor_split(name), feats[r].geometry, c == "corridor"))
+
+    def score(rs, rule):
+        tp = sum(y and rule(g) for _, g, y in rs)
+        fp = sum(not y and rule(g) for _, g, y in rs)
+        pos = sum(y for *_, y in rs)
+        acc = sum(y == rule(g) for _, g, y in rs) / len(rs)
+        return acc, tp / max(1, tp + fp), tp / max(1, pos)
+
+    parts = {k: [r for r in rows if r[0] == k] for k in ("tuned", "held-out")}
+    print(f"\n## Corridor or room from geometry alone, office/school floors: tuned on {len(parts['tuned'])} rooms "
+          f"({sum(corridor_split(n) == 'tuned' for n in names)} floors), held out {len(parts['held-out'])} rooms "
+          f"({sum(corridor_split(n) == 'held-out' for n in names)} floors)")
+    if tune:
+        grid = []
+        for a in np.arange(1.5, 5.01, 0.25):
+            for e in (0.0, 0.2, 0.3, 0.4, 0.5, 0.6):
+                for amin in (0.0, 4.0, 8.0, 12.0):
+                    def rule(g, a=a, e=e, amin=amin):
+                        return (g["slenderness"] >= a and g["elongation"] >= e
+                                and math.exp(g["log_area"]) >= amin)
+                    grid.append((score(parts["tuned"], rule)[0], a, e, amin))
+        grid.sort(key=lambda t: -t[0])
+        print("best grid points on the tuned half (accuracy, slenderness >=, elongation >=, area >=):")
+        for acc, a, e, amin in grid[:8]:
+            print(f"  {acc:.1%}  {a:.2f}  {e:.1f}  {amin:.0f}")
+    print(f"rule: slenderness >= {CORRIDOR_MIN_SLENDERNESS}, area >= {CORRIDOR_MIN_AREA} m^2 "
+          "(slenderness = area / widest inscribed diameter^2, holes filled)")
+    print(f"{'split':10s} {'rooms':>6s} {'corridors':>10s} {'accuracy':>9s} {'precision':>10s} {'recall':>7s} "
+          f"{'majority':>9s}")
+    for k, rs in parts.items():
+        acc, prec, rec = score(rs, is_corridor)
+        pos = sum(y for *_, y in rs)
+        print(f"{k:10s} {len(rs):6d} {pos:10d} {acc:9.1%} {prec:10.1%} {rec:7.1%} {1 - pos / len(rs):9.1%}")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--data", type=Path, default=Path(__file__).resolve().parents[1] / ".." / "shared" / "data")
     ap.add_argument("--backends", default="priors,embedding,llm")
     ap.add_argument("--folds", type=int, default=5)
     ap.add_argument("--skip-categorization", action="store_true")
+    ap.add_argument("--only-corridors", action="store_true", help="Only part (c), the corridor rule.")
+    ap.add_argument("--tune-corridor", action="store_true", help="Also print the grid the corridor rule was tuned on.")
     args = ap.parse_args()
+    if args.only_corridors:
+        if not (args.data / "floorplans" / "offices").is_dir():
+            print(f"no office/school floors under {args.data / 'floorplans' / 'offices'}", file=sys.stderr)
+            return 1
+        corridor_rule(args.data, args.tune_corridor)
+        return 0
     disc = args.data / "discovery"
     if not (disc / "procthor_object_room.csv").is_file():
         print(f"no discovery data under {disc}", file=sys.stderr)
@@ -248,6 +320,7 @@ def main() -> int:
             print(f"{'(phrase sim)':12s} {b1:7.1%} {b2:7.1%}   the same against {CATEGORY_PHRASE.format('<room>')!r}")
     if not args.skip_categorization:
         categorization(args.data, args.folds)
+        corridor_rule(args.data, args.tune_corridor)
     return 0
 
 

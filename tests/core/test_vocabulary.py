@@ -54,6 +54,7 @@ def test_stand_ins_are_not_synonyms_in_goals():
 def test_category_table():
     assert category_table()["meeting room"] == "conference room"
     assert all(category_table()[c] == c for c in VOCABULARY)
+    assert category_table()["space"] == category_table()["unnamed room"] == "room"  # the generic category
 
 
 def test_candidates_are_the_label_then_its_heads():

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from intellimove.core.errors import MapFormatError
+from intellimove.core.semantic_map import ObjectInstance
 from intellimove.importers.floorplan import rasterise_floorplan
 from intellimove.importers.r2v import rasterise_wallplan
 from intellimove.io.floorplan_r2v import read_r2v
@@ -12,9 +13,12 @@ from intellimove.places.categorize import (
     CategorizerModel,
     categorize,
     categorize_rooms,
+    geometric_category,
+    is_corridor,
     map_domain,
     room_features,
     shipped_models,
+    slenderness,
     train_categorizer,
 )
 
@@ -98,3 +102,50 @@ def test_shipped_models_categorize_an_unlabelled_flat(tmp_path):
     probs = categorize(smap)
     toilet_room = next(iter(smap.objects.values())).room
     assert max(probs[toilet_room].items(), key=lambda kv: kv[1])[0] == "bathroom"
+
+
+# 0.09 m/px: an 18 m x 2.25 m corridor with three 4.5 m x 4.5 m rooms above it, none labelled
+# with a known word (so all of category "room" before categorisation).
+BARE_SPACES = [
+    ("c", "FOO", [(0, 50), (200, 50), (200, 75), (0, 75)]),
+    ("a", "FOO", [(0, 0), (50, 0), (50, 50), (0, 50)]),
+    ("b", "FOO", [(75, 0), (125, 0), (125, 50), (75, 50)]),
+    ("d", "FOO", [(150, 0), (200, 0), (200, 50), (150, 50)]),
+]
+BARE_PORTALS = [("ca", "c", "a", (25, 50), "EXPLICIT"), ("cb", "c", "b", (100, 50), "EXPLICIT"),
+                ("cd", "c", "d", (175, 50), "EXPLICIT")]
+
+
+def test_the_corridor_rule_reads_shape_alone():
+    def geo(area, width):
+        return {"log_area": np.log(area), "log_width": np.log(width), "elongation": 0.0,
+                "slenderness": area / width**2}
+
+    assert slenderness(geo(40.0, 2.0)) == pytest.approx(10.0)
+    assert is_corridor(geo(40.0, 2.0))  # 20 m x 2 m
+    assert not is_corridor(geo(25.0, 5.0))  # a 5 m square room
+    assert not is_corridor(geo(6.0, 1.0))  # slender but small: a closet, not a corridor
+    assert geometric_category(geo(40.0, 2.0)) == "corridor" and geometric_category(geo(25.0, 5.0)) == "room"
+
+
+def test_rooms_without_objects_are_corridors_or_plain_rooms_never_a_guess(tmp_path):
+    from conftest import floorplan_xml
+
+    p = tmp_path / "bare.xml"
+    p.write_text(floorplan_xml(BARE_SPACES, BARE_PORTALS))
+    smap = rasterise_floorplan(read_floorplan_xml(p)).map
+    assert {r.category for r in smap.rooms.values()} == {"room"} and map_domain(smap) == "office"
+    assert not shipped_models()["office"].uses_objects
+    out = categorize_rooms(smap)
+    corridor = max(smap.rooms.values(), key=lambda r: r.area).id
+    assert out.rooms[corridor].category == "corridor" and out.rooms[corridor].name == "corridor 1"
+    others = sorted(r.name for rid, r in out.rooms.items() if rid != corridor)
+    assert others == ["room 1", "room 2", "room 3"]
+    assert set(out.provenance["categorisation"]["basis"].values()) == {"geometry"}
+    # a room holding an object is evidence: the model's category, whatever it is, not the generic one
+    office = next(rid for rid in smap.rooms if rid != corridor)
+    x, y = smap.rooms[office].anchor
+    furnished = smap.with_objects([ObjectInstance("toilet#1", "toilet", x, y, room=office)])
+    out = categorize_rooms(furnished)
+    assert out.provenance["categorisation"]["basis"][str(office)] == "objects"
+    assert out.rooms[office].category == "bathroom"

@@ -70,13 +70,15 @@ def categorize(bundle: Path, output: Path | None, all_rooms: bool, domain: str |
     probs = new.provenance["categorisation"]["rooms"]
     table = Table(title=f"{bundle} ({new.provenance['categorisation']['domain']} model)", show_edge=False,
                   pad_edge=False)
-    for col in ("id", "name", "was", "category", "p", "next best"):
+    basis = new.provenance["categorisation"].get("basis", {})
+    for col in ("id", "name", "was", "category", "from", "p", "next best"):
         table.add_column(col, justify="right" if col in ("id", "p") else "left")
     for rid, r in new.rooms.items():
-        ps = list(probs[str(rid)].items())
-        runner = f"{ps[1][0]} {ps[1][1]:.2f}" if len(ps) > 1 else ""
-        table.add_row(str(rid), r.name, smap.rooms[rid].category, r.category,
-                      f"{probs[str(rid)].get(r.category, 0.0):.2f}", runner)
+        ps = [kv for kv in probs[str(rid)].items() if kv[0] != r.category]
+        runner = f"{ps[0][0]} {ps[0][1]:.2f}" if ps else ""
+        p = probs[str(rid)].get(r.category)
+        table.add_row(str(rid), r.name, smap.rooms[rid].category, r.category, basis.get(str(rid), "kept"),
+                      "-" if p is None else f"{p:.2f}", runner)
     out.print(table)
     changed = new.provenance["categorisation"]["changed"]
     out.print(f"{len(changed)} room(s) changed category; wrote {output or bundle}/")

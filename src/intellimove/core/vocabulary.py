@@ -143,6 +143,8 @@ CATEGORY_SYNONYMS: dict[str, tuple[str, ...]] = {
     "classroom": ("class room",),
     "lab": ("laboratory",),
     "gym": ("gymnasium",),
+    # the generic category: a room nothing (no object, no telling shape) says more about
+    "room": ("space", "area", "unnamed room", "plain room"),
 }
 
 

@@ -21,6 +21,19 @@ Models are fitted per *domain* (``residential`` from the R2V plans, ``office`` f
 office/school floors) by L-BFGS on the cross-entropy with an L2 penalty, and shipped in
 ``data/categorizer.json`` (built by :mod:`intellimove.places.build`).
 :func:`categorize_rooms` fills in rooms of category ``room`` (or all rooms).
+
+Rooms without evidence. Geometry alone does not tell an office from a lobby or a classroom
+(41.9 % over 16 categories on the office/school floors, and on raw SLAM maps, whose rooms
+border unknown space everywhere, the office model calls almost every room a ``lobby`` with
+p > 0.9). So a room that holds no object, categorised by a model that never saw objects
+(``office``, the default for SLAM maps), gets what geometry can tell: ``corridor`` when
+:func:`is_corridor` says so, else the vocabulary's generic category ``room``. The rule --
+slenderness (area over the square of the widest inscribed circle's diameter) >=
+:data:`CORRIDOR_MIN_SLENDERNESS` and area >= :data:`CORRIDOR_MIN_AREA` -- was tuned on half of
+the office/school floors and is measured on the other half by ``benchmarks/places.py``
+(docs/places.md). An elongation bound gains 0.2 points on the tuned half and is left out: it
+would reject the L-shaped and ring corridors that slenderness alone accepts. A model fitted with an object
+layer (``residential``: R2V rooms with and without fixtures) keeps its own guess for such rooms.
 """
 
 from __future__ import annotations
@@ -50,6 +63,43 @@ _MAX_SAME_LABEL = 3  # repeated objects of one label count at most this often
 #: ``fallback(label) -> {category: plausibility in [0, 1]}`` for object labels no training room
 #: held (e.g. :meth:`~.rankers.PriorsRanker.category_scores`); empty when nothing is known.
 LabelScores = Callable[[str], Mapping[str, float]]
+
+
+#: Corridor rule (:func:`is_corridor`): area / (widest inscribed diameter)^2, unitless.
+CORRIDOR_MIN_SLENDERNESS = 3.0
+#: Corridor rule: smallest corridor area, m^2 (a narrow closet or a stair flight is no corridor).
+CORRIDOR_MIN_AREA = 12.0
+#: The vocabulary's generic category: a room nothing tells more about.
+GENERIC = "room"
+
+
+def _slenderness(inside: np.ndarray, resolution: float) -> float:
+    """Area over the square of the widest inscribed circle's diameter (unitless) of a room's
+    cells ``inside`` (bool, (row, col)) with their holes filled -- clutter and furniture
+    standing inside a room (specks of occupied or unknown cells on a SLAM map) would otherwise
+    shrink the circle and make any cluttered room look slender. ``resolution`` in m/cell."""
+    filled = ndimage.binary_fill_holes(inside)
+    dist = cv2.distanceTransform(np.pad(filled, 1).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    width = max(2.0 * float(dist.max()) * resolution, resolution)
+    return float(filled.sum()) * resolution * resolution / (width * width)
+
+
+def slenderness(geometry: Mapping[str, float]) -> float:
+    """A room's slenderness from :attr:`RoomFeatures.geometry`: its area over the square of its
+    widest inscribed circle's diameter, holes filled (unitless): about 1 for a square room,
+    its length-to-width ratio for a straight corridor, more for an L, a T or a ring."""
+    return geometry["slenderness"]
+
+
+def is_corridor(geometry: Mapping[str, float]) -> bool:
+    """Whether a room's shape alone says corridor (see the module docstring; ``geometry`` is
+    :attr:`RoomFeatures.geometry`, areas in m^2, widths in m)."""
+    return slenderness(geometry) >= CORRIDOR_MIN_SLENDERNESS and math.exp(geometry["log_area"]) >= CORRIDOR_MIN_AREA
+
+
+def geometric_category(geometry: Mapping[str, float]) -> str:
+    """``corridor`` when :func:`is_corridor`, else the generic ``room``."""
+    return "corridor" if is_corridor(geometry) else GENERIC
 
 
 @dataclass(frozen=True)
@@ -85,7 +135,7 @@ def room_features(smap: SemanticMap) -> dict[int, RoomFeatures]:
     out: dict[int, RoomFeatures] = {}
     for rid, room in smap.rooms.items():
         sl = boxes[rid - 1] if rid - 1 < len(boxes) else None
-        geo = {k: 0.0 for k in GEOMETRY}
+        geo = {k: 0.0 for k in GEOMETRY} | {"slenderness": 1.0}
         if sl is not None:
             pad = (slice(max(0, sl[0].start - 1), sl[0].stop + 1), slice(max(0, sl[1].start - 1), sl[1].stop + 1))
             inside = labels[pad] == rid
@@ -102,7 +152,8 @@ def room_features(smap: SemanticMap) -> dict[int, RoomFeatures]:
             exposure = float((edge & near_unknown[pad]).sum()) / max(1, int(edge.sum()))
             geo = {"log_area": math.log(area), "log_area_sq": math.log(area) ** 2, "elongation": elong,
                    "log_width": math.log(width), "doors": float(n_doors[rid]), "one_door": float(n_doors[rid] == 1),
-                   "opening": float(n_open[rid] > 0), "exposure": exposure}
+                   "opening": float(n_open[rid] > 0), "exposure": exposure,
+                   "slenderness": _slenderness(inside, res)}
         out[rid] = RoomFeatures(rid, geo, tuple(objs[rid]), tuple(sorted(nbrs[rid])))
     return out
 
@@ -368,26 +419,48 @@ def _default_fallback() -> LabelScores:
     return PriorsRanker().category_scores
 
 
+def _model_for(smap: SemanticMap, model: CategorizerModel | None, domain: str | None) -> CategorizerModel:
+    if model is not None:
+        return model
+    domain = domain or map_domain(smap)
+    models = shipped_models()
+    if domain not in models:
+        raise IntelliMoveError(f"no categorizer for domain {domain!r} (have {', '.join(sorted(models))})")
+    return models[domain]
+
+
 def categorize(smap: SemanticMap, *, model: CategorizerModel | None = None,
                domain: str | None = None) -> dict[int, dict[str, float]]:
-    """``room id -> {category: probability}`` for every room of ``smap``."""
-    if model is None:
-        domain = domain or map_domain(smap)
-        models = shipped_models()
-        if domain not in models:
-            raise IntelliMoveError(f"no categorizer for domain {domain!r} (have {', '.join(sorted(models))})")
-        model = models[domain]
+    """``room id -> {category: probability}`` for every room of ``smap`` (the model's own
+    probabilities; :func:`categorize_rooms` decides what a room without evidence becomes)."""
+    model = _model_for(smap, model, domain)
     probs = model.predict_proba(room_features(smap), _default_fallback())
     return {r: {c: float(p[i]) for i, c in enumerate(model.classes)} for r, p in probs.items()}
+
+
+def choose_category(features: RoomFeatures, probs: Mapping[str, float], model: CategorizerModel) -> tuple[str, str]:
+    """``(category, basis)`` for one room: the most probable category when the room holds
+    objects (basis ``"objects"``) or ``model`` was fitted with an object layer (``"model"``);
+    else :func:`geometric_category` (``"geometry"``: ``corridor`` or ``room``)."""
+    if features.objects or model.uses_objects:
+        return max(probs.items(), key=lambda kv: kv[1])[0], "objects" if features.objects else "model"
+    return geometric_category(features.geometry), "geometry"
 
 
 def categorize_rooms(smap: SemanticMap, *, model: CategorizerModel | None = None, domain: str | None = None,
                      all_rooms: bool = False) -> SemanticMap:
     """A copy of ``smap`` whose rooms of category ``room`` (every room with ``all_rooms``) get
-    the most probable category; names follow (``"bedroom 2"``). The probabilities of every
-    room go to ``provenance["categorisation"]``. Nothing else changes."""
-    probs = categorize(smap, model=model, domain=domain)
+    a category from :func:`choose_category`: the most probable one where there is evidence,
+    else ``corridor`` or ``room`` from geometry alone (never a guess such as ``lobby``); names
+    follow (``"bedroom 2"``, ``"room 3"``, ``"corridor 2"``, numbered in room-id order after
+    the names the map keeps). The probabilities of every room and the basis of each choice
+    go to ``provenance["categorisation"]``. Nothing else changes."""
+    model = _model_for(smap, model, domain)
+    feats = room_features(smap)
+    raw = model.predict_proba(feats, _default_fallback())
+    probs = {r: {c: float(p[i]) for i, c in enumerate(model.classes)} for r, p in raw.items()}
     used: Counter[str] = Counter()
+    basis: dict[str, str] = {}
     for r in smap.rooms.values():
         if not (all_rooms or r.category == "room"):
             used[r.category] += 1
@@ -396,7 +469,7 @@ def categorize_rooms(smap: SemanticMap, *, model: CategorizerModel | None = None
     for rid in sorted(smap.rooms):
         r = smap.rooms[rid]
         if all_rooms or r.category == "room":
-            best = max(probs[rid].items(), key=lambda kv: kv[1])[0]
+            best, basis[str(rid)] = choose_category(feats[rid], probs[rid], model)
             used[best] += 1
             new = replace(r, category=best, name=f"{best} {used[best]}")
             if new.category != r.category:
@@ -404,10 +477,9 @@ def categorize_rooms(smap: SemanticMap, *, model: CategorizerModel | None = None
             rooms[rid] = new
         else:
             rooms[rid] = r
-    used_domain = model.domain if model is not None else (domain or map_domain(smap))
     prov = dict(smap.provenance)
     prov["categorisation"] = {
-        "domain": used_domain, "all_rooms": all_rooms, "changed": changed,
+        "domain": model.domain, "all_rooms": all_rooms, "changed": changed, "basis": basis,
         "rooms": {str(r): {c: round(p, 4) for c, p in sorted(ps.items(), key=lambda kv: -kv[1])[:3]}
                   for r, ps in probs.items()},
     }
