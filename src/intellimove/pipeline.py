@@ -146,9 +146,10 @@ def build_from_grid(
     categorize: bool = True,
 ) -> SemanticMap:
     """Occupancy grid -> rooms and doors (``method``, see ``intellimove.rooms``) -> semantic
-    map with its graph, weighted for a robot of ``robot_radius`` metres. ``categorize`` gives
-    the rooms categories from their geometry and neighbours
-    (:func:`intellimove.places.categorize_rooms`); otherwise they stay ``room``."""
+    map with its graph, weighted for a robot of ``robot_radius`` metres. ``categorize`` runs
+    :func:`intellimove.places.categorize_rooms`: with no objects a room becomes ``corridor``
+    when its shape says so, else keeps the generic ``room``, named ``room 3``, ``corridor 2``
+    (see ``docs/places.md``); otherwise they stay ``room k`` with ``k`` their id."""
     segmentation = segment_rooms(grid, method, source=(provenance or {}).get("source"), **(params or {}))
     smap = room_layer(grid, segmentation, robot_radius=robot_radius, provenance=provenance)
     if categorize:

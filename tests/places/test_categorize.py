@@ -149,3 +149,15 @@ def test_rooms_without_objects_are_corridors_or_plain_rooms_never_a_guess(tmp_pa
     out = categorize_rooms(furnished)
     assert out.provenance["categorisation"]["basis"][str(office)] == "objects"
     assert out.rooms[office].category == "bathroom"
+
+
+def test_objects_named_only_by_an_id_are_no_evidence(tmp_path):
+    from conftest import floorplan_xml
+
+    p = tmp_path / "bare.xml"
+    p.write_text(floorplan_xml(BARE_SPACES, BARE_PORTALS))
+    smap = rasterise_floorplan(read_floorplan_xml(p)).map
+    room = min(smap.rooms.values(), key=lambda r: r.area).id
+    x, y = smap.rooms[room].anchor
+    out = categorize_rooms(smap.with_objects([ObjectInstance("label_16#1", "label 16", x, y, room=room)]))
+    assert out.rooms[room].category == "room" and out.provenance["categorisation"]["basis"][str(room)] == "geometry"

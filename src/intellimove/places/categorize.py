@@ -438,12 +438,28 @@ def categorize(smap: SemanticMap, *, model: CategorizerModel | None = None,
     return {r: {c: float(p[i]) for i, c in enumerate(model.classes)} for r, p in probs.items()}
 
 
-def choose_category(features: RoomFeatures, probs: Mapping[str, float], model: CategorizerModel) -> tuple[str, str]:
-    """``(category, basis)`` for one room: the most probable category when the room holds
-    objects (basis ``"objects"``) or ``model`` was fitted with an object layer (``"model"``);
-    else :func:`geometric_category` (``"geometry"``: ``corridor`` or ``room``)."""
-    if features.objects or model.uses_objects:
-        return max(probs.items(), key=lambda kv: kv[1])[0], "objects" if features.objects else "model"
+def _default_known() -> Callable[[str], bool]:
+    """Whether the shipped priors tables know an object label by name, by a head word or by a
+    shared word (word vectors alone, which score any word at all, do not count)."""
+    from .rankers import PriorsRanker
+
+    ranker = PriorsRanker()
+    return lambda label: any(what != "word vectors" for _, what, _ in ranker.evidence(label))
+
+
+def choose_category(features: RoomFeatures, probs: Mapping[str, float], model: CategorizerModel,
+                    known: Callable[[str], bool] | None = None) -> tuple[str, str]:
+    """``(category, basis)`` for one room: the most probable category when the room holds an
+    object whose label says something -- one the model's own object table holds or
+    ``known(label)`` (default: the shipped priors tables know it) -- (basis ``"objects"``) or
+    ``model`` was fitted with an object layer (``"model"``); else :func:`geometric_category`
+    (``"geometry"``: ``corridor`` or ``room``). Objects named only by an id such as
+    ``"label 16"`` are no evidence."""
+    known = known or _default_known()
+    if any(label in model.llr or known(label) for label in features.objects):
+        return max(probs.items(), key=lambda kv: kv[1])[0], "objects"
+    if model.uses_objects:
+        return max(probs.items(), key=lambda kv: kv[1])[0], "model"
     return geometric_category(features.geometry), "geometry"
 
 
@@ -459,6 +475,7 @@ def categorize_rooms(smap: SemanticMap, *, model: CategorizerModel | None = None
     feats = room_features(smap)
     raw = model.predict_proba(feats, _default_fallback())
     probs = {r: {c: float(p[i]) for i, c in enumerate(model.classes)} for r, p in raw.items()}
+    known = _default_known()
     used: Counter[str] = Counter()
     basis: dict[str, str] = {}
     for r in smap.rooms.values():
@@ -469,7 +486,7 @@ def categorize_rooms(smap: SemanticMap, *, model: CategorizerModel | None = None
     for rid in sorted(smap.rooms):
         r = smap.rooms[rid]
         if all_rooms or r.category == "room":
-            best, basis[str(rid)] = choose_category(feats[rid], probs[rid], model)
+            best, basis[str(rid)] = choose_category(feats[rid], probs[rid], model, known)
             used[best] += 1
             new = replace(r, category=best, name=f"{best} {used[best]}")
             if new.category != r.category:
