@@ -117,7 +117,7 @@ def test_the_missing_room_suggests_its_category_nearest_in_number_first(resolver
     with pytest.raises(GoalNotFound) as err:
         resolver.resolve("corridor 9")
     msg = str(err.value)
-    assert "2 room(s) of category 'corridor'" in msg
+    assert "its 2 rooms of category 'corridor': 'corridor 1' ... 'corridor 2'" in msg
     assert "closest room names: 'corridor 2', 'corridor 1'" in msg  # nearest number first
     with pytest.raises(GoalNotFound, match="it has no room of category 'lab'"):
         resolver.resolve("lab 1")

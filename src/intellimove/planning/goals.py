@@ -239,8 +239,10 @@ class GoalResolver:
         names = [n for _, n in same[:3]]
         names += [n for n in difflib.get_close_matches(phrase, list(self.room_names), n=5, cutoff=0.0)
                   if n not in names]
-        has = (f"its {len(same)} room(s) of category {category!r} are named {same[0][1]!r} ..."
-               if same else f"it has no room of category {category!r}")
+        ordered = sorted((n for _, n in same), key=lambda n: (_number(n), n))
+        has = (f"its rooms of category {category!r}: {ordered[0]!r}" if len(ordered) == 1 else
+               f"its {len(ordered)} rooms of category {category!r}: {ordered[0]!r} ... {ordered[-1]!r}"
+               if ordered else f"it has no room of category {category!r}")
         hint = f"; closest room names: {', '.join(repr(n) for n in names[:5])}" if names else ""
         return GoalNotFound(f"goal {text[:100]!r}: this map has no room named {phrase!r} ({has}){hint}")
 
