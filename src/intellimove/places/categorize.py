@@ -24,8 +24,8 @@ office/school floors) by L-BFGS on the cross-entropy with an L2 penalty, and shi
 
 Rooms without evidence. Geometry alone does not tell an office from a lobby or a classroom
 (41.9 % over 16 categories on the office/school floors, and on raw SLAM maps, whose rooms
-border unknown space everywhere, the office model calls almost every room a ``lobby`` with
-p > 0.9). So a room that holds no object, categorised by a model that never saw objects
+border unknown space everywhere, the office model called 45 of the Intel lab's 57 rooms
+``lobby``, with a median p of 0.81). So a room that holds no object, categorised by a model that never saw objects
 (``office``, the default for SLAM maps), gets what geometry can tell: ``corridor`` when
 :func:`is_corridor` says so, else the vocabulary's generic category ``room``. The rule --
 slenderness (area over the square of the widest inscribed circle's diameter) >=
