@@ -13,11 +13,13 @@ from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from .core.building import Building
 from .core.errors import MapValueError
 from .core.grid import OccupancyGrid
 from .core.recording import Recording, Trajectory
 from .core.semantic_map import ObjectInstance, SemanticMap
 from .graph import build_graph
+from .importers.building import BuildingLayers, read_building_layers
 from .importers.dsg import DEFAULT_SLICE_HEIGHT, DsgReport, import_dsg_file
 from .importers.floorplan import FloorplanReport
 from .importers.house import HouseReport, import_house_file
@@ -170,6 +172,28 @@ def build_from_map(
     grid = load_map(path)
     return build_from_grid(grid, method=method, robot_radius=robot_radius, params=params,
                            provenance={"source": str(path)}, categorize=categorize)
+
+
+def import_building(
+    path: str | os.PathLike,
+    *,
+    resolution: float = DEFAULT_RESOLUTION,
+    robot_radius: float = DEFAULT_ROBOT_RADIUS,
+    categorize: bool = True,
+) -> tuple[Building, BuildingLayers]:
+    """An Open-RMF ``*.building.yaml`` or a building manifest -> :class:`~intellimove.core.building.Building`
+    whose floors each have their graph for a robot of ``robot_radius`` metres (rooms still
+    ``room`` categorised when ``categorize``); also returns what the importer read and reported
+    (:class:`~intellimove.importers.building.BuildingLayers`). Floors read from bundles keep theirs."""
+    layers = read_building_layers(path, resolution=resolution)
+    floors = []
+    for f in layers.floors:
+        smap = f.map if f.map.edges else _compose(f.map, categorize=categorize, robot_radius=robot_radius)
+        floors.append(replace(f, map=smap))
+    building = Building(layers.name, floors, layers.connectors,
+                        provenance={"source": str(path), "format": layers.format, "robot_radius": robot_radius},
+                        warnings=[*layers.warnings, *layers.unpaired])
+    return building, layers
 
 
 def example_office_path() -> Path:

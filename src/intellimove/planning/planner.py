@@ -353,6 +353,51 @@ class SemanticPlanner:
                        "semantic_cpu": (c1 - c0) * 1e3, "total_cpu": (c2 - c0) * 1e3}, notes=notes,
         )
 
+    # --- costs without a metric path (the building planner combines floors with these) ------
+    def start_point(self, start: Point | str | Goal) -> Point:
+        """The map-frame point (m) a plan from ``start`` leaves from: the point itself, or the
+        standing cell of the first place a start text names (the cheapest is not chosen)."""
+        return self._starts(start)[0][0].point
+
+    def route_costs(self, start: Point, nodes: Sequence[str], *, costs: CostModel | None = None) -> np.ndarray:
+        """What a plan from map point ``start`` to each of ``nodes`` (room or object node ids)
+        would minimise (metres, or seconds for a time model), ``inf`` where one cannot be
+        reached or is no target; one pass over the cached fields, no metric path."""
+        costs = costs or CostModel()
+        costs = replace(costs, closed_doors=frozenset(costs.closed_doors | self.closed))
+        st = self._start_at((float(start[0]), float(start[1])))
+        known = [n for n in nodes if n in self._table.column]
+        out = np.full(len(nodes), np.inf)
+        if known:
+            vals = dict(zip(known, self._target_costs(st, known, costs, self.nav.routing(costs)), strict=True))
+            out[:] = [vals.get(n, np.inf) for n in nodes]
+        return out
+
+    def goal_cost(self, start: Point, goal: str | Goal | Sequence[str], *, costs: CostModel | None = None) -> float:
+        """The cost :meth:`plan` would minimise from map point ``start`` to ``goal`` (a goal, or
+        a list of node ids), without the metric path; ``inf`` when it cannot be reached.
+        Discovery goals go to the best-ranked rooms, as :meth:`plan` does."""
+        costs = costs or CostModel()
+        costs = replace(costs, closed_doors=frozenset(costs.closed_doors | self.closed))
+        routing = self.nav.routing(costs)
+        st = self._start_at((float(start[0]), float(start[1])))
+        if isinstance(goal, str | Goal):
+            resolved = self.resolve(goal)
+            if resolved.is_discovery:
+                ranked = self._rank(resolved)
+                top = max((r.score for r in ranked), default=0.0)
+                nodes = tuple(room_node(r.room) for r in ranked if r.score == top and top > 0)
+            else:
+                nodes = resolved.nodes
+        else:
+            nodes = tuple(goal)
+        specs: list[Spec] = [int(n[5:]) if n.startswith("door:") else self.nav.targets[n] for n in nodes
+                             if n.startswith("door:") or n in self.nav.targets]
+        if not specs:
+            return math.inf
+        route = self._best(st, specs, costs, routing)
+        return math.inf if route is None else float(route.cost)
+
     def _best_start(self, starts: list[tuple[_Start, str | None]], specs: Sequence[Spec], costs: CostModel,
                     routing: Routing) -> tuple[_Route, _Start, str | None] | None:
         best = None

@@ -1,0 +1,382 @@
+"""Plans across the floors of a building: one :class:`SemanticPlanner` per floor, joined by
+the building's lifts and stairs.
+
+The search is exact over connector choices: the connector ends (stops) are the nodes of a small
+graph whose edges are
+
+* walking between two ends on one floor: the per-floor planner's cost between them (cached
+  when the planner is built, one field pass per end);
+* riding a lift between two of its stops: :attr:`BuildingCosts.lift_wait` plus
+  :attr:`BuildingCosts.lift_per_floor` for each floor passed (floors counted in the building's
+  order, lowest first);
+* walking a stairway between consecutive ends: :attr:`BuildingCosts.stairs_per_floor` per
+  floor; stairs are off unless :attr:`BuildingCosts.stairs` (a wheeled robot takes lifts).
+
+All-pairs shortest paths over that graph are computed once per setting (closed connectors,
+stairs on/off). A plan then costs the start's field pass to the ends of its floor, one
+goal-cost pass from each end of each floor the goal may be on (best-first, stopped as soon as
+a floor's lower bound cannot win), and the metric legs of the chosen route. Costs are walking
+metres (the per-floor cost model's unit); the connector costs are metre equivalents.
+
+Goals may name their floor: ``kitchen on L2``, ``desk in office 3 on floor 2``, ``printer on
+the second floor``; without one, the whole building is searched (the nearest printer may be
+one floor up), and a goal the building does not hold is a discovery over the rooms of every
+floor, ranked together.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import time
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..core.building import Building, Connector, Stop
+from ..core.errors import GoalNotFound, IntelliMoveError, MapValueError, NoPathError, brief
+from ..graph.costs import CostModel
+from ..places.rankers import RoomRanker
+from .goals import Goal
+from .planner import Plan, SemanticPlanner
+
+Point = tuple[float, float]
+
+_ORDINALS = {"ground": "0", "first": "1", "second": "2", "third": "3", "fourth": "4", "fifth": "5",
+             "sixth": "6", "seventh": "7", "eighth": "8", "ninth": "9", "tenth": "10"}
+_FLOOR_SUFFIX = re.compile(
+    r"^(?P<goal>.+?)\s+(?:on|at)\s+(?:the\s+)?(?:(?:floor|level|storey|story)\s+)?(?P<floor>[\w.-]+)"
+    r"(?:\s+(?:floor|level|storey|story))?\s*$", re.IGNORECASE)
+
+
+@dataclass(frozen=True)
+class BuildingCosts:
+    """What changing floors costs, in walking-metre equivalents, and which connectors may be used.
+
+    ``lift_wait`` is paid once per lift ride, ``lift_per_floor`` per floor travelled,
+    ``stairs_per_floor`` per floor walked on stairs; ``stairs`` allows stairs (off: a wheeled
+    robot); ``closed`` names lifts or stairways out of use (case-insensitive)."""
+
+    lift_wait: float = 15.0
+    lift_per_floor: float = 2.0
+    stairs_per_floor: float = 12.0
+    stairs: bool = False
+    closed: frozenset[str] = frozenset()
+
+    def __post_init__(self) -> None:
+        for name in ("lift_wait", "lift_per_floor", "stairs_per_floor"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v < 0:
+                raise MapValueError(f"{name} must be a finite number >= 0, got {brief(v)}")
+        object.__setattr__(self, "closed", frozenset(c.strip().casefold() for c in self.closed))
+
+    def key(self) -> tuple:
+        return (self.lift_wait, self.lift_per_floor, self.stairs_per_floor, self.stairs, tuple(sorted(self.closed)))
+
+
+@dataclass(frozen=True)
+class Transition:
+    """A change of floor: ``type`` lift/stairs, the connector's ``name``, floors and its cost."""
+
+    type: str
+    name: str
+    from_floor: str
+    to_floor: str
+    cost: float
+
+    def describe(self) -> str:
+        verb = "take" if self.type == "lift" else "walk"
+        return f"{verb} {self.type} {self.name} from {self.from_floor} to {self.to_floor}"
+
+
+@dataclass(frozen=True)
+class Leg:
+    """One floor's part of a building plan: the floor's name and the per-floor plan (its
+    semantic path and metric waypoints in that floor's map frame)."""
+
+    floor: str
+    plan: Plan
+
+
+@dataclass
+class BuildingPlan:
+    """A plan across floors: ``legs`` in order (one per floor walked), the ``transitions``
+    between them, the goal's floor and node, and the cost: walking metres of the legs' polylines
+    plus the connectors' costs (``cost``); ``objective`` is what the search minimised."""
+
+    goal: str
+    goal_floor: str
+    target: str
+    mode: str
+    legs: list[Leg]
+    transitions: list[Transition]
+    cost: float
+    objective: float
+    timing_ms: dict[str, float] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "goal": self.goal, "goal_floor": self.goal_floor, "target": self.target, "mode": self.mode,
+            "legs": [{"floor": leg.floor, "semantic_path": leg.plan.semantic_path,
+                      "rooms": leg.plan.room_names,
+                      "waypoints": [[round(float(x), 4), round(float(y), 4)] for x, y in leg.plan.waypoints],
+                      "cost_m": round(leg.plan.cost, 4)} for leg in self.legs],
+            "transitions": [{"type": t.type, "name": t.name, "from_floor": t.from_floor, "to_floor": t.to_floor,
+                             "cost": round(t.cost, 4)} for t in self.transitions],
+            "cost": round(self.cost, 4), "objective": round(self.objective, 4),
+            "timing_ms": {k: round(v, 4) for k, v in self.timing_ms.items()}, "notes": self.notes,
+        }
+
+
+def split_floor(building: Building, goal: str) -> tuple[str, str | None]:
+    """``"kitchen on L2"`` -> ``("kitchen", "L2")`` when the suffix names a floor of
+    ``building``; otherwise ``(goal, None)`` (the whole text is the goal)."""
+    m = _FLOOR_SUFFIX.match(goal.strip())
+    if not m:
+        return goal, None
+    word = m.group("floor")
+    word = _ORDINALS.get(word.casefold(), re.sub(r"(?<=\d)(st|nd|rd|th)$", "", word, flags=re.IGNORECASE))
+    floor = building.find_floor(word)
+    if floor is None:
+        return goal, None
+    return m.group("goal").strip(), floor.name
+
+
+@dataclass(frozen=True)
+class _End:
+    connector: int
+    stop: Stop
+    floor_idx: int
+
+
+class BuildingPlanner:
+    """Plans across the floors of ``building`` for one robot radius (m; default each floor
+    map's). Builds one :class:`SemanticPlanner` per floor (``build_seconds`` per floor)."""
+
+    def __init__(self, building: Building, *, robot_radius: float | None = None,
+                 ranker: RoomRanker | None = None, costs: BuildingCosts | None = None) -> None:
+        t0 = time.perf_counter()
+        self.building = building
+        self.costs = costs or BuildingCosts()
+        self.planners: dict[str, SemanticPlanner] = {}
+        self.build_seconds: dict[str, float] = {}
+        for f in building.floors:
+            t = time.perf_counter()
+            self.planners[f.name] = SemanticPlanner(f.map, robot_radius=robot_radius, ranker=ranker)
+            self.build_seconds[f.name] = time.perf_counter() - t
+        order = building.floor_index
+        self.ends: list[_End] = [_End(i, s, order[s.floor]) for i, c in enumerate(building.connectors)
+                                 for s in c.stops]
+        self.on_floor: dict[str, np.ndarray] = {
+            f.name: np.array([k for k, e in enumerate(self.ends) if e.stop.floor == f.name], dtype=np.int64)
+            for f in building.floors}
+        # walking costs between the ends of each floor (default cost model)
+        n = len(self.ends)
+        self._walk = np.full((n, n), np.inf)
+        for _fname, idx in self.on_floor.items():
+            for k in idx:
+                e = self.ends[k]
+                p = self.planners[e.stop.floor]
+                try:
+                    self._walk[k, idx] = p.route_costs(e.stop.point, [self.ends[j].stop.node for j in idx])
+                except IntelliMoveError:
+                    self._walk[k, idx] = np.inf
+                self._walk[k, k] = 0.0
+        self._apsp_cache: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+        self._goal_cache: dict[tuple, float] = {}
+        self._apsp(self.costs)
+        self.total_build_seconds = time.perf_counter() - t0
+
+    # --- the connector graph --------------------------------------------------------------
+    def _open(self, c: Connector, costs: BuildingCosts) -> bool:
+        return c.name.casefold() not in costs.closed and (c.kind == "lift" or costs.stairs)
+
+    def _apsp(self, costs: BuildingCosts) -> tuple[np.ndarray, np.ndarray]:
+        key = costs.key()
+        hit = self._apsp_cache.get(key)
+        if hit is not None:
+            return hit
+        from scipy.sparse.csgraph import shortest_path
+
+        w = self._walk.copy()
+        for a, ea in enumerate(self.ends):
+            for b, eb in enumerate(self.ends):
+                if a == b or ea.connector != eb.connector:
+                    continue
+                c = self.building.connectors[ea.connector]
+                if not self._open(c, costs):
+                    continue
+                floors = abs(ea.floor_idx - eb.floor_idx)
+                if c.kind == "lift":
+                    w[a, b] = min(w[a, b], costs.lift_wait + costs.lift_per_floor * floors)
+                else:
+                    idx = sorted(self.building.floor_index[s.floor] for s in c.stops)
+                    if abs(idx.index(ea.floor_idx) - idx.index(eb.floor_idx)) == 1:
+                        w[a, b] = min(w[a, b], costs.stairs_per_floor * floors)
+        if len(w):
+            dense = np.where(np.isfinite(w), w, 0.0)
+            np.fill_diagonal(dense, 0.0)
+            # zero-cost edges would read as missing: use a tiny positive weight for them
+            dense = np.where(np.isfinite(w) & (w == 0) & ~np.eye(len(w), dtype=bool), 1e-12, dense)
+            dist, pred = shortest_path(dense, method="D", directed=True, return_predecessors=True)
+        else:
+            dist, pred = np.zeros((0, 0)), np.zeros((0, 0), np.int64)
+        self._apsp_cache[key] = (dist, pred)
+        return dist, pred
+
+    def transition_cost(self, a: int, b: int, costs: BuildingCosts) -> float:
+        ea, eb = self.ends[a], self.ends[b]
+        c = self.building.connectors[ea.connector]
+        floors = abs(ea.floor_idx - eb.floor_idx)
+        return (costs.lift_wait + costs.lift_per_floor * floors) if c.kind == "lift" \
+            else costs.stairs_per_floor * floors
+
+    # --- goals ----------------------------------------------------------------------------
+    def _goal_floors(self, text: str, floor: str | None) -> tuple[list[str], dict[str, str | tuple[str, ...]], str]:
+        """Floors the goal may be on and what to plan to on each; the mode."""
+        names = [floor] if floor is not None else [f.name for f in self.building.floors]
+        found: dict[str, str | tuple[str, ...]] = {}
+        discovery: dict[str, Any] = {}
+        errors: list[str] = []
+        for name in names:
+            p = self.planners[name]
+            try:
+                r = p.resolve(text)
+            except GoalNotFound as e:
+                errors.append(str(e))
+                continue
+            if r.is_discovery:
+                discovery[name] = r
+            elif r.nodes:
+                found[name] = text
+        if found:
+            return list(found), found, "targeted"
+        if discovery:
+            # rooms of every floor ranked together: plan to the best-scoring ones
+            scored = []
+            for name, r in discovery.items():
+                for room, score in self.planners[name].ranker.rank(r.label or "", [
+                        self.building.floor(name).map.rooms[i] for i in r.rooms]):
+                    scored.append((score, name, room))
+            top = max((s for s, _, _ in scored), default=0.0)
+            if top <= 0:
+                raise NoPathError(f"goal {text!r}: no room of the building may hold it")
+            best: dict[str, list[str]] = {}
+            for s, name, room in scored:
+                if s == top:
+                    best.setdefault(name, []).append(f"room:{room}")
+            return list(best), {k: tuple(v) for k, v in best.items()}, "discovery"
+        where = f"floor {floor}" if floor is not None else f"building {self.building.name!r}"
+        raise GoalNotFound(errors[0] if errors and floor is not None else
+                           f"goal {text!r} names nothing on any floor of {where}"
+                           + (f" ({errors[0]})" if errors else ""))
+
+    def _goal_cost(self, end: int, floor: str, goal: str | tuple[str, ...], costs: CostModel) -> float:
+        key = (end, goal, costs.key())
+        v = self._goal_cache.get(key)
+        if v is None:
+            if len(self._goal_cache) > 4096:
+                self._goal_cache.clear()
+            v = self.planners[floor].goal_cost(self.ends[end].stop.point, list(goal) if isinstance(goal, tuple)
+                                               else goal, costs=costs)
+            self._goal_cache[key] = v
+        return v
+
+    # --- planning ---------------------------------------------------------------------------
+    def plan(self, start_floor: str, start: Point | str | Goal, goal: str, *,
+             costs: BuildingCosts | None = None, floor_costs: CostModel | None = None) -> BuildingPlan:
+        """Plan from ``start`` on ``start_floor`` (a map-frame point of that floor in metres,
+        or anything a goal names there) to ``goal`` (optionally ``... on FLOOR``). Raises
+        :class:`GoalNotFound` or :class:`NoPathError`."""
+        t0, c0_cpu = time.perf_counter(), time.thread_time()
+        costs = costs or self.costs
+        fc = floor_costs or CostModel()
+        b = self.building
+        sf = b.floor(start_floor).name
+        for name in costs.closed:
+            b.connector(name)  # a name that is no connector is an error, not a silent no-op
+        ps = self.planners[sf]
+        point = ps.start_point(start) if not (isinstance(start, tuple | list) and len(start) == 2) else \
+            (float(start[0]), float(start[1]))
+        text, floor = split_floor(b, goal)
+        floors, targets, mode = self._goal_floors(text, floor)
+        dist, pred = self._apsp(costs)
+        s_idx = self.on_floor[sf]
+        c0 = ps.route_costs(point, [self.ends[k].stop.node for k in s_idx], costs=fc) if len(s_idx) else np.zeros(0)
+        best = (math.inf, -1, -1, sf)  # cost, start end, goal end (-1: same floor), floor
+        if sf in targets:
+            direct = ps.goal_cost(point, _nodes_or_text(targets[sf]), costs=fc)
+            best = (direct, -1, -1, sf)
+        # lower bound to each end of the building: start -> start end -> ... -> end
+        if len(s_idx):
+            reach = (c0[:, None] + dist[s_idx, :])
+            arg = np.argmin(reach, axis=0)
+            lb = reach[arg, np.arange(reach.shape[1])]
+        else:
+            lb = np.full(len(self.ends), np.inf)
+            arg = np.zeros(len(self.ends), np.int64)
+        cand = [(float(lb[k]), k, f) for f in floors if f != sf for k in self.on_floor[f] if math.isfinite(lb[k])]
+        cand.sort()
+        for bound, k, f in cand:
+            if bound >= best[0]:
+                break
+            g = self._goal_cost(k, f, targets[f], fc)
+            if bound + g < best[0]:
+                best = (bound + g, int(s_idx[arg[k]]), k, f)
+        t1, c1_cpu = time.perf_counter(), time.thread_time()
+        if not math.isfinite(best[0]):
+            closed = f"; closed: {', '.join(sorted(costs.closed))}" if costs.closed else ""
+            stairs = "" if costs.stairs else "; stairs are off (a wheeled robot)"
+            raise NoPathError(f"goal {goal!r} cannot be reached from floor {sf} ({', '.join(floors)} hold it; "
+                              f"no open lift or stairway leads there{stairs}{closed})")
+        objective, s_end, g_end, gf = best
+        legs: list[Leg] = []
+        transitions: list[Transition] = []
+        if s_end < 0:
+            legs.append(Leg(sf, ps.plan(point, self._leg_goal(sf, point, targets[sf], fc), costs=fc)))
+        else:
+            chain = [g_end]
+            while chain[-1] != s_end:
+                j = int(pred[s_end, chain[-1]])
+                if j < 0:
+                    raise NoPathError("internal: broken connector chain")
+                chain.append(j)
+            chain.reverse()
+            here: Point = point
+            floor_name = sf
+            for a, c in zip(chain, chain[1:], strict=False):
+                ea, ec = self.ends[a], self.ends[c]
+                if ea.stop.floor == ec.stop.floor:
+                    continue  # a walk between two ends: planned with the next leg's start
+                legs.append(Leg(floor_name, self.planners[floor_name].plan(here, ea.stop.node, costs=fc)))
+                conn = b.connectors[ea.connector]
+                transitions.append(Transition(conn.kind, conn.name, ea.stop.floor, ec.stop.floor,
+                                              self.transition_cost(a, c, costs)))
+                here, floor_name = ec.stop.point, ec.stop.floor
+            legs.append(Leg(floor_name, self.planners[floor_name].plan(
+                here, self._leg_goal(floor_name, here, targets[gf], fc), costs=fc)))
+        target = legs[-1].plan.target
+        cost = sum(leg.plan.cost for leg in legs) + sum(t.cost for t in transitions)
+        t2, c2_cpu = time.perf_counter(), time.thread_time()
+        return BuildingPlan(goal, gf, target, mode if mode == "discovery" else legs[-1].plan.mode, legs, transitions,
+                            cost, objective, {"search": (t1 - t0) * 1e3, "total": (t2 - t0) * 1e3,
+                                              "search_cpu": (c1_cpu - c0_cpu) * 1e3,
+                                              "total_cpu": (c2_cpu - c0_cpu) * 1e3})
+
+    def _leg_goal(self, floor: str, here: Point, target: str | tuple[str, ...], fc: CostModel) -> str:
+        """What the last leg plans to: the goal text, or of several discovery rooms the cheapest."""
+        if isinstance(target, str):
+            return target
+        p = self.planners[floor]
+        return min(target, key=lambda n: p.goal_cost(here, [n], costs=fc))
+
+    def closed_names(self, names: Iterable[str]) -> frozenset[str]:
+        """Connector names checked against the building (an unknown one is a MapValueError)."""
+        return frozenset(self.building.connector(n).name for n in names)
+
+
+def _nodes_or_text(target: str | tuple[str, ...]) -> str | list[str]:
+    return target if isinstance(target, str) else list(target)
