@@ -189,6 +189,11 @@ def import_building(
     floors = []
     for f in layers.floors:
         smap = f.map if f.map.edges else _compose(f.map, categorize=categorize, robot_radius=robot_radius)
+        # names the source gave (RMF named vertices, lift cabins) survive categorisation
+        named = {r.id: r.name for r in f.map.rooms.values()
+                 if f.map.provenance.get("importer") == "rmf" and r.source_id}
+        if any(smap.rooms[i].name != n for i, n in named.items()):
+            smap.rooms = {i: replace(r, name=named.get(i, r.name)) for i, r in smap.rooms.items()}
         floors.append(replace(f, map=smap))
     building = Building(layers.name, floors, layers.connectors,
                         provenance={"source": str(path), "format": layers.format, "robot_radius": robot_radius},

@@ -24,6 +24,7 @@ from ._output import err
 VERBS = {
     "import-floorplan": "imports:import_floorplan_cmd",
     "import-dsg": "imports:import_dsg_cmd",
+    "import-building": "building:import_building_cmd",
     "export-dsg": "exports:export_dsg_cmd",
     "export-ros": "exports:export_ros",
     "slam": "build:slam",

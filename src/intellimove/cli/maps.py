@@ -15,8 +15,16 @@ from ._output import PATH, out, print_summary
 @click.argument("bundle", type=PATH)
 @click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
 def info(bundle: Path, as_json: bool) -> None:
-    """Layers, counts, categories, connectivity and warnings of BUNDLE."""
+    """Layers, counts, categories, connectivity and warnings of BUNDLE (or of each floor and
+    connector of a building folder)."""
+    from ..io.building import is_building
     from ..io.bundle import load_bundle
+
+    if is_building(bundle):
+        from .building import info_building
+
+        info_building(bundle, as_json)
+        return
 
     smap = load_bundle(bundle)
     summary = smap.describe()
@@ -48,10 +56,18 @@ def info(bundle: Path, as_json: bool) -> None:
 @click.option("--objects/--no-objects", default=True, show_default=True, help="Draw objects.")
 @click.option("--graph/--no-graph", default=True, show_default=True, help="Draw the room graph.")
 def render(bundle: Path, output: Path, objects: bool, graph: bool) -> None:
-    """Draw BUNDLE: grid, rooms by category, doors, objects and the room graph."""
+    """Draw BUNDLE: grid, rooms by category, doors, objects and the room graph. A building
+    folder: the floors side by side with their lifts and stairs, and one picture per floor."""
     from ..exporters.render import render_map
     from ..io.atomic import check_output_path
+    from ..io.building import is_building
     from ..io.bundle import load_bundle
+
+    if is_building(bundle):
+        from .building import render_building_cmd
+
+        render_building_cmd(bundle, output)
+        return
 
     check_output_path(output, "-o/--output")
     smap = load_bundle(bundle)

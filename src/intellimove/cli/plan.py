@@ -47,12 +47,34 @@ def _start(start: str | None, start_xy: tuple[float, float] | None) -> tuple[flo
               help="Discovery ranker for objects the map lacks.")
 @click.option("--ros-bag", "ros_bag", type=PATH, help="Also write map, plan, rooms, doors and objects as a ROS 2 bag "
               "folder (needs the 'ros' extra).")
+@click.option("--from-floor", "start_floor", help="Building: the floor the start is on.")
+@click.option("--closed", "closed_connectors", multiple=True, help='Building: a lift or stairway out of use '
+              '("lift A"; repeatable).')
+@click.option("--stairs", is_flag=True, help="Building: the robot may take stairs (off for a wheeled robot).")
 def plan(bundle: Path, start: str | None, start_xy: tuple[float, float] | None, goal: str, avoid: tuple[str, ...],
          forbid: tuple[str, ...], closed: tuple[int, ...], cost: str, robot_radius: float | None, as_json: bool,
-         picture: Path | None, ranker_name: str, ros_bag: Path | None) -> None:
-    """Plan in BUNDLE from a start to a goal: semantic path and collision-free metric path."""
+         picture: Path | None, ranker_name: str, ros_bag: Path | None, start_floor: str | None,
+         closed_connectors: tuple[str, ...], stairs: bool) -> None:
+    """Plan in BUNDLE (a map bundle, or a building folder with --from-floor) from a start to a
+    goal: semantic path and collision-free metric path (per floor, with the lifts/stairs between)."""
     from ..io.atomic import check_output_path
+    from ..io.building import is_building
     from ..io.bundle import load_bundle
+
+    if is_building(bundle):
+        from .building import plan_building
+
+        extra = [n for n, v in (("--avoid", avoid), ("--forbid", forbid), ("--closed-door", closed),
+                                ("--ros-bag", ros_bag)) if v]
+        if extra or cost != "distance":
+            what = ", ".join(extra) or "--cost"
+            raise IntelliMoveError(f"{bundle}: {what} is for one floor's bundle, not a building")
+        plan_building(bundle, start=start, start_xy=start_xy, start_floor=start_floor, goal=goal,
+                      closed=closed_connectors, stairs=stairs, robot_radius=robot_radius, as_json=as_json,
+                      picture=picture, ranker_name=ranker_name)
+        return
+    if start_floor is not None or closed_connectors or stairs:
+        raise IntelliMoveError(f"{bundle}: --from-floor, --closed and --stairs are for a building folder")
 
     origin = _start(start, start_xy)
     if picture is not None:

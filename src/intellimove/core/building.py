@@ -14,6 +14,7 @@ its stops (``kind`` = ``lift`` or ``stairs``, ``weight`` = floors travelled).
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
@@ -189,7 +190,7 @@ class Building:
             return index[name]
 
         for f in self.floors:
-            for n in sorted(f.map.node_ids):
+            for n in sorted(f.map.node_ids()):
                 node(f"{f.name}/{n}")
             for e in f.map.edges:
                 g.add_edge(node(f"{f.name}/{e.u}"), node(f"{f.name}/{e.v}"),
@@ -199,7 +200,7 @@ class Building:
             stops = sorted(c.stops, key=lambda s: order[s.floor])
             pairs: Iterable[tuple[Stop, Stop]] = (
                 ((a, b) for i, a in enumerate(stops) for b in stops[i + 1:]) if c.kind == "lift"
-                else zip(stops, stops[1:], strict=False))
+                else itertools.pairwise(stops))
             for a, b in pairs:
                 g.add_edge(node(f"{a.floor}/{a.node}"), node(f"{b.floor}/{b.node}"),
                            {"kind": c.kind, "name": c.name, "weight": float(abs(order[a.floor] - order[b.floor]))})

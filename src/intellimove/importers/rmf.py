@@ -39,7 +39,7 @@ import yaml
 
 from ..core.errors import MapFormatError, MapValueError, brief
 from ..core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
-from ..core.semantic_map import ObjectInstance, Room, SemanticMap
+from ..core.semantic_map import ObjectInstance, SemanticMap
 from ..core.vocabulary import normalise_label
 from ..rooms import DEFAULT_METHOD, RoomSegmentation, find_doors, room_anchor_area, room_layer, segment_rooms
 from .limits import check_raster
@@ -485,10 +485,11 @@ def _annotate(smap: SemanticMap, lv: _Level, cabins: Sequence[_Cabin], labels: n
     used: dict[str, int] = {}
     for i, raw, params in lv.names:
         x, y = float(xy[i, 0]), float(xy[i, 1])
-        rid = _room_near(grid, labels, x, y)
-        if rid is None:
+        near = _room_near(grid, labels, x, y)
+        if near is None:
             warnings.append(f"level {lv.name}: named vertex {raw!r} at ({x:.2f}, {y:.2f}) is in no room")
             continue
+        rid = near
         name = _pretty(lv.name, raw)
         place = any(w in name.lower() for w in _PLACE_WORDS) or bool(_param(params, "is_charger", False)) or bool(
             _param(params, "is_parking_spot", False))

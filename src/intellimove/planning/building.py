@@ -26,6 +26,7 @@ floor, ranked together.
 
 from __future__ import annotations
 
+import itertools
 import math
 import re
 import time
@@ -235,8 +236,10 @@ class BuildingPlanner:
             else costs.stairs_per_floor * floors
 
     # --- goals ----------------------------------------------------------------------------
-    def _goal_floors(self, text: str, floor: str | None) -> tuple[list[str], dict[str, str | tuple[str, ...]], str]:
-        """Floors the goal may be on and what to plan to on each; the mode."""
+    def _goal_floors(self, text: str, floor: str | None) -> tuple[list[dict[str, str | tuple[str, ...]]], str]:
+        """What to plan to on each floor the goal may be on, as alternatives tried in order
+        (one for a goal the building holds; for a discovery, the rooms of each score level of
+        the whole building's ranking, best first), and the mode."""
         names = [floor] if floor is not None else [f.name for f in self.building.floors]
         found: dict[str, str | tuple[str, ...]] = {}
         discovery: dict[str, Any] = {}
@@ -253,22 +256,19 @@ class BuildingPlanner:
             elif r.nodes:
                 found[name] = text
         if found:
-            return list(found), found, "targeted"
+            return [found], "targeted"
         if discovery:
-            # rooms of every floor ranked together: plan to the best-scoring ones
-            scored = []
+            scored: dict[float, dict[str, list[str]]] = {}
             for name, r in discovery.items():
-                for room, score in self.planners[name].ranker.rank(r.label or "", [
-                        self.building.floor(name).map.rooms[i] for i in r.rooms]):
-                    scored.append((score, name, room))
-            top = max((s for s, _, _ in scored), default=0.0)
-            if top <= 0:
+                rooms = [self.building.floor(name).map.rooms[i] for i in r.rooms]
+                for room, score in self.planners[name].ranker.rank(r.label or "", rooms):
+                    if score > 0:
+                        scored.setdefault(score, {}).setdefault(name, []).append(f"room:{room}")
+            if not scored:
                 raise NoPathError(f"goal {text!r}: no room of the building may hold it")
-            best: dict[str, list[str]] = {}
-            for s, name, room in scored:
-                if s == top:
-                    best.setdefault(name, []).append(f"room:{room}")
-            return list(best), {k: tuple(v) for k, v in best.items()}, "discovery"
+            levels: list[dict[str, str | tuple[str, ...]]] = [
+                {k: tuple(v) for k, v in scored[s].items()} for s in sorted(scored, reverse=True)]
+            return levels, "discovery"
         where = f"floor {floor}" if floor is not None else f"building {self.building.name!r}"
         raise GoalNotFound(errors[0] if errors and floor is not None else
                            f"goal {text!r} names nothing on any floor of {where}"
@@ -292,6 +292,7 @@ class BuildingPlanner:
         or anything a goal names there) to ``goal`` (optionally ``... on FLOOR``). Raises
         :class:`GoalNotFound` or :class:`NoPathError`."""
         t0, c0_cpu = time.perf_counter(), time.thread_time()
+        notes: list[str] = []
         costs = costs or self.costs
         fc = floor_costs or CostModel()
         b = self.building
@@ -302,15 +303,11 @@ class BuildingPlanner:
         point = ps.start_point(start) if not (isinstance(start, tuple | list) and len(start) == 2) else \
             (float(start[0]), float(start[1]))
         text, floor = split_floor(b, goal)
-        floors, targets, mode = self._goal_floors(text, floor)
+        levels, mode = self._goal_floors(text, floor)
         dist, pred = self._apsp(costs)
         s_idx = self.on_floor[sf]
         c0 = ps.route_costs(point, [self.ends[k].stop.node for k in s_idx], costs=fc) if len(s_idx) else np.zeros(0)
-        best = (math.inf, -1, -1, sf)  # cost, start end, goal end (-1: same floor), floor
-        if sf in targets:
-            direct = ps.goal_cost(point, _nodes_or_text(targets[sf]), costs=fc)
-            best = (direct, -1, -1, sf)
-        # lower bound to each end of the building: start -> start end -> ... -> end
+        # lower bound to each end of the building: start -> an end of the start floor -> ... -> end
         if len(s_idx):
             reach = (c0[:, None] + dist[s_idx, :])
             arg = np.argmin(reach, axis=0)
@@ -318,21 +315,33 @@ class BuildingPlanner:
         else:
             lb = np.full(len(self.ends), np.inf)
             arg = np.zeros(len(self.ends), np.int64)
-        cand = [(float(lb[k]), k, f) for f in floors if f != sf for k in self.on_floor[f] if math.isfinite(lb[k])]
-        cand.sort()
-        for bound, k, f in cand:
-            if bound >= best[0]:
+        chosen = levels[0]
+        best = (math.inf, -1, -1, sf)  # cost, start end, goal end (-1: same floor), goal floor
+        for rank, targets in enumerate(levels):
+            if sf in targets:
+                best = (ps.goal_cost(point, _nodes_or_text(targets[sf]), costs=fc), -1, -1, sf)
+            cand = sorted((float(lb[k]), int(k), f) for f in targets if f != sf for k in self.on_floor[f]
+                          if math.isfinite(lb[k]))
+            for bound, k, f in cand:
+                if bound >= best[0]:
+                    break
+                g = self._goal_cost(k, f, targets[f], fc)
+                if bound + g < best[0]:
+                    best = (bound + g, int(s_idx[arg[k]]), k, f)
+            if math.isfinite(best[0]):
+                chosen = targets
+                if rank:
+                    notes.append("the best-ranked rooms of the building cannot be reached; planned to the next best")
                 break
-            g = self._goal_cost(k, f, targets[f], fc)
-            if bound + g < best[0]:
-                best = (bound + g, int(s_idx[arg[k]]), k, f)
         t1, c1_cpu = time.perf_counter(), time.thread_time()
         if not math.isfinite(best[0]):
             closed = f"; closed: {', '.join(sorted(costs.closed))}" if costs.closed else ""
             stairs = "" if costs.stairs else "; stairs are off (a wheeled robot)"
+            floors = sorted({f for t in levels for f in t}, key=b.floor_index.__getitem__)
             raise NoPathError(f"goal {goal!r} cannot be reached from floor {sf} ({', '.join(floors)} hold it; "
                               f"no open lift or stairway leads there{stairs}{closed})")
         objective, s_end, g_end, gf = best
+        targets = chosen
         legs: list[Leg] = []
         transitions: list[Transition] = []
         if s_end < 0:
@@ -347,7 +356,7 @@ class BuildingPlanner:
             chain.reverse()
             here: Point = point
             floor_name = sf
-            for a, c in zip(chain, chain[1:], strict=False):
+            for a, c in itertools.pairwise(chain):
                 ea, ec = self.ends[a], self.ends[c]
                 if ea.stop.floor == ec.stop.floor:
                     continue  # a walk between two ends: planned with the next leg's start
@@ -364,7 +373,7 @@ class BuildingPlanner:
         return BuildingPlan(goal, gf, target, mode if mode == "discovery" else legs[-1].plan.mode, legs, transitions,
                             cost, objective, {"search": (t1 - t0) * 1e3, "total": (t2 - t0) * 1e3,
                                               "search_cpu": (c1_cpu - c0_cpu) * 1e3,
-                                              "total_cpu": (c2_cpu - c0_cpu) * 1e3})
+                                              "total_cpu": (c2_cpu - c0_cpu) * 1e3}, notes)
 
     def _leg_goal(self, floor: str, here: Point, target: str | tuple[str, ...], fc: CostModel) -> str:
         """What the last leg plans to: the goal text, or of several discovery rooms the cheapest."""
