@@ -177,14 +177,15 @@ def build_from_map(
 def import_building(
     path: str | os.PathLike,
     *,
-    resolution: float = DEFAULT_RESOLUTION,
+    resolution: float | None = None,
     robot_radius: float = DEFAULT_ROBOT_RADIUS,
     categorize: bool = True,
 ) -> tuple[Building, BuildingLayers]:
     """An Open-RMF ``*.building.yaml`` or a building manifest -> :class:`~intellimove.core.building.Building`
     whose floors each have their graph for a robot of ``robot_radius`` metres (rooms still
     ``room`` categorised when ``categorize``); also returns what the importer read and reported
-    (:class:`~intellimove.importers.building.BuildingLayers`). Floors read from bundles keep theirs."""
+    (:class:`~intellimove.importers.building.BuildingLayers`). Floors read from bundles keep theirs.
+    ``resolution`` (m/cell): default 0.1 for RMF levels, 0.05 for a manifest's floors."""
     layers = read_building_layers(path, resolution=resolution)
     floors = []
     for f in layers.floors:

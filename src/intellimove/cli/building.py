@@ -14,16 +14,17 @@ from ._output import PATH, keyword_default, out, xy
 @click.command("import-building")
 @click.argument("source", type=PATH)
 @click.option("-o", "--output", type=PATH, required=True, help="Building bundle folder to write (new or empty).")
-@click.option("--resolution", type=float, default=None, help="Grid resolution in m/cell (default: 0.05).")
+@click.option("--resolution", type=float, default=None,
+              help="Grid resolution in m/cell (default: 0.1 for RMF levels, 0.05 for a manifest's floors).")
 @click.option("--robot-radius", type=float, default=None, help="Robot radius in metres (default: 0.2).")
 def import_building_cmd(source: Path, output: Path, resolution: float | None, robot_radius: float | None) -> None:
     """Import an Open-RMF *.building.yaml or a building manifest (floors + connectors) into a
     building bundle: building.yaml and one ordinary bundle per floor."""
     from ..io.building import check_building_path, save_building
-    from ..pipeline import DEFAULT_RESOLUTION, DEFAULT_ROBOT_RADIUS, import_building
+    from ..pipeline import DEFAULT_ROBOT_RADIUS, import_building
 
     check_building_path(output)
-    building, layers = import_building(source, resolution=resolution or DEFAULT_RESOLUTION,
+    building, layers = import_building(source, resolution=resolution,
                                        robot_radius=robot_radius or DEFAULT_ROBOT_RADIUS)
     save_building(building, output)
     out.print(f"[bold]{building.name}[/bold] ({layers.format}): {len(building.floors)} floor(s), "

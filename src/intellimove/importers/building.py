@@ -28,10 +28,12 @@ from ..core.building import Connector, Floor, Stop
 from ..core.errors import MapFormatError, MapValueError, brief
 from ..core.semantic_map import SemanticMap
 from ..io.building import ConnectorSpec, Manifest, StopSpec, looks_like_manifest, read_manifest
-from .rmf import looks_like_rmf, read_rmf_building
+from .rmf import RMF_RESOLUTION, looks_like_rmf, read_rmf_building
 
 #: Largest offset (fraction of the floor outline's size) between two rooms auto-paired.
 AUTO_MAX_OFFSET = 0.2
+#: Default resolution (m/cell) of a manifest's floors (the floor-plan importers' own).
+FLOOR_RESOLUTION = 0.05
 #: Room categories that are connector ends, by connector kind.
 KIND_CATEGORY = {"lift": "elevator", "stairs": "stairs"}
 
@@ -55,15 +57,17 @@ def looks_like_building(path: Path) -> bool:
     return looks_like_rmf(path) or looks_like_manifest(path)
 
 
-def read_building_layers(path: str | os.PathLike, *, resolution: float = 0.05) -> BuildingLayers:
+def read_building_layers(path: str | os.PathLike, *, resolution: float | None = None) -> BuildingLayers:
     """An RMF building file or a building manifest -> :class:`BuildingLayers` (see the module
-    docstring). Raises :class:`MapFormatError` naming the file and field on bad input."""
+    docstring). ``resolution`` (m/cell) defaults to :data:`~.rmf.RMF_RESOLUTION` for RMF files
+    and to :data:`FLOOR_RESOLUTION` for a manifest's floors. Raises :class:`MapFormatError`
+    naming the file and field on bad input."""
     p = Path(path)
     if p.is_dir():
         raise MapFormatError(f"{p}: is a folder; expected a *.building.yaml file or a building manifest (YAML)")
     if looks_like_rmf(p):
-        return _from_rmf(p, resolution)
-    return _from_manifest(read_manifest(p), resolution)
+        return _from_rmf(p, RMF_RESOLUTION if resolution is None else resolution)
+    return _from_manifest(read_manifest(p), FLOOR_RESOLUTION if resolution is None else resolution)
 
 
 def _from_rmf(path: Path, resolution: float) -> BuildingLayers:

@@ -37,7 +37,7 @@ import cv2
 import numpy as np
 import yaml
 
-from ..core.errors import MapFormatError, MapValueError, brief
+from ..core.errors import MapFormatError, brief
 from ..core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from ..core.semantic_map import ObjectInstance, SemanticMap
 from ..core.vocabulary import normalise_label
@@ -48,6 +48,10 @@ from .limits import check_raster
 WALL_THICKNESS = 0.15
 #: Free margin kept around the level's geometry (m).
 MARGIN = 1.0
+#: Default grid resolution (m/cell) of RMF levels: building-scale maps whose open halls reach
+#: 2000 m² (the clinic), where the per-room geodesic fields of 0.05 m cells take minutes to build
+#: (robot radius 0.2 m = 2 cells, RMF doors >= 0.9 m = 9 cells).
+RMF_RESOLUTION = 0.1
 #: Largest building file read (bytes).
 MAX_BYTES = 16 * 1024 * 1024
 _PLACE_WORDS = ("charger", "parking", "patrol", "dock", "spawn")
@@ -262,7 +266,7 @@ def _read_yaml(path: Path) -> dict[str, Any]:
     return doc
 
 
-def read_rmf_building(path: str | os.PathLike, *, resolution: float = 0.05,
+def read_rmf_building(path: str | os.PathLike, *, resolution: float = RMF_RESOLUTION,
                       method: str = DEFAULT_METHOD) -> RmfBuilding:
     """Read and rasterise an Open-RMF building file (see the module docstring). Returns the
     levels (lowest first) with their maps (no graph edges) and the lifts with their stops.
@@ -533,8 +537,3 @@ def _room_near(grid: OccupancyGrid, labels: np.ndarray, x: float, y: float, sear
         return None
     i = int(np.argmin((rr + r0 - r) ** 2 + (cc + c0 - c) ** 2))
     return int(win[rr[i], cc[i]])
-
-
-def check_resolution_for_rmf(resolution: float) -> None:
-    if not (isinstance(resolution, int | float) and math.isfinite(resolution) and 0 < resolution <= 0.2):
-        raise MapValueError(f"resolution must be a number in (0, 0.2] m/cell, got {brief(resolution)}")

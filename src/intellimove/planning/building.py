@@ -382,6 +382,13 @@ class BuildingPlanner:
         p = self.planners[floor]
         return min(target, key=lambda n: p.goal_cost(here, [n], costs=fc))
 
+    def forget_goals(self) -> None:
+        """Drop the per-goal caches (here and in every floor's planner): the next plan to any goal
+        costs what a first plan to it costs (the benchmark times plans this way)."""
+        self._goal_cache.clear()
+        for p in self.planners.values():
+            p.forget_goals()
+
     def closed_names(self, names: Iterable[str]) -> frozenset[str]:
         """Connector names checked against the building (an unknown one is a MapValueError)."""
         return frozenset(self.building.connector(n).name for n in names)
