@@ -13,6 +13,8 @@ Each level is rasterised into the metric layer of its own floor, in that level's
   (:func:`intellimove.rooms.segment_rooms`); each lift cabin that stops on the level is drawn
   (free inside, walls around, open on the side of its door for that level) and made a room of
   its own (category ``elevator``, named after the lift);
+* free pockets under :data:`POCKET_AREA` with no door (inside a column's walls, between a lift
+  shaft and its cabin) are drawn occupied: they are not rooms;
 * named vertices name the room they stand in (the level prefix ``L2_`` and underscores
   dropped: ``L2_master_suite`` -> ``master suite``); a second name in one room, and every
   charger or parking spot, becomes a place (an object labelled with its name) inside the room.
@@ -445,10 +447,30 @@ def _level_map(lv: _Level, cabins: Sequence[_Cabin], resolution: float, method: 
         nxt += 1
     labels = _compact(labels)
     labels16 = labels.astype(np.uint16)
-    seg2 = RoomSegmentation(labels16, tuple(find_doors(labels16, grid)), seg.method, seg.params, seg.seconds)
+    doors_found = find_doors(labels16, grid)
+    # enclosed free pockets (inside a column's walls, between a lift shaft and its cabin) are no rooms
+    joined = {r for d in doors_found for r in d.rooms}
+    cabins_now = set(np.unique(labels16[np.logical_or.reduce([m > 0 for m in cab_masks])]).tolist()) \
+        if cab_masks else set()
+    areas = np.bincount(labels16.ravel()) * resolution**2
+    pockets = [r for r in range(1, len(areas)) if areas[r] > 0 and r not in joined and r not in cabins_now
+               and areas[r] < POCKET_AREA]
+    if pockets:
+        pocket = np.isin(labels16, pockets)
+        data = grid.data.copy()
+        data[pocket] = OCCUPIED
+        grid = OccupancyGrid(data, resolution, origin)
+        labels16 = _compact(np.where(pocket, 0, labels16).astype(np.int32)).astype(np.uint16)
+        doors_found = find_doors(labels16, grid)
+    seg2 = RoomSegmentation(labels16, tuple(doors_found), seg.method, seg.params, seg.seconds)
     smap = room_layer(grid, seg2, provenance={"source": where, "level": lv.name, "importer": "rmf",
                                               "scale_m_per_px": lv.scale})
     return _annotate(smap, lv, cabins, labels16, cab_masks)
+
+
+#: Free pockets smaller than this (m²) with no door are drawn occupied: the inside of a column's
+#: walls, the gap between a lift shaft and its cabin; nothing can reach them.
+POCKET_AREA = 4.0
 
 
 def _compact(labels: np.ndarray) -> np.ndarray:

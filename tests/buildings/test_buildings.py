@@ -1,0 +1,224 @@
+"""Buildings: RMF import, manifests, the bundle on disk, cross-floor plans, bad input."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import SHIFT, building_doc, lift, write
+from intellimove.core.building import Building, Connector, Floor, Stop
+from intellimove.core.errors import GoalNotFound, MapFormatError, MapValueError, NoPathError
+from intellimove.core.grid import COST_INSCRIBED
+from intellimove.importers.building import auto_connectors
+from intellimove.importers.rmf import read_rmf_building
+from intellimove.io.building import load_building, read_manifest, save_building
+from intellimove.pipeline import import_building
+from intellimove.planning.building import BuildingCosts, BuildingPlanner, split_floor
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "intellimove", *map(str, args)], capture_output=True, text=True,
+                          timeout=120)
+
+
+def one_line_exit_2(proc, *fragments):
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("intellimove: error:"), proc.stderr
+    for f in fragments:
+        assert f in lines[0], lines[0]
+
+
+def valid_on(planner, waypoints) -> bool:
+    cm = planner.nav.costmap
+    pts = [np.asarray(waypoints[0])]
+    for a, b in itertools.pairwise(waypoints):
+        n = max(1, int(np.ceil(np.hypot(*(b - a)) / 0.02)))
+        pts += [a + t * (b - a) for t in np.linspace(0, 1, n + 1)[1:]]
+    p = np.array(pts)
+    r, c = cm.world_to_cell(p[:, 0], p[:, 1])
+    return bool((cm.data[r, c] < COST_INSCRIBED).all())
+
+
+def test_rmf_levels_become_floors_with_rooms_names_and_a_registered_lift(tiny_building):
+    b = tiny_building
+    assert [f.name for f in b.floors] == ["L1", "L2"] and [f.elevation for f in b.floors] == [0.0, 4.0]
+    l1 = b.floor("L1").map
+    names = {r.name: r.category for r in l1.rooms.values()}
+    assert names["lobby"] == "lobby" and names["kitchen"] == "kitchen" and names["lift A"] == "elevator"
+    assert [o.label for o in l1.objects.values()] == ["charger"]  # a charger is a place, not a room name
+    assert "library" in {r.name for r in b.floor("L2").map.rooms.values()}  # the level prefix dropped
+    (c,) = b.connectors
+    assert c.kind == "lift" and c.floors == ("L1", "L2")
+    s1, s2 = c.stops
+    # the same cabin in each level's own frame: the upper drawing is shifted by SHIFT metres
+    assert abs((s2.x - s1.x) - SHIFT[0]) < 0.15 and abs((s2.y - s1.y) - SHIFT[1]) < 0.15
+    assert b.floor("L1").map.rooms[s1.room].category == "elevator"
+
+
+def test_cross_floor_plan_legs_transitions_and_validity(tiny_building):
+    bp = BuildingPlanner(tiny_building)
+    start = tiny_building.floor("L1").map.rooms[1].anchor
+    plan = bp.plan("L1", start, "library on L2")
+    assert [leg.floor for leg in plan.legs] == ["L1", "L2"]
+    assert [(t.type, t.name, t.from_floor, t.to_floor) for t in plan.transitions] == [("lift", "lift A", "L1", "L2")]
+    assert plan.legs[0].plan.room_names[-1] == "lift A" and plan.legs[1].plan.room_names[0] == "lift A"
+    assert plan.legs[1].plan.room_names[-1] == "library"
+    for leg in plan.legs:
+        assert valid_on(bp.planners[leg.floor], np.asarray(leg.plan.waypoints))
+    lifted = BuildingCosts().lift_wait + BuildingCosts().lift_per_floor
+    assert plan.cost == pytest.approx(sum(leg.plan.cost for leg in plan.legs) + lifted)
+    doc = plan.to_json()
+    assert set(doc["legs"][0]) >= {"floor", "semantic_path", "waypoints"}
+    assert doc["transitions"][0] == {"type": "lift", "name": "lift A", "from_floor": "L1", "to_floor": "L2",
+                                     "cost": round(lifted, 4)}
+    # a goal without a floor searches the building; one on the start floor needs no lift
+    assert bp.plan("L1", start, "library").goal_floor == "L2"
+    assert bp.plan("L1", start, "kitchen").transitions == []
+    with pytest.raises(NoPathError, match="lift"):
+        bp.plan("L1", start, "library", costs=BuildingCosts(closed=frozenset({"LIFT A"})))
+    with pytest.raises(MapValueError, match="no lift or stairway"):
+        bp.plan("L1", start, "library", costs=BuildingCosts(closed=frozenset({"lift Z"})))
+    with pytest.raises(GoalNotFound):
+        bp.plan("L1", start, "kitchen on L2")
+
+
+def test_the_cheaper_lift_is_taken_and_matches_brute_force(two_lift_building):
+    b = two_lift_building
+    bp = BuildingPlanner(b)
+    east = b.floor("L1").map.rooms[2].anchor  # the kitchen, where lift B stands
+    plan = bp.plan("L1", east, "library on L3")
+    costs = BuildingCosts()
+    options = {}
+    for c in b.connectors:  # brute force: each lift, legs planned on their own
+        s, t = c.stop_on("L1"), c.stop_on("L3")
+        assert s is not None and t is not None
+        options[c.name] = (bp.planners["L1"].plan(east, s.node).cost + costs.lift_wait + 2 * costs.lift_per_floor
+                           + bp.planners["L3"].plan(t.point, "library").cost)
+    best = min(options, key=options.__getitem__)
+    assert plan.transitions[0].name == best
+    assert plan.cost <= 1.02 * options[best]
+    assert len(plan.legs) == 2 and plan.transitions[0].to_floor == "L3"
+
+
+def test_floor_suffixes():
+    b = Building.__new__(Building)  # split_floor reads the floor names only
+    b.name, b.floors, b.connectors = "b", [], []
+    for f in ("L1", "L2", "3"):
+        b.floors.append(Floor(f, 0.0, None))  # type: ignore[arg-type]
+    assert split_floor(b, "kitchen on L2") == ("kitchen", "L2")
+    assert split_floor(b, "desk in office 3 on floor 2") == ("desk in office 3", "L2")
+    assert split_floor(b, "printer on the second floor") == ("printer", "L2")
+    assert split_floor(b, "sofa on level 3") == ("sofa", "3")
+    assert split_floor(b, "book on shelf") == ("book on shelf", None)  # not a floor: the whole text
+
+
+def test_bundle_round_trip_and_cli(tiny_building, tiny_rmf, tmp_path):
+    out = save_building(tiny_building, tmp_path / "b")
+    assert (out / "building.yaml").is_file() and (out / "floor_L1" / "map.yaml").is_file()
+    back = load_building(out)
+    assert [f.name for f in back.floors] == ["L1", "L2"]
+    for a, c in zip(back.connectors, tiny_building.connectors, strict=True):
+        assert (a.kind, a.name, [(s.floor, s.room) for s in a.stops]) == (c.kind, c.name, [(s.floor, s.room)
+                                                                                           for s in c.stops])
+        assert np.allclose([(s.x, s.y, s.yaw) for s in a.stops], [(s.x, s.y, s.yaw) for s in c.stops], atol=1e-4)
+    proc = run("plan", out, "--from-floor", "L1", "--from", "lobby", "--to", "library on L2", "--json")
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    assert [leg["floor"] for leg in doc["legs"]] == ["L1", "L2"] and doc["transitions"][0]["name"] == "lift A"
+    one_line_exit_2(run("plan", out, "--from-floor", "L1", "--from", "lobby", "--to", "library on L2",
+                        "--closed", "lift A"), "cannot be reached")
+    one_line_exit_2(run("plan", out, "--from-floor", "L7", "--from", "lobby", "--to", "library"), "no floor 'L7'")
+    pic = tmp_path / "b.png"
+    proc = run("render", out, "-o", pic)
+    assert proc.returncode == 0 and pic.is_file() and (tmp_path / "b_L1.png").is_file(), proc.stderr
+    assert run("info", out).returncode == 0
+
+
+def test_bad_rmf_files_fail_with_one_line_and_write_nothing(tmp_path):
+    cases = {
+        "no level": building_doc(lifts={"lift A": {**lift(3.0, 6.0, ["L1"]), "level_doors": {}}}),
+        "names level(s) 'L9'": building_doc(lifts={"lift A": lift(3.0, 6.0, ["L1", "L9"])}),
+        "at least two": building_doc(lifts={"lift A": lift(3.0, 6.0, ["L1"])}),
+    }
+    for k, (fragment, doc) in enumerate(cases.items()):
+        path = write(tmp_path / f"bad{k}.building.yaml", doc)
+        with pytest.raises(MapFormatError, match=fragment.replace("(", r"\(").replace(")", r"\)")):
+            read_rmf_building(path, resolution=0.1)
+    out = tmp_path / "out"
+    one_line_exit_2(run("import-building", tmp_path / "bad0.building.yaml", "-o", out), "serves no level")
+    assert not out.exists()
+
+
+def test_manifest_errors_name_the_field_and_write_nothing(tmp_path, tiny_building):
+    floors = save_building(tiny_building, tmp_path / "b")
+    good = {"name": "m", "floors": [{"name": "1", "elevation": 0, "source": str(floors / "floor_L1")},
+                                    {"name": "2", "elevation": 4, "source": str(floors / "floor_L2")}]}
+    def lift_stops(floor: str, room: str) -> list[dict]:
+        return [{"type": "lift", "name": "A", "stops": [{"floor": "1", "room": "lift A"},
+                                                         {"floor": floor, "room": room}]}]
+
+    bad = {
+        "floors[1].source": {**good, "floors": [good["floors"][0], {**good["floors"][1], "source": "nope.xml"}]},
+        "connectors[0].stops[1].floor '9'": {**good, "connectors": lift_stops("9", "x")},
+        "connectors[0].stops[1].room 'lift Q'": {**good, "connectors": lift_stops("2", "lift Q")},
+    }
+    for k, (fragment, doc) in enumerate(bad.items()):
+        path = write(tmp_path / f"m{k}.yaml", doc)
+        out = tmp_path / f"out{k}"
+        with pytest.raises(MapFormatError, match=fragment.replace("[", r"\[").replace("]", r"\]")):
+            import_building(path)
+        if k == 0:
+            one_line_exit_2(run("import-building", path, "-o", out), "floors[1].source")
+            assert not out.exists()
+    m = read_manifest(write(tmp_path / "ok.yaml", {**good, "connectors": "auto"}))
+    assert m.connectors == "auto" and [f.name for f in m.floors] == ["1", "2"]
+    building, layers = import_building(tmp_path / "ok.yaml")
+    assert [(c.kind, c.floors) for c in building.connectors] == [("lift", ("1", "2"))]
+    assert layers.report and not layers.unpaired
+
+
+def test_auto_pairs_by_kind_then_relative_position(tiny_building):
+    l1, l2 = tiny_building.floors
+    report: list[str] = []
+    unpaired: list[str] = []
+    got = auto_connectors([l1, l2], report, unpaired)
+    assert [(c.kind, c.floors) for c in got] == [("lift", ("L1", "L2"))] and not unpaired
+    # the lift room of the upper floor moved to the other end of its outline: no pair, reported
+    m2 = l2.map
+    far = {rid: (r if r.category != "elevator" else type(r)(**{**r.__dict__, "anchor": (m2.grid.extent[1] - 1.0,
+                                                                                     m2.grid.extent[2] + 1.0)}))
+           for rid, r in m2.rooms.items()}
+    moved = Floor("L2", 4.0, type(m2)(m2.grid, m2.room_labels, far, m2.doors))
+    unpaired.clear()
+    assert auto_connectors([l1, moved], [], unpaired) == [] and any("apart" in u for u in unpaired)
+
+
+def test_stairs_are_off_for_a_wheeled_robot_unless_asked(tiny_building):
+    l1, l2 = tiny_building.floors
+    lobby1 = next(r for r in l1.map.rooms.values() if r.name == "lobby")
+    room2 = min(l2.map.rooms.values(), key=lambda r: r.id)
+    stairs = Connector("stairs", "stairs B", (Stop("L1", lobby1.id, *lobby1.anchor),
+                                              Stop("L2", room2.id, *room2.anchor)))
+    b = Building("s", [l1, l2], [stairs])
+    bp = BuildingPlanner(b)
+    with pytest.raises(NoPathError, match="stairs are off"):
+        bp.plan("L1", lobby1.anchor, "library on L2")
+    plan = bp.plan("L1", lobby1.anchor, "library on L2", costs=BuildingCosts(stairs=True))
+    assert [(t.type, t.name) for t in plan.transitions] == [("stairs", "stairs B")]
+    assert len(b.graph().edge_list()) >= sum(len(f.map.edges) for f in b.floors) + 1
+
+
+def test_model_invariants(tiny_building):
+    l1, l2 = tiny_building.floors
+    with pytest.raises(MapValueError, match="floor 'L9'"):
+        Building("x", [l1, l2], [Connector("lift", "A", (Stop("L1", 1, 0, 0), Stop("L9", 1, 0, 0)))])
+    with pytest.raises(MapValueError, match="at least two"):
+        Connector("lift", "A", (Stop("L1", 1, 0, 0),))
+    with pytest.raises(MapValueError, match="appear twice"):
+        Building("x", [l1, Floor("L1", 3.0, l2.map)])
