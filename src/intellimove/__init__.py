@@ -20,6 +20,7 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
+    from .core.building import Building, Connector, Floor, Stop
     from .core.errors import (
         GoalNotFound,
         IntelliMoveError,
@@ -33,12 +34,21 @@ if TYPE_CHECKING:
     from .graph import CostModel, MapEditor, build_graph
     from .importers.registry import import_any
     from .importers.result import ImportResult
+    from .io.building import load_building, save_building
     from .io.bundle import load_bundle, save_bundle
     from .io.mapserver import load_map, save_map
-    from .pipeline import build_from_grid, build_from_map, example_office_path, import_floorplan, slam_recording
+    from .pipeline import (
+        build_from_grid,
+        build_from_map,
+        example_office_path,
+        import_building,
+        import_floorplan,
+        slam_recording,
+    )
     from .places.backends import make_ranker
     from .places.categorize import categorize_rooms
     from .planning import Goal, Plan, SemanticPlanner
+    from .planning.building import BuildingCosts, BuildingPlan, BuildingPlanner
     from .rooms import segment_rooms
 
 #: name -> the module that defines it
@@ -61,12 +71,18 @@ _EXPORTS = {
     # planning
     "SemanticPlanner": "planning", "Plan": "planning", "Goal": "planning", "CostModel": "graph",
     "make_ranker": "places.backends",
+    # buildings
+    "Building": "core.building", "Floor": "core.building", "Connector": "core.building", "Stop": "core.building",
+    "load_building": "io.building", "save_building": "io.building", "import_building": "pipeline",
+    "BuildingPlanner": "planning.building", "BuildingPlan": "planning.building", "BuildingCosts": "planning.building",
 }
-__all__ = ["CostModel", "Costmap", "Door", "Edge", "Goal", "GoalNotFound", "ImportResult", "IntelliMoveError",
-           "MapEditor", "MapFormatError", "MapValueError", "MissingExtraError", "NoPathError", "ObjectInstance",
-           "OccupancyGrid", "Plan", "Room", "SemanticMap", "SemanticPlanner", "build_from_grid", "build_from_map",
-           "build_graph", "categorize_rooms", "example_office_path", "import_any", "import_floorplan", "inflate",
-           "load_bundle", "load_map", "make_ranker", "save_bundle", "save_map", "segment_rooms", "slam_recording"]
+__all__ = ["Building", "BuildingCosts", "BuildingPlan", "BuildingPlanner", "Connector", "CostModel", "Costmap",
+           "Door", "Edge", "Floor", "Goal", "GoalNotFound", "ImportResult", "IntelliMoveError", "MapEditor",
+           "MapFormatError", "MapValueError", "MissingExtraError", "NoPathError", "ObjectInstance",
+           "OccupancyGrid", "Plan", "Room", "SemanticMap", "SemanticPlanner", "Stop", "build_from_grid",
+           "build_from_map", "build_graph", "categorize_rooms", "example_office_path", "import_any",
+           "import_building", "import_floorplan", "inflate", "load_building", "load_bundle", "load_map",
+           "make_ranker", "save_building", "save_bundle", "save_map", "segment_rooms", "slam_recording"]
 
 
 def __getattr__(name: str) -> Any:
