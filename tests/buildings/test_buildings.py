@@ -6,11 +6,12 @@ import itertools
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
+from tinybuilding import SHIFT, building_doc, lift, write
 
-from conftest import SHIFT, building_doc, lift, write
 from intellimove.core.building import Building, Connector, Floor, Stop
 from intellimove.core.errors import GoalNotFound, MapFormatError, MapValueError, NoPathError
 from intellimove.core.grid import COST_INSCRIBED
@@ -19,6 +20,26 @@ from intellimove.importers.rmf import read_rmf_building
 from intellimove.io.building import load_building, read_manifest, save_building
 from intellimove.pipeline import import_building
 from intellimove.planning.building import BuildingCosts, BuildingPlanner, split_floor
+
+
+@pytest.fixture(scope="session")
+def tiny_rmf(tmp_path_factory) -> Path:
+    return write(tmp_path_factory.mktemp("rmf") / "tiny.building.yaml", building_doc())
+
+
+@pytest.fixture(scope="session")
+def tiny_building(tiny_rmf):
+    building, _layers = import_building(tiny_rmf, resolution=0.1)
+    return building
+
+
+@pytest.fixture(scope="session")
+def two_lift_building(tmp_path_factory):
+    """Three levels; lift A near the lobby (west), lift B in the east room."""
+    doc = building_doc(3, {"lift A": lift(3.0, 6.0, ["L1", "L2", "L3"]),
+                           "lift B": lift(10.0, 6.5, ["L1", "L2", "L3"])})
+    path = write(tmp_path_factory.mktemp("rmf2") / "two.building.yaml", doc)
+    return import_building(path, resolution=0.1)[0]
 
 
 def run(*args):
@@ -167,6 +188,8 @@ def test_manifest_errors_name_the_field_and_write_nothing(tmp_path, tiny_buildin
         "floors[1].source": {**good, "floors": [good["floors"][0], {**good["floors"][1], "source": "nope.xml"}]},
         "connectors[0].stops[1].floor '9'": {**good, "connectors": lift_stops("9", "x")},
         "connectors[0].stops[1].room 'lift Q'": {**good, "connectors": lift_stops("2", "lift Q")},
+        "is an elevator room": {**good, "connectors": [
+            {"type": "stairs", "name": "S", "stops": [{"floor": "1", "room": "lift A"}, {"floor": "2", "room": 1}]}]},
     }
     for k, (fragment, doc) in enumerate(bad.items()):
         path = write(tmp_path / f"m{k}.yaml", doc)
@@ -176,6 +199,10 @@ def test_manifest_errors_name_the_field_and_write_nothing(tmp_path, tiny_buildin
         if k == 0:
             one_line_exit_2(run("import-building", path, "-o", out), "floors[1].source")
             assert not out.exists()
+    deep = tmp_path / "deep.yaml"
+    deep.write_text("name: " + "[" * 5000 + "]" * 5000 + "\n")
+    with pytest.raises(MapFormatError, match="nested 5000 levels"):
+        read_manifest(deep)
     m = read_manifest(write(tmp_path / "ok.yaml", {**good, "connectors": "auto"}))
     assert m.connectors == "auto" and [f.name for f in m.floors] == ["1", "2"]
     building, layers = import_building(tmp_path / "ok.yaml")

@@ -147,6 +147,11 @@ def _stop(at: str, s: StopSpec, floor: Floor, kind: str) -> Stop:
         room = smap.room_at(s.x, s.y)
         if room is None:
             raise MapFormatError(f"{at}: pose ({s.x}, {s.y}) is in no room of floor {floor.name!r}")
+    wrong = {"lift": "stairs", "stairs": "elevator"}.get(kind)
+    if smap.rooms[room].category == wrong:
+        article = "an" if wrong[0] in "aeiou" else "a"
+        raise MapFormatError(f"{at}: room {smap.rooms[room].name!r} of floor {floor.name!r} is {article} {wrong} room; "
+                             f"a {kind} stops in {KIND_CATEGORY[kind]} rooms (or rooms of no such category)")
     x, y = (s.x, s.y) if s.x is not None and s.y is not None else smap.rooms[room].anchor
     return Stop(floor.name, room, float(x), float(y), float(s.yaw))
 

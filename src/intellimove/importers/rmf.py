@@ -37,12 +37,12 @@ from typing import Any
 
 import cv2
 import numpy as np
-import yaml
 
 from ..core.errors import MapFormatError, brief
 from ..core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from ..core.semantic_map import ObjectInstance, SemanticMap
 from ..core.vocabulary import normalise_label
+from ..io.building import read_yaml
 from ..rooms import DEFAULT_METHOD, RoomSegmentation, find_doors, room_anchor_area, room_layer, segment_rooms
 from .limits import check_raster
 
@@ -253,16 +253,7 @@ def _number(where: str, node: dict, key: str, *, positive: bool = False) -> floa
 
 
 def _read_yaml(path: Path) -> dict[str, Any]:
-    try:
-        size = path.stat().st_size
-    except OSError as e:
-        raise MapFormatError(f"{path}: cannot read the building file ({e.strerror or e})") from None
-    if size > MAX_BYTES:
-        raise MapFormatError(f"{path}: {size} bytes; a building file is at most {MAX_BYTES} bytes")
-    try:
-        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (yaml.YAMLError, UnicodeDecodeError) as e:
-        raise MapFormatError(f"{path}: not a YAML building file ({brief(str(e).splitlines()[0], 120)})") from None
+    doc = read_yaml(path, max_bytes=MAX_BYTES, what="building file")
     if not isinstance(doc, dict) or not isinstance(doc.get("levels"), dict) or not doc["levels"]:
         raise MapFormatError(f"{path}: expected a traffic-editor building with a non-empty 'levels' mapping")
     return doc

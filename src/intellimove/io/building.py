@@ -35,6 +35,7 @@ from ..core.building import KINDS, Building, Connector, Floor, Stop
 from ..core.errors import MapFormatError, brief
 from .atomic import atomic_directory, check_output_path, write_file
 from .bundle import load_bundle, save_bundle
+from .mapserver import MAX_YAML_DEPTH, _flow_depth
 
 BUILDING_YAML = "building.yaml"
 SCHEMA_VERSION = 1
@@ -89,17 +90,28 @@ def looks_like_manifest(path: Path) -> bool:
         return False
 
 
-def _load_yaml(path: Path) -> Any:
+def read_yaml(path: Path, *, max_bytes: int = MAX_BYTES, what: str = "building manifest") -> Any:
+    """``path`` parsed as YAML after checking its size (``max_bytes``) and the nesting of its
+    ``[ ]``/``{ }`` (PyYAML's scanner is quadratic in it); :class:`MapFormatError` otherwise."""
     try:
         size = path.stat().st_size
     except OSError as e:
-        raise MapFormatError(f"{path}: cannot read the building manifest ({e.strerror or e})") from None
-    if size > MAX_BYTES:
-        raise MapFormatError(f"{path}: {size:,} bytes; a building manifest is at most {MAX_BYTES:,}")
+        raise MapFormatError(f"{path}: cannot read the {what} ({e.strerror or e})") from None
+    if size > max_bytes:
+        raise MapFormatError(f"{path}: {size:,} bytes; a {what} is at most {max_bytes:,}")
     try:
-        return yaml.safe_load(path.read_text(encoding="utf-8"))
+        text = path.read_text(encoding="utf-8")
+        depth = _flow_depth(text)
+        if depth > MAX_YAML_DEPTH:
+            raise MapFormatError(f"{path}: [ ] or {{ }} nested {depth} levels deep; a {what} has at most "
+                                 f"{MAX_YAML_DEPTH}")
+        return yaml.safe_load(text)
     except (yaml.YAMLError, UnicodeDecodeError) as e:
-        raise MapFormatError(f"{path}: not YAML ({brief(str(e).splitlines()[0], 120)})") from None
+        raise MapFormatError(f"{path}: not YAML ({brief(' '.join(str(e).split()), 120)})") from None
+    except RecursionError:
+        raise MapFormatError(f"{path}: not YAML (nested too deeply)") from None
+
+
 
 
 def _text(where: str, value: Any, field: str) -> str:
@@ -120,7 +132,7 @@ def read_manifest(path: str | os.PathLike, *, bundle: bool = False) -> Manifest:
     naming the file and field (``floors[1].source``) on bad input."""
     path = Path(path)
     where = str(path)
-    doc = _load_yaml(path)
+    doc = read_yaml(path)
     if not isinstance(doc, dict):
         raise MapFormatError(f"{where}: expected a mapping with name, floors and connectors, got {brief(doc)}")
     name = _text(where, doc.get("name", path.stem), "name")
@@ -264,7 +276,7 @@ def load_building(path: str | os.PathLike) -> Building:
                 raise MapFormatError(f"{where}: connectors[{i}].stops[{k}] needs a room id and x, y in a bundle")
             stops.append(Stop(s.floor, s.room, s.x, s.y, s.yaw))
         connectors.append(Connector(c.kind, c.name, tuple(stops)))  # type: ignore[arg-type]
-    doc = _load_yaml(path / BUILDING_YAML)
+    doc = read_yaml(path / BUILDING_YAML)
     prov = doc.get("provenance") if isinstance(doc.get("provenance"), dict) else {}
     warnings = [str(w) for w in doc.get("warnings") or [] if isinstance(w, str)]
     try:

@@ -6,10 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import pytest
 import yaml
-
-from intellimove.pipeline import import_building
 
 S = 0.05  # metres per drawing pixel
 SHIFT = (2.0, -1.0)  # metres the upper levels' drawings are shifted by
@@ -59,23 +56,3 @@ def building_doc(n_levels: int = 2, lifts: dict[str, dict] | None = None) -> dic
 def write(path: Path, doc: dict[str, Any]) -> Path:
     path.write_text(yaml.safe_dump(doc, sort_keys=False))
     return path
-
-
-@pytest.fixture(scope="session")
-def tiny_rmf(tmp_path_factory) -> Path:
-    return write(tmp_path_factory.mktemp("rmf") / "tiny.building.yaml", building_doc())
-
-
-@pytest.fixture(scope="session")
-def tiny_building(tiny_rmf):
-    building, _layers = import_building(tiny_rmf, resolution=0.1)
-    return building
-
-
-@pytest.fixture(scope="session")
-def two_lift_building(tmp_path_factory):
-    """Three levels; lift A near the lobby (west), lift B in the east room."""
-    doc = building_doc(3, {"lift A": lift(3.0, 6.0, ["L1", "L2", "L3"]),
-                           "lift B": lift(10.0, 6.5, ["L1", "L2", "L3"])})
-    path = write(tmp_path_factory.mktemp("rmf2") / "two.building.yaml", doc)
-    return import_building(path, resolution=0.1)[0]
