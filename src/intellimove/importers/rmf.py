@@ -44,7 +44,7 @@ from ..core.semantic_map import ObjectInstance, SemanticMap
 from ..core.vocabulary import normalise_label
 from ..io.building import read_yaml
 from ..rooms import DEFAULT_METHOD, RoomSegmentation, find_doors, room_anchor_area, room_layer, segment_rooms
-from .limits import check_raster
+from .limits import check_raster, check_resolution
 
 #: Wall thickness drawn on the grid (m).
 WALL_THICKNESS = 0.15
@@ -267,6 +267,7 @@ def read_rmf_building(path: str | os.PathLike, *, resolution: float = RMF_RESOLU
     no level of the file, a level without scale, a vertex index out of range...)."""
     path = Path(path)
     where = str(path)
+    resolution = check_resolution(resolution, where)
     doc = _read_yaml(path)
     system = doc.get("coordinate_system", "reference_image")
     if system not in ("reference_image", "cartesian_meters"):

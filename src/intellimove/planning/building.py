@@ -289,8 +289,10 @@ class BuildingPlanner:
     def plan(self, start_floor: str, start: Point | str | Goal, goal: str, *,
              costs: BuildingCosts | None = None, floor_costs: CostModel | None = None) -> BuildingPlan:
         """Plan from ``start`` on ``start_floor`` (a map-frame point of that floor in metres,
-        or anything a goal names there) to ``goal`` (optionally ``... on FLOOR``). Raises
-        :class:`GoalNotFound` or :class:`NoPathError`."""
+        or anything a goal names there) to ``goal`` (optionally ``... on FLOOR``). ``costs``
+        prices and closes connectors (default: the planner's); ``floor_costs`` is the per-floor
+        cost model of the first and last legs (the walks between two connector ends use the
+        default model, cached at build). Raises :class:`GoalNotFound` or :class:`NoPathError`."""
         t0, c0_cpu = time.perf_counter(), time.thread_time()
         notes: list[str] = []
         costs = costs or self.costs
