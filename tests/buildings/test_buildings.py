@@ -249,3 +249,18 @@ def test_model_invariants(tiny_building):
         Connector("lift", "A", (Stop("L1", 1, 0, 0),))
     with pytest.raises(MapValueError, match="appear twice"):
         Building("x", [l1, Floor("L1", 3.0, l2.map)])
+
+
+def test_a_change_of_lifts_walks_the_middle_floor(tmp_path):
+    doc = building_doc(3, {"lift A": lift(3.0, 6.0, ["L1", "L2"]), "lift B": lift(10.0, 6.5, ["L2", "L3"])})
+    building = import_building(write(tmp_path / "chain.building.yaml", doc), resolution=0.1)[0]
+    bp = BuildingPlanner(building)
+    start = building.floor("L1").map.rooms[1].anchor
+    plan = bp.plan("L1", start, "library on L3")
+    assert [leg.floor for leg in plan.legs] == ["L1", "L2", "L3"]
+    assert [(t.name, t.from_floor, t.to_floor) for t in plan.transitions] == [("lift A", "L1", "L2"),
+                                                                              ("lift B", "L2", "L3")]
+    middle = plan.legs[1].plan
+    assert middle.room_names[0] == "lift A" and middle.room_names[-1] == "lift B"
+    for leg in plan.legs:
+        assert valid_on(bp.planners[leg.floor], np.asarray(leg.plan.waypoints))
