@@ -309,6 +309,8 @@ BAD_OUTPUTS = [
     (["build", "none.yaml", "-o", "adir"], "adir"),  # a folder that is not a bundle
     (["import-floorplan", "none.xml", "-o", "afile/deeper/b"], "afile/deeper/b"),
     (["import-dsg", "none.json", "-o", "afile"], "afile"),
+    (["import-building", "none.yaml", "-o", "afile"], "afile"),
+    (["import-building", "none.yaml", "-o", "adir"], "adir"),  # a folder that holds files
     (["map-objects", "none", "none.jsonl", "-o", "afile/b"], "afile/b"),
     (["export-dsg", "none", "-o", "adir.json"], "adir.json"),
     (["export-ros", "none", "-o", "nodir/bag"], "nodir/bag"),
