@@ -264,3 +264,21 @@ def test_a_change_of_lifts_walks_the_middle_floor(tmp_path):
     assert middle.room_names[0] == "lift A" and middle.room_names[-1] == "lift B"
     for leg in plan.legs:
         assert valid_on(bp.planners[leg.floor], np.asarray(leg.plan.waypoints))
+
+
+def test_a_manifest_of_a_bundle_and_a_slam_map_with_a_stop_by_pose(tmp_path, tiny_building):
+    folder = save_building(tiny_building, tmp_path / "b")
+    s1, s2 = tiny_building.connectors[0].stops
+    doc = {"name": "mixed",
+           "floors": [{"name": "A", "elevation": 0, "source": str(folder / "floor_L1")},
+                      {"name": "B", "elevation": 3.5, "source": str(folder / "floor_L2" / "map.yaml")}],
+           "connectors": [{"type": "lift", "name": "L", "stops": [{"floor": "A", "room": "lift A"},
+                                                                    {"floor": "B", "x": s2.x, "y": s2.y}]}]}
+    building, _ = import_building(write(tmp_path / "mixed.yaml", doc))
+    b_map = building.floor("B").map
+    assert b_map.provenance["source"].endswith("map.yaml")  # rooms from segmentation of the bare grid
+    (c,) = building.connectors
+    assert c.stop_on("B").room == b_map.room_at(s2.x, s2.y)
+    plan = BuildingPlanner(building).plan("A", building.floor("A").map.rooms[1].anchor,
+                                          f"room:{b_map.room_at(9.0 + SHIFT[0], 4.0 + SHIFT[1])} on B")
+    assert [t.name for t in plan.transitions] == ["L"] and plan.legs[-1].floor == "B"
