@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import itertools
 import json
-import subprocess
-import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -42,9 +41,28 @@ def two_lift_building(tmp_path_factory):
     return import_building(path, resolution=0.1)[0]
 
 
-def run(*args):
-    return subprocess.run([sys.executable, "-m", "intellimove", *map(str, args)], capture_output=True, text=True,
-                          timeout=120)
+@dataclass
+class Ran:
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+@pytest.fixture
+def run(monkeypatch, capsys):
+    """The command in this process (``intellimove.cli.main``): exit code, stdout, stderr."""
+    from intellimove import cli
+
+    def call(*args) -> Ran:
+        monkeypatch.setattr("sys.argv", ["intellimove", *map(str, args)])
+        monkeypatch.delenv("INTELLIMOVE_DEBUG", raising=False)
+        capsys.readouterr()
+        with pytest.raises(SystemExit) as exited:
+            cli.main()
+        got = capsys.readouterr()
+        return Ran(int(exited.value.code or 0), got.out, got.err)
+
+    return call
 
 
 def one_line_exit_2(proc, *fragments):
@@ -139,7 +157,7 @@ def test_floor_suffixes():
     assert split_floor(b, "book on shelf") == ("book on shelf", None)  # not a floor: the whole text
 
 
-def test_bundle_round_trip_and_cli(tiny_building, tiny_rmf, tmp_path):
+def test_bundle_round_trip_and_cli(tiny_building, tmp_path, run):
     out = save_building(tiny_building, tmp_path / "b")
     assert (out / "building.yaml").is_file() and (out / "floor_L1" / "map.yaml").is_file()
     back = load_building(out)
@@ -161,7 +179,7 @@ def test_bundle_round_trip_and_cli(tiny_building, tiny_rmf, tmp_path):
     assert run("info", out).returncode == 0
 
 
-def test_bad_rmf_files_fail_with_one_line_and_write_nothing(tmp_path):
+def test_bad_rmf_files_fail_with_one_line_and_write_nothing(tmp_path, run):
     cases = {
         "no level": building_doc(lifts={"lift A": {**lift(3.0, 6.0, ["L1"]), "level_doors": {}}}),
         "names level(s) 'L9'": building_doc(lifts={"lift A": lift(3.0, 6.0, ["L1", "L9"])}),
@@ -176,7 +194,7 @@ def test_bad_rmf_files_fail_with_one_line_and_write_nothing(tmp_path):
     assert not out.exists()
 
 
-def test_manifest_errors_name_the_field_and_write_nothing(tmp_path, tiny_building):
+def test_manifest_errors_name_the_field_and_write_nothing(tmp_path, tiny_building, run):
     floors = save_building(tiny_building, tmp_path / "b")
     good = {"name": "m", "floors": [{"name": "1", "elevation": 0, "source": str(floors / "floor_L1")},
                                     {"name": "2", "elevation": 4, "source": str(floors / "floor_L2")}]}
@@ -268,7 +286,7 @@ def test_a_change_of_lifts_walks_the_middle_floor(tmp_path):
 
 def test_a_manifest_of_a_bundle_and_a_slam_map_with_a_stop_by_pose(tmp_path, tiny_building):
     folder = save_building(tiny_building, tmp_path / "b")
-    s1, s2 = tiny_building.connectors[0].stops
+    _, s2 = tiny_building.connectors[0].stops
     doc = {"name": "mixed",
            "floors": [{"name": "A", "elevation": 0, "source": str(folder / "floor_L1")},
                       {"name": "B", "elevation": 3.5, "source": str(folder / "floor_L2" / "map.yaml")}],
