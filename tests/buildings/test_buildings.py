@@ -14,6 +14,7 @@ from tinybuilding import SHIFT, building_doc, lift, write
 from intellimove.core.building import Building, Connector, Floor, Stop
 from intellimove.core.errors import GoalNotFound, MapFormatError, MapValueError, NoPathError
 from intellimove.core.grid import COST_INSCRIBED
+from intellimove.core.semantic_map import Room
 from intellimove.importers.building import auto_connectors
 from intellimove.importers.rmf import read_rmf_building
 from intellimove.io.building import load_building, read_manifest, save_building
@@ -300,3 +301,19 @@ def test_a_manifest_of_a_bundle_and_a_slam_map_with_a_stop_by_pose(tmp_path, tin
     plan = BuildingPlanner(building).plan("A", building.floor("A").map.rooms[1].anchor,
                                           f"room:{b_map.room_at(9.0 + SHIFT[0], 4.0 + SHIFT[1])} on B")
     assert [t.name for t in plan.transitions] == ["L"] and plan.legs[-1].floor == "B"
+
+
+def test_discovery_ranks_the_rooms_of_every_floor_together(tiny_building):
+    bp = BuildingPlanner(tiny_building)
+    start = tiny_building.floor("L1").map.rooms[1].anchor
+    plan = bp.plan("L1", start, "find a book")  # no floor holds one: rank rooms of the building
+    assert plan.mode == "discovery"
+    rooms, where = [], []
+    for f in tiny_building.floors:  # the ranker sees every room of the building at once
+        for r in f.map.rooms.values():
+            rooms.append(Room(len(rooms) + 1, r.name, r.category, r.anchor, r.area))
+            where.append((f.name, r.id))
+    ranked = bp.planners["L1"].ranker.rank("book", rooms)
+    top = ranked[0][1]
+    best = {(where[k - 1][0], f"room:{where[k - 1][1]}") for k, s in ranked if s == top}
+    assert (plan.goal_floor, plan.target) in best

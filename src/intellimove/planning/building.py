@@ -31,13 +31,14 @@ import math
 import re
 import time
 from collections.abc import Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
 from ..core.building import Building, Connector, Stop
 from ..core.errors import GoalNotFound, IntelliMoveError, MapValueError, NoPathError, brief
+from ..core.semantic_map import Room
 from ..graph.costs import CostModel
 from ..places.rankers import RoomRanker
 from .goals import Goal
@@ -258,20 +259,28 @@ class BuildingPlanner:
         if found:
             return [found], "targeted"
         if discovery:
-            scored: dict[float, dict[str, list[str]]] = {}
+            # one ranking over the rooms of every floor (scores sum to 1 over the building, not
+            # per floor): the rooms renumbered building-wide for the ranker, then mapped back
+            rooms: list[Room] = []
+            where: list[tuple[str, int]] = []
             for name, r in discovery.items():
-                rooms = [self.building.floor(name).map.rooms[i] for i in r.rooms]
-                for room, score in self.planners[name].ranker.rank(r.label or "", rooms):
-                    if score > 0:
-                        scored.setdefault(score, {}).setdefault(name, []).append(f"room:{room}")
+                for i in r.rooms:
+                    rooms.append(replace(self.building.floor(name).map.rooms[i], id=len(rooms) + 1))
+                    where.append((name, i))
+            label = next(iter(discovery.values())).label or ""
+            scored: dict[float, dict[str, list[str]]] = {}
+            for k, score in self.planners[next(iter(discovery))].ranker.rank(label, rooms):
+                if score > 0:
+                    name, room = where[k - 1]
+                    scored.setdefault(score, {}).setdefault(name, []).append(f"room:{room}")
             if not scored:
                 raise NoPathError(f"goal {text!r}: no room of the building may hold it")
             levels: list[dict[str, str | tuple[str, ...]]] = [
                 {k: tuple(v) for k, v in scored[s].items()} for s in sorted(scored, reverse=True)]
             return levels, "discovery"
-        where = f"floor {floor}" if floor is not None else f"building {self.building.name!r}"
+        scope = f"floor {floor}" if floor is not None else f"building {self.building.name!r}"
         raise GoalNotFound(errors[0] if errors and floor is not None else
-                           f"goal {text!r} names nothing on any floor of {where}"
+                           f"goal {text!r} names nothing on any floor of {scope}"
                            + (f" ({errors[0]})" if errors else ""))
 
     def _goal_cost(self, end: int, floor: str, goal: str | tuple[str, ...], costs: CostModel) -> float:
