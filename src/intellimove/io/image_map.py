@@ -1,7 +1,9 @@
 """Plain map images (no YAML) read with the room-segmentation benchmark's convention.
 
 Pixels with grey >= ``free_threshold`` (250) are free, every other pixel is an obstacle;
-there is no unknown class. Grey is ITU-R 601 luma. Images must be grey-valued: an RGB
+there is no unknown class, unless ``unknown_tolerance`` is given: then the image's most common
+non-free grey (the background of a SLAM map's render) and the greys within that many levels of
+it are unknown cells. Grey is ITU-R 601 luma. Images must be grey-valued: an RGB
 image in which some pixel's channels differ is rejected, as is an image with transparent
 pixels or one larger than :data:`~intellimove.core.grid.MAX_CELLS` (checked from the header).
 """
@@ -16,7 +18,7 @@ import numpy as np
 from PIL import Image
 
 from ..core.errors import MapFormatError, MapValueError, brief
-from ..core.grid import FREE, OCCUPIED, OccupancyGrid
+from ..core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from .imagefile import IMAGE_ERRORS, open_image
 
 
@@ -51,12 +53,23 @@ def read_grey_image(path: str | os.PathLike) -> np.ndarray:
 
 
 def load_image_map(path: str | os.PathLike, resolution: float, *, free_threshold: int = 250,
-                   origin: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> OccupancyGrid:
+                   origin: tuple[float, float, float] = (0.0, 0.0, 0.0),
+                   unknown_tolerance: int | None = None) -> OccupancyGrid:
     """An occupancy grid from a map image: grey >= ``free_threshold`` free (0), the rest
-    occupied (100). ``resolution`` is metres per pixel (there is no YAML to say it)."""
+    occupied (100). ``resolution`` is metres per pixel (there is no YAML to say it).
+
+    With ``unknown_tolerance`` (grey levels, e.g. 3), the most common grey below
+    ``free_threshold`` and the greys within ``unknown_tolerance`` of it are unknown (-1)
+    instead: the background of a rendered SLAM map (205 or 230 in the raw-map benchmark)."""
     if isinstance(resolution, bool) or not isinstance(resolution, int | float) or not (
             math.isfinite(resolution) and resolution > 0):
         raise MapValueError(f"resolution must be a finite number > 0 (metres/pixel), got {brief(resolution)}")
     grey = read_grey_image(path)
-    data = np.where(grey >= free_threshold, FREE, OCCUPIED).astype(np.int8)
+    free = grey >= free_threshold
+    data = np.where(free, FREE, OCCUPIED).astype(np.int8)
+    if unknown_tolerance is not None and not free.all():
+        if unknown_tolerance < 0:
+            raise MapValueError(f"unknown_tolerance must be >= 0 grey levels, got {unknown_tolerance}")
+        background = int(np.argmax(np.bincount(grey[~free], minlength=256)))
+        data[~free & (np.abs(grey.astype(np.int16) - background) <= unknown_tolerance)] = UNKNOWN
     return OccupancyGrid(data, float(resolution), origin)

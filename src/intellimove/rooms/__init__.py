@@ -9,8 +9,10 @@ module with the same signature ``segment(free, resolution, **params) -> labels``
 * ``constriction`` — ours: clearance basins merged unless a door-like constriction
   separates them, furniture-aware (:mod:`.constriction`).
 
-All parameters are metres or square metres, so they carry across resolutions. See
-``docs/rooms.md``.
+Before the method, the raw-map stage (:mod:`.raw`, on by default for ``constriction``, optional
+for the others) fills noise specks and takes the exterior — free space seen through windows and
+doors, outside the building — out of the rooms. All parameters are metres or square metres,
+so they carry across resolutions. See ``docs/rooms.md``.
 """
 
 from __future__ import annotations
@@ -27,8 +29,8 @@ from ..core.errors import MapValueError
 from ..core.grid import MAX_CELLS as GRID_MAX_CELLS
 from ..core.grid import OccupancyGrid
 from ..core.semantic_map import Door, Room, SemanticMap
-from . import constriction, distance, morphological, voronoi
-from ._common import clearance
+from . import constriction, distance, morphological, raw, voronoi
+from ._common import clearance, relabel
 from .doors import find_doors
 
 #: Method name -> segmentation function ``(free, resolution, **params) -> int32 labels``.
@@ -39,6 +41,8 @@ METHODS: dict[str, Callable[..., np.ndarray]] = {
     "constriction": constriction.segment,
 }
 DEFAULT_METHOD = "constriction"
+#: Methods that run the raw-map stage (:mod:`.raw`) unless told otherwise.
+PREPARED_BY_DEFAULT = frozenset({"constriction"})
 #: Largest grid segmented (cells): the project's one grid limit (50 M cells); the methods keep
 #: ~20 bytes of working arrays per cell and ``build`` adds the navigation graph.
 MAX_CELLS = GRID_MAX_CELLS
@@ -53,7 +57,9 @@ class RoomSegmentation:
     ``labels`` is a ``uint16`` ``(row, col)`` image of the grid's shape: the room id of each
     cell, 1..``n_rooms``, 0 = not a room (obstacles, unknown cells, isolated free specks).
     ``doors`` join adjacent rooms (map frame, metres). ``params`` are the parameters used
-    (defaults included); ``seconds`` is the time taken.
+    (defaults included); ``seconds`` is the time taken. ``exterior`` is the boolean ``(row,
+    col)`` mask of free cells found outside the building (label 0, no room, no door), or
+    ``None`` when the raw-map stage did not run.
     """
 
     labels: np.ndarray
@@ -61,6 +67,11 @@ class RoomSegmentation:
     method: str
     params: dict[str, Any] = field(default_factory=dict)
     seconds: float = 0.0
+    exterior: np.ndarray | None = None
+
+    def exterior_area(self, resolution: float) -> float:
+        """Area (m²) of the free space found outside the building (0 when none or not looked for)."""
+        return 0.0 if self.exterior is None else float(self.exterior.sum()) * resolution**2
 
     @property
     def n_rooms(self) -> int:
@@ -106,6 +117,7 @@ def _check(grid: OccupancyGrid, method: str, params: dict[str, Any],
 
 
 def segment_rooms(grid: OccupancyGrid, method: str = DEFAULT_METHOD, *, source: str | None = None,
+                  prepare: bool | None = None, prepare_params: dict[str, float] | None = None,
                   **params: float) -> RoomSegmentation:
     """Segment the free space of ``grid`` into rooms and find the doors between them.
 
@@ -118,6 +130,12 @@ def segment_rooms(grid: OccupancyGrid, method: str = DEFAULT_METHOD, *, source: 
         One of :data:`METHODS` (default ``constriction``).
     source : str, optional
         The file the grid came from, named in the errors about its size and resolution.
+    prepare : bool, optional
+        Run the raw-map stage (:func:`.raw.prepare`: noise specks filled, exterior free space
+        left out as label 0 and returned as ``exterior``); default: on for the methods in
+        :data:`PREPARED_BY_DEFAULT`.
+    prepare_params : dict, optional
+        Parameters of that stage (:data:`.raw.DEFAULTS`, metres / m² / fractions).
     **params
         The method's parameters, in metres / square metres (see ``docs/rooms.md``).
 
@@ -137,15 +155,34 @@ def segment_rooms(grid: OccupancyGrid, method: str = DEFAULT_METHOD, *, source: 
     (2, 1, (1, 2))
     """
     fn = _check(grid, method, params, source)
+    pp = dict(raw.DEFAULTS)
+    for key, value in (prepare_params or {}).items():
+        if key not in pp:
+            raise MapValueError(f"the raw-map stage has no parameter {key!r}; expected one of {', '.join(pp)}")
+        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
+            raise MapValueError(f"raw-map parameter {key!r} must be a finite number >= 0, got {value!r}")
+        pp[key] = float(value)
+    use_prepare = method in PREPARED_BY_DEFAULT if prepare is None else bool(prepare)
     t0 = time.perf_counter()
     free = grid.free
-    labels = fn(free, grid.resolution, **params) if free.any() else np.zeros(grid.shape, np.int32)
+    exterior: np.ndarray | None = None
+    if not free.any():
+        labels = np.zeros(grid.shape, np.int32)
+    elif use_prepare:
+        prep = raw.prepare(free, grid.resolution, grid.unknown, **pp)
+        exterior = prep.exterior
+        labels = fn(prep.space, grid.resolution, **params) if prep.space.any() else np.zeros(grid.shape, np.int32)
+        labels = relabel(np.where(free & ~exterior, labels, 0))
+    else:
+        labels = fn(free, grid.resolution, **params)
     if int(labels.max(initial=0)) > 65535:
         raise MapValueError(f"{int(labels.max())} segments found; room ids must fit in 16 bits")
     labels16 = labels.astype(np.uint16)
     doors = tuple(find_doors(labels16, grid))
-    return RoomSegmentation(labels16, doors, method, {**method_parameters(method), **params},
-                            time.perf_counter() - t0)
+    used = {**method_parameters(method), **params}
+    if use_prepare:
+        used["prepare"] = pp
+    return RoomSegmentation(labels16, doors, method, used, time.perf_counter() - t0, exterior)
 
 
 def room_anchor_area(grid: OccupancyGrid, inside: np.ndarray,
