@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 import click
+import numpy as np
 
 from ..core.errors import IntelliMoveError
 from ..rooms import DEFAULT_METHOD, METHODS, segment_rooms
@@ -29,8 +30,20 @@ def method_option(f: Callable[..., Any]) -> Callable[..., Any]:
 @click.option("-o", "--output", type=PATH, required=True, help="16-bit PNG of room ids to write.")
 @click.option("--resolution", type=float, default=None,
               help="Metres per pixel; required when MAP is an image rather than a map.yaml.")
-def segment(map_path: Path, method: str, output: Path, resolution: float | None) -> None:
-    """Segment MAP (map.yaml, or an image: grey >= 250 free) into rooms: one id per room, 0 = none."""
+@click.option("--free-threshold", type=click.IntRange(1, 255), default=250, show_default=True,
+              help="Images only: grey at or above this is free.")
+@click.option("--unknown-tolerance", type=click.IntRange(0, 255), default=None,
+              help="Images only: the most common non-free grey (a SLAM render's background) and greys within "
+                   "this many levels of it are unknown, not obstacles (needed to find the exterior).")
+@click.option("--previous", type=PATH, default=None,
+              help="An earlier segmentation of this map (a bundle directory, or a room-id PNG written by segment): "
+                   "rooms that overlap one of its rooms keep its id; new rooms get fresh ids.")
+def segment(map_path: Path, method: str, output: Path, resolution: float | None, free_threshold: int,
+            unknown_tolerance: int | None, previous: Path | None) -> None:
+    """Segment MAP (map.yaml, or an image: grey >= 250 free) into rooms: one id per room, 0 = none.
+
+    Free space outside the building (laser rays through windows and doors) is left out (0) and
+    reported as exterior."""
     from PIL import Image
 
     from ..io.atomic import atomic_file, check_output_path
@@ -50,12 +63,35 @@ def segment(map_path: Path, method: str, output: Path, resolution: float | None)
         if not (math.isfinite(resolution) and resolution > 0):
             raise IntelliMoveError(f"{map_path}: --resolution must be a finite number > 0 (metres per pixel), "
                                    f"got {resolution}")
-        grid = load_image_map(map_path, resolution)
-    seg = segment_rooms(grid, method, source=str(map_path))
+        grid = load_image_map(map_path, resolution, free_threshold=free_threshold,
+                              unknown_tolerance=unknown_tolerance)
+    prev_labels, prev_grid = _previous(previous)
+    seg = segment_rooms(grid, method, source=str(map_path), previous=prev_labels, previous_grid=prev_grid)
     if not output.parent.is_dir():
         raise IntelliMoveError(f"{output}: folder {output.parent} does not exist")
     with atomic_file(output) as handle:
         Image.fromarray(seg.labels).save(handle, format="PNG")
     area = float(grid.free.sum()) * grid.resolution ** 2
-    out.print(f"{map_path.name}: {seg.n_rooms} rooms, {len(seg.doors)} doors in {area:.0f} m^2 of free space "
-              f"({method}, {seg.seconds:.2f} s) -> {output}")
+    outside = seg.exterior_area(grid.resolution)
+    extra = f", {outside:.0f} m^2 of it exterior (label 0)" if outside > 0 else ""
+    kept = ""
+    if prev_labels is not None:
+        old = set(np.unique(prev_labels).tolist()) - {0}
+        now = set(np.unique(seg.labels).tolist()) - {0}
+        kept = f"; {len(now & old)} room ids kept from {previous.name if previous else ''}, {len(now - old)} new"
+    out.print(f"{map_path.name}: {seg.n_rooms} rooms, {len(seg.doors)} doors in {area:.0f} m^2 of free space{extra} "
+              f"({method}, {seg.seconds:.2f} s) -> {output}{kept}")
+
+
+def _previous(path: Path | None) -> tuple[Any, Any]:
+    """``(labels, grid)`` of ``--previous``: a bundle's room labels and grid, or a PNG's ids and None."""
+    if path is None:
+        return None, None
+    from ..io.bundle import load_bundle, read_room_ids
+
+    if path.is_dir():
+        smap = load_bundle(path)
+        return smap.room_labels, smap.grid
+    if path.suffix.lower() != ".png":
+        raise IntelliMoveError(f"{path}: --previous must be a bundle directory or a room-id .png written by segment")
+    return read_room_ids(path), None

@@ -219,6 +219,11 @@ def _read_rooms_png(path: Path) -> np.ndarray:
     return arr.astype(np.uint16)
 
 
+def read_room_ids(path: str | os.PathLike) -> np.ndarray:
+    """The room ids (uint16, ``(row, col)``, 0 = none) of a 16-bit PNG such as ``segment`` writes."""
+    return _read_rooms_png(Path(path))
+
+
 def committed_files(path: str | os.PathLike) -> tuple[str, str]:
     """The names of the ``semantic.json`` and ``rooms.png`` that bundle ``path``'s
     ``map.yaml`` commits: the usual names, or the hidden versions of an interrupted save

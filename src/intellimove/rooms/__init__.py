@@ -31,6 +31,7 @@ from ..core.grid import OccupancyGrid
 from ..core.semantic_map import Door, Room, SemanticMap
 from . import constriction, distance, morphological, raw, voronoi
 from ._common import clearance, relabel
+from .stable import keep_ids
 from .doors import find_doors
 
 #: Method name -> segmentation function ``(free, resolution, **params) -> int32 labels``.
@@ -75,11 +76,12 @@ class RoomSegmentation:
 
     @property
     def n_rooms(self) -> int:
-        return int(self.labels.max(initial=0))
+        """The number of rooms (ids are 1..N, or with gaps when kept from a previous map)."""
+        return int(np.count_nonzero(np.bincount(self.labels.ravel())[1:]))
 
     def areas(self, resolution: float) -> np.ndarray:
-        """Area (m²) of rooms 1..N as an array indexed by ``id - 1``."""
-        return np.bincount(self.labels.ravel(), minlength=self.n_rooms + 1)[1:] * resolution**2
+        """Area (m²) of rooms 1..max id as an array indexed by ``id - 1`` (0 for unused ids)."""
+        return np.bincount(self.labels.ravel(), minlength=int(self.labels.max(initial=0)) + 1)[1:] * resolution**2
 
 
 def method_parameters(method: str) -> dict[str, float]:
@@ -118,6 +120,7 @@ def _check(grid: OccupancyGrid, method: str, params: dict[str, Any],
 
 def segment_rooms(grid: OccupancyGrid, method: str = DEFAULT_METHOD, *, source: str | None = None,
                   prepare: bool | None = None, prepare_params: dict[str, float] | None = None,
+                  previous: np.ndarray | None = None, previous_grid: OccupancyGrid | None = None,
                   **params: float) -> RoomSegmentation:
     """Segment the free space of ``grid`` into rooms and find the doors between them.
 
@@ -136,6 +139,13 @@ def segment_rooms(grid: OccupancyGrid, method: str = DEFAULT_METHOD, *, source: 
         :data:`PREPARED_BY_DEFAULT`.
     prepare_params : dict, optional
         Parameters of that stage (:data:`.raw.DEFAULTS`, metres / m² / fractions).
+    previous : (h, w) int array, optional
+        The room ids of an earlier segmentation of the same map (a smaller map of an
+        exploration in progress): rooms that overlap a previous room keep its id, new rooms
+        get fresh ids (:func:`.stable.keep_ids`), so ids may then have gaps.
+    previous_grid : OccupancyGrid, optional
+        The grid ``previous`` belongs to, to align the two through the map frame; without it
+        the two images share their bottom-left cell.
     **params
         The method's parameters, in metres / square metres (see ``docs/rooms.md``).
 
@@ -178,6 +188,9 @@ def segment_rooms(grid: OccupancyGrid, method: str = DEFAULT_METHOD, *, source: 
     if int(labels.max(initial=0)) > 65535:
         raise MapValueError(f"{int(labels.max())} segments found; room ids must fit in 16 bits")
     labels16 = labels.astype(np.uint16)
+    if previous is not None:
+        labels16 = keep_ids(labels16, previous, grid=grid if previous_grid is not None else None,
+                            previous_grid=previous_grid)
     doors = tuple(find_doors(labels16, grid))
     used = {**method_parameters(method), **params}
     if use_prepare:
@@ -223,5 +236,5 @@ def room_layer(grid: OccupancyGrid, seg: RoomSegmentation, *, robot_radius: floa
     return SemanticMap(grid, labels, rooms, doors, robot_radius=robot_radius, provenance=prov)
 
 
-__all__ = ["DEFAULT_METHOD", "METHODS", "RoomSegmentation", "clearance", "find_doors", "method_parameters",
-           "room_anchor_area", "room_layer", "segment_rooms"]
+__all__ = ["DEFAULT_METHOD", "METHODS", "PREPARED_BY_DEFAULT", "RoomSegmentation", "clearance", "find_doors",
+           "keep_ids", "method_parameters", "room_anchor_area", "room_layer", "segment_rooms"]
