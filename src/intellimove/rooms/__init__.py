@@ -30,7 +30,7 @@ from ..core.grid import MAX_CELLS as GRID_MAX_CELLS
 from ..core.grid import OccupancyGrid
 from ..core.semantic_map import Door, Room, SemanticMap
 from . import constriction, distance, morphological, raw, voronoi
-from ._common import clearance, relabel
+from ._common import clearance, grow, relabel
 from .stable import keep_ids
 from .doors import find_doors
 
@@ -179,10 +179,14 @@ def segment_rooms(grid: OccupancyGrid, method: str = DEFAULT_METHOD, *, source: 
     if not free.any():
         labels = np.zeros(grid.shape, np.int32)
     elif use_prepare:
-        prep = raw.prepare(free, grid.resolution, grid.unknown, **pp)
+        prep = raw.prepare(free, grid.resolution, grid.unknown, **{k: v for k, v in pp.items() if k != "join"})
         exterior = prep.exterior
         labels = fn(prep.space, grid.resolution, **params) if prep.space.any() else np.zeros(grid.shape, np.int32)
-        labels = relabel(np.where(free & ~exterior, labels, 0))
+        labels = raw.join_passages(labels, prep.space, grid.resolution, pp["join"])
+        inside = free & ~exterior
+        if (inside & ~prep.space & (labels == 0)).any():  # free cells under closed wall gaps
+            labels = grow(labels, inside)
+        labels = relabel(np.where(inside, labels, 0))
     else:
         labels = fn(free, grid.resolution, **params)
     if int(labels.max(initial=0)) > 65535:

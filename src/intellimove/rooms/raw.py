@@ -37,6 +37,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import math
+
 import cv2
 import numpy as np
 
@@ -54,7 +56,9 @@ class Prepared:
 
 #: Defaults of :func:`prepare` (metres / square metres / fractions), reported with the segmentation.
 DEFAULTS: dict[str, float] = {"speck_fill": 0.05, "ray_width": 0.4, "ray_reach": 0.4, "fan_area": 4.0,
-                              "envelope_gap": 4.0}
+                              "envelope_gap": 4.0, "wall_length": 0.8, "wall_reach": 0.15, "wall_gap": 0.0,
+                              "clutter": 0.0, "line_gap": 5.0, "passage": 3.0,
+                              "join": 0.7}
 
 
 def fill_specks(free: np.ndarray, max_cells: float) -> np.ndarray:
@@ -70,6 +74,126 @@ def fill_specks(free: np.ndarray, max_cells: float) -> np.ndarray:
     if not small.any():
         return free
     return free | small[comp[1:-1, 1:-1]]
+
+
+def _line(n: int, angle: float) -> np.ndarray:
+    """A line segment of ``n`` cells at ``angle`` (radians) as a structuring element."""
+    size = 2 * (n // 2) + 1
+    c = size // 2
+    line = np.zeros((size, size), np.uint8)
+    dx, dy = math.cos(angle) * c, math.sin(angle) * c
+    cv2.line(line, (int(round(c - dx)), int(round(c - dy))), (int(round(c + dx)), int(round(c + dy))), 1, 1)
+    return line
+
+
+def bridge(walls: np.ndarray, resolution: float, gap: float, directions: int = 24) -> np.ndarray:
+    """``walls`` with the gaps of at most ``gap`` metres between collinear pieces closed
+    (a closing with a line segment in each of ``directions`` directions)."""
+    n = max(3, int(round(cells(gap, resolution))) + 2)
+    w = walls.astype(np.uint8)
+    out = w.copy()
+    for k in range(directions):
+        out |= cv2.morphologyEx(w, cv2.MORPH_CLOSE, _line(n, math.pi * k / directions))
+    return out.astype(bool)
+
+
+def structure(obstacle: np.ndarray, resolution: float, length: float, directions: int = 24) -> np.ndarray:
+    """The obstacle cells on straight runs of at least ``length`` metres in one of
+    ``directions`` evenly spaced directions: the walls (morphological openings with line
+    segments, after a closing that joins a dotted wall's laser hits up to one cell apart)."""
+    n = max(2, int(round(cells(length, resolution))))
+    ob = cv2.morphologyEx(obstacle.astype(np.uint8), cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))
+    out = np.zeros(obstacle.shape, np.uint8)
+    for k in range(directions):
+        out |= cv2.morphologyEx(ob, cv2.MORPH_OPEN, _line(n, math.pi * k / directions))
+    return out.astype(bool) & obstacle
+
+
+def _reach(space: np.ndarray, p: np.ndarray, d: np.ndarray, steps: int) -> np.ndarray:
+    """For points ``p`` ((k, 2) x, y cells) and unit directions ``d`` ((k, 2)), the number of
+    cells of ``space`` passed before the first cell that is not (at most ``steps``)."""
+    t = np.arange(1, steps + 1)
+    xs = np.round(p[:, None, 0] + d[:, None, 0] * t).astype(int)
+    ys = np.round(p[:, None, 1] + d[:, None, 1] * t).astype(int)
+    h, w = space.shape
+    ok = (xs >= 0) & (xs < w) & (ys >= 0) & (ys < h)
+    inside = np.zeros(xs.shape, bool)
+    inside[ok] = space[ys[ok], xs[ok]]
+    blocked = ~inside
+    first = np.where(blocked.any(axis=1), blocked.argmax(axis=1), steps)
+    return first
+
+
+def _passage(space: np.ndarray, p0: tuple[float, float], p1: tuple[float, float], normal: tuple[float, float],
+             depth: float) -> bool:
+    """Whether the free space runs on for ``depth`` cells on both sides of the segment
+    ``p0``-``p1`` (x, y cells), across it (median over three points along it)."""
+    f = np.array([0.25, 0.5, 0.75])
+    pts = np.stack([p0[0] + f * (p1[0] - p0[0]), p0[1] + f * (p1[1] - p0[1])], axis=1)
+    n = np.array(normal, float)
+    steps = int(math.ceil(depth)) + 1
+    plus = _reach(space, pts, np.tile(n, (3, 1)), steps)
+    minus = _reach(space, pts, np.tile(-n, (3, 1)), steps)
+    return bool(np.median(np.minimum(plus, minus)) >= depth)
+
+
+def wall_lines(obstacle: np.ndarray, resolution: float, *, gap: float, support: float = 2.0,
+               piece: float = 0.5, tolerance_deg: float = 5.0, space: np.ndarray | None = None,
+               passage: float = 3.0) -> np.ndarray:
+    """Virtual walls across the gaps of the building's wall lines (after ROSE²).
+
+    Straight wall pieces of at least ``piece`` m are found with the probabilistic Hough
+    transform; the dominant wall direction (the length-weighted mode of their angles modulo
+    90 degrees) and its perpendicular keep the pieces within ``tolerance_deg`` of them. Pieces
+    on one line (offsets within 0.15 m) form a wall line; on a line whose pieces add up to
+    ``support`` m or more, each gap of at most ``gap`` m between consecutive pieces is drawn
+    closed — unless, given ``space``, the free space runs on for ``passage`` m or more on
+    both sides of the gap, across it (the gap is then a passage along a corridor, not an
+    opening in a wall). Returns the mask of the drawn cells.
+    """
+    out = np.zeros(obstacle.shape, np.uint8)
+    px = cells(piece, resolution)
+    segs = cv2.HoughLinesP(obstacle.astype(np.uint8), 1, math.pi / 180, max(5, int(px * 0.6)),
+                           minLineLength=max(3, int(px)), maxLineGap=max(1, int(cells(0.2, resolution))))
+    if segs is None or not len(segs):
+        return out.astype(bool)
+    segs = np.asarray(segs).reshape(-1, 4).astype(np.float64)
+    x0, y0, x1, y1 = segs[:, 0], segs[:, 1], segs[:, 2], segs[:, 3]
+    ang = np.arctan2(y1 - y0, x1 - x0) % math.pi
+    length = np.hypot(x1 - x0, y1 - y0)
+    folded = np.degrees(ang) % 90.0
+    hist = np.bincount(np.round(folded).astype(int) % 90, weights=length, minlength=90)
+    smooth = hist + np.roll(hist, 1) + np.roll(hist, -1)
+    dom = math.radians(float(np.argmax(smooth)))
+    tol = math.radians(tolerance_deg)
+    for theta in (dom, dom + math.pi / 2):
+        diff = np.abs((ang - theta + math.pi / 2) % math.pi - math.pi / 2)
+        sel = diff <= tol
+        if not sel.any():
+            continue
+        c, s_ = math.cos(theta), math.sin(theta)
+        t0 = x0[sel] * c + y0[sel] * s_
+        t1 = x1[sel] * c + y1[sel] * s_
+        rho = (-(x0[sel] + x1[sel]) * s_ + (y0[sel] + y1[sel]) * c) / 2.0
+        lo, hi = np.minimum(t0, t1), np.maximum(t0, t1)
+        order = np.argsort(rho)
+        rho, lo, hi = rho[order], lo[order], hi[order]
+        breaks = np.flatnonzero(np.diff(rho) > cells(0.15, resolution)) + 1
+        for idx in np.split(np.arange(len(rho)), breaks):
+            if (hi[idx] - lo[idx]).sum() < cells(support, resolution) or len(idx) < 2:
+                continue
+            r = float(np.median(rho[idx]))
+            iv = sorted(zip(lo[idx].tolist(), hi[idx].tolist(), strict=True))
+            end = iv[0][1]
+            for a, b in iv[1:]:
+                if a > end and a - end <= cells(gap, resolution):
+                    p0 = (end * c - r * s_, end * s_ + r * c)
+                    p1 = (a * c - r * s_, a * s_ + r * c)
+                    if space is None or not _passage(space, p0, p1, (-s_, c), cells(passage, resolution)):
+                        cv2.line(out, (int(round(p0[0])), int(round(p0[1]))), (int(round(p1[0])), int(round(p1[1]))),
+                                 1, 2)
+                end = max(end, b)
+    return out.astype(bool)
 
 
 def envelope(obstacle: np.ndarray, resolution: float, gap: float) -> np.ndarray:
@@ -101,7 +225,10 @@ def envelope(obstacle: np.ndarray, resolution: float, gap: float) -> np.ndarray:
 def prepare(free: np.ndarray, resolution: float, unknown: np.ndarray | None = None, *,
             speck_fill: float = DEFAULTS["speck_fill"], ray_width: float = DEFAULTS["ray_width"],
             ray_reach: float = DEFAULTS["ray_reach"], fan_area: float = DEFAULTS["fan_area"],
-            envelope_gap: float = DEFAULTS["envelope_gap"]) -> Prepared:
+            envelope_gap: float = DEFAULTS["envelope_gap"], wall_length: float = DEFAULTS["wall_length"],
+            wall_reach: float = DEFAULTS["wall_reach"], wall_gap: float = DEFAULTS["wall_gap"],
+            clutter: float = DEFAULTS["clutter"], line_gap: float = DEFAULTS["line_gap"],
+            passage: float = DEFAULTS["passage"]) -> Prepared:
     """The space to segment and the exterior of a raw map (module docstring).
 
     Parameters
@@ -122,8 +249,27 @@ def prepare(free: np.ndarray, resolution: float, unknown: np.ndarray | None = No
         Solid free parts outside the envelope of at most this area (m²) are exterior.
     envelope_gap : float
         The widest opening (m) in the outer walls that the envelope bridges.
+    wall_length : float
+        Walls are straight runs of obstacle cells at least this long (m).
+    wall_reach, clutter : float
+        With ``clutter`` 1, obstacle cells farther than ``wall_reach`` (m) from any wall are
+        clutter and count as free space (0: off).
+    wall_gap : float
+        Gaps of at most this width (m) between collinear walls (doorways, unseen stretches)
+        are closed while segmenting (0: none); the free cells under them join a room after.
     """
     space = fill_specks(free, cells2(speck_fill, resolution))
+    if line_gap > 0:
+        obstacle = ~space if unknown is None else ~space & ~unknown
+        space = space & ~wall_lines(obstacle, resolution, gap=line_gap, space=space, passage=passage)
+    if wall_length > 0 and (clutter > 0 or wall_gap > 0):
+        obstacle = ~space if unknown is None else ~space & ~unknown
+        walls = structure(obstacle, resolution, wall_length)
+        if clutter > 0:
+            near = cv2.distanceTransform((~walls).astype(np.uint8), cv2.DIST_L2, 3) <= cells(wall_reach, resolution)
+            space = space | (obstacle & ~near)
+        if wall_gap > 0:
+            space = space & ~bridge(walls, resolution, wall_gap)
     exterior = np.zeros(free.shape, bool)
     r = cells(ray_width, resolution) / 2.0
     if unknown is None or not unknown.any() or ray_width <= 0 or r < 1.0 or not free.any():
@@ -152,3 +298,34 @@ def prepare(free: np.ndarray, resolution: float, unknown: np.ndarray | None = No
             fans = cv2.dilate(fans.astype(np.uint8), disk(cells(ray_reach, resolution))).astype(bool)
             exterior |= free & outside & fans
     return Prepared(space & ~exterior, exterior)
+
+
+def join_passages(labels: np.ndarray, space: np.ndarray, resolution: float, ratio: float) -> np.ndarray:
+    """Merge adjacent segments whose contact is at least ``ratio`` times the widest disk that
+    fits in the narrower of the two (a corridor cut into pieces, not a door: a door is
+    narrower than the spaces on both of its sides). Largest contacts first; ``labels``
+    ``(row, col)`` int32 on ``space``, renumbered 1..N."""
+    from scipy import ndimage
+
+    from ._common import adjacency, relabel
+
+    top = int(labels.max(initial=0))
+    if top < 2 or ratio <= 0:
+        return labels
+    dist = cv2.distanceTransform(np.pad(space, 1).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)[1:-1, 1:-1]
+    widest = 2.0 * np.asarray(ndimage.maximum(dist, labels, index=np.arange(top + 1)), float)
+    parent = np.arange(top + 1, dtype=np.int64)
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = int(parent[i])
+        return i
+
+    for (a, b), c in sorted(adjacency(labels).items(), key=lambda kv: -kv[1]):
+        if c >= ratio * min(widest[a], widest[b]):
+            ra, rb = find(a), find(b)
+            if ra != rb:
+                parent[max(ra, rb)] = min(ra, rb)
+    roots = np.array([find(i) for i in range(top + 1)], np.int64)
+    return relabel(roots[labels])
