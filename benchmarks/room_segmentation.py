@@ -2,6 +2,7 @@
 
     python benchmarks/room_segmentation.py            # every method, every map (a few minutes)
     python benchmarks/room_segmentation.py --methods constriction --no-floors
+    python benchmarks/room_segmentation.py --no-clean        # only the raw SLAM maps (issue 17)
 
 Benchmark maps (``../shared/data/room_segmentation``, Bormann et al. 2016): each map and its
 ``_furnitures`` variant is read with the benchmark's convention (grey >= 250 free, 0.05 m),
@@ -38,9 +39,13 @@ from intellimove.io.floorplan_xml import read_floorplan_xml
 from intellimove.io.image_map import load_image_map, read_grey_image
 from intellimove.rooms import METHODS, segment_rooms
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _raw_rooms import end_to_end, raw_table, stability  # noqa: E402
+
 REPO = Path(__file__).resolve().parents[1]
 DATA = (REPO / ".." / "shared" / "data").resolve()
 BENCH = DATA / "room_segmentation"
+RAW = DATA / "room_segmentation_raw"
 FLOORS = DATA / "floorplans" / "offices"
 RESOLUTION = 0.05
 
@@ -95,12 +100,25 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=3,
                     help="runs per benchmark map for its time (median; importer floors run once)")
     ap.add_argument("--per-map", action="store_true", help="print one row per map too")
+    ap.add_argument("--no-clean", action="store_true", help="skip the clean benchmark maps and the floors")
+    ap.add_argument("--no-raw", action="store_true", help="skip the raw SLAM maps and the id stability")
+    ap.add_argument("--no-e2e", action="store_true", help="skip the Intel lab from its log")
     ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                     help="a parameter for the (single) method given with --methods")
     args = ap.parse_args(argv)
     params = {k: float(v) for k, v in (p.split("=", 1) for p in args.param)}
     if params and len(args.methods) != 1:
         ap.error("--param needs exactly one method in --methods")
+    if not args.no_raw:
+        if RAW.is_dir():
+            raw_table(RAW, args.repeat)
+            stability(RAW)
+        else:
+            print(f"raw maps not found at {RAW}; skipped", file=sys.stderr)
+    if not args.no_e2e:
+        end_to_end(DATA)
+    if args.no_clean:
+        return 0
     if not BENCH.is_dir():
         print(f"benchmark maps not found at {BENCH}; nothing to do", file=sys.stderr)
         return 1

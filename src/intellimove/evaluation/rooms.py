@@ -72,3 +72,48 @@ def score(predicted: np.ndarray, truth: np.ndarray, *, min_pixels: int = 100) ->
     if not len(rooms) and len(segs):
         precision = 0.0
     return Score(recall, precision, len(rooms), len(segs))
+
+
+def rooms_from_colour_ground_truth(rgb: np.ndarray) -> np.ndarray:
+    """Ground-truth room labels (int32) of a colour GT image (ROSE²'s raw-map set): every
+    colour is one room, black (0, 0, 0) is no room. Labels follow the colours' sorted order."""
+    if rgb.ndim != 3 or rgb.shape[2] < 3:
+        raise MapValueError(f"colour ground truth must be an (H, W, 3) image, got shape {rgb.shape}")
+    a = rgb[..., :3].astype(np.int64)
+    key = (a[..., 0] << 16) | (a[..., 1] << 8) | a[..., 2]
+    colours, inv = np.unique(key, return_inverse=True)
+    labels = inv.reshape(key.shape).astype(np.int32)
+    return labels if colours[0] == 0 else labels + 1
+
+
+def id_stability(truth: list[np.ndarray], predicted: list[np.ndarray], *, min_pixels: int = 200,
+                 min_share: float = 0.5) -> tuple[int, int]:
+    """``(kept, total)`` over consecutive maps of a growing map: the ground-truth rooms found in
+    both maps ``k`` and ``k + 1`` (matched one to one by overlap, sharing at least ``min_share``
+    of the smaller, both larger than ``min_pixels``) whose predicted id — the id covering most
+    of the room — is the same in both. The images of a sequence share their bottom-left cell.
+    """
+    from scipy.optimize import linear_sum_assignment
+
+    kept = total = 0
+    for (t0, t1, p0, p1) in zip(truth[:-1], truth[1:], predicted[:-1], predicted[1:], strict=True):
+        h = min(t0.shape[0], t1.shape[0])
+        w = min(t0.shape[1], t1.shape[1])
+        a, b = t0[t0.shape[0] - h:, :w].astype(np.int64), t1[t1.shape[0] - h:, :w].astype(np.int64)
+        qa, qb = p0[p0.shape[0] - h:, :w].astype(np.int64), p1[p1.shape[0] - h:, :w].astype(np.int64)
+        na, nb = int(a.max()) + 1, int(b.max()) + 1
+        both = (a > 0) & (b > 0)
+        inter = np.bincount(a[both] * nb + b[both], minlength=na * nb).reshape(na, nb)
+        size_a = np.bincount(t0.ravel().astype(np.int64), minlength=na)
+        size_b = np.bincount(t1.ravel().astype(np.int64), minlength=nb)
+        rows, cols = linear_sum_assignment(inter, maximize=True)
+        for i, j in zip(rows.tolist(), cols.tolist(), strict=True):
+            if not (i and j) or size_a[i] <= min_pixels or size_b[j] <= min_pixels:
+                continue
+            if inter[i, j] < min_share * min(size_a[i], size_b[j]):
+                continue
+            total += 1
+            ida = np.bincount(qa[a == i]).argmax() if (a == i).any() else 0
+            idb = np.bincount(qb[b == j]).argmax() if (b == j).any() else 0
+            kept += int(ida > 0 and ida == idb)
+    return kept, total

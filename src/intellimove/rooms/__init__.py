@@ -182,7 +182,8 @@ def segment_rooms(grid: OccupancyGrid, method: str = DEFAULT_METHOD, *, source: 
         prep = raw.prepare(free, grid.resolution, grid.unknown, **{k: v for k, v in pp.items() if k != "join"})
         exterior = prep.exterior
         labels = fn(prep.space, grid.resolution, **params) if prep.space.any() else np.zeros(grid.shape, np.int32)
-        labels = raw.join_passages(labels, prep.space, grid.resolution, pp["join"])
+        if prep.raw:
+            labels = raw.join_passages(labels, prep.space, grid.resolution, pp["join"])
         inside = free & ~exterior
         if (inside & ~prep.space & (labels == 0)).any():  # free cells under closed wall gaps
             labels = grow(labels, inside)

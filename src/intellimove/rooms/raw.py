@@ -48,16 +48,18 @@ from ._common import cells, cells2, disk
 @dataclass(frozen=True, eq=False)
 class Prepared:
     """The result of :func:`prepare`: ``space`` (bool, the mask to segment) and ``exterior``
-    (bool, free cells outside the building), both ``(row, col)`` of the grid's shape."""
+    (bool, free cells outside the building), both ``(row, col)`` of the grid's shape, and
+    ``raw``: whether the map shows a SLAM map's traces (unknown space inside the building), so
+    that the repairs of wall gaps and cut corridors apply."""
 
     space: np.ndarray
     exterior: np.ndarray
+    raw: bool
 
 
 #: Defaults of :func:`prepare` (metres / square metres / fractions), reported with the segmentation.
 DEFAULTS: dict[str, float] = {"speck_fill": 0.05, "ray_width": 0.4, "ray_reach": 0.4, "fan_area": 4.0,
-                              "envelope_gap": 4.0, "wall_length": 0.8, "wall_reach": 0.15, "wall_gap": 0.0,
-                              "clutter": 0.0, "line_gap": 5.0, "passage": 3.0,
+                              "envelope_gap": 4.0, "line_gap": 5.0, "passage": 3.0, "raw_frontier": 0.02,
                               "join": 0.7}
 
 
@@ -76,39 +78,6 @@ def fill_specks(free: np.ndarray, max_cells: float) -> np.ndarray:
     return free | small[comp[1:-1, 1:-1]]
 
 
-def _line(n: int, angle: float) -> np.ndarray:
-    """A line segment of ``n`` cells at ``angle`` (radians) as a structuring element."""
-    size = 2 * (n // 2) + 1
-    c = size // 2
-    line = np.zeros((size, size), np.uint8)
-    dx, dy = math.cos(angle) * c, math.sin(angle) * c
-    cv2.line(line, (int(round(c - dx)), int(round(c - dy))), (int(round(c + dx)), int(round(c + dy))), 1, 1)
-    return line
-
-
-def bridge(walls: np.ndarray, resolution: float, gap: float, directions: int = 24) -> np.ndarray:
-    """``walls`` with the gaps of at most ``gap`` metres between collinear pieces closed
-    (a closing with a line segment in each of ``directions`` directions)."""
-    n = max(3, int(round(cells(gap, resolution))) + 2)
-    w = walls.astype(np.uint8)
-    out = w.copy()
-    for k in range(directions):
-        out |= cv2.morphologyEx(w, cv2.MORPH_CLOSE, _line(n, math.pi * k / directions))
-    return out.astype(bool)
-
-
-def structure(obstacle: np.ndarray, resolution: float, length: float, directions: int = 24) -> np.ndarray:
-    """The obstacle cells on straight runs of at least ``length`` metres in one of
-    ``directions`` evenly spaced directions: the walls (morphological openings with line
-    segments, after a closing that joins a dotted wall's laser hits up to one cell apart)."""
-    n = max(2, int(round(cells(length, resolution))))
-    ob = cv2.morphologyEx(obstacle.astype(np.uint8), cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))
-    out = np.zeros(obstacle.shape, np.uint8)
-    for k in range(directions):
-        out |= cv2.morphologyEx(ob, cv2.MORPH_OPEN, _line(n, math.pi * k / directions))
-    return out.astype(bool) & obstacle
-
-
 def _reach(space: np.ndarray, p: np.ndarray, d: np.ndarray, steps: int) -> np.ndarray:
     """For points ``p`` ((k, 2) x, y cells) and unit directions ``d`` ((k, 2)), the number of
     cells of ``space`` passed before the first cell that is not (at most ``steps``)."""
@@ -120,8 +89,7 @@ def _reach(space: np.ndarray, p: np.ndarray, d: np.ndarray, steps: int) -> np.nd
     inside = np.zeros(xs.shape, bool)
     inside[ok] = space[ys[ok], xs[ok]]
     blocked = ~inside
-    first = np.where(blocked.any(axis=1), blocked.argmax(axis=1), steps)
-    return first
+    return np.where(blocked.any(axis=1), blocked.argmax(axis=1), steps)
 
 
 def _passage(space: np.ndarray, p0: tuple[float, float], p1: tuple[float, float], normal: tuple[float, float],
@@ -196,19 +164,36 @@ def wall_lines(obstacle: np.ndarray, resolution: float, *, gap: float, support: 
     return out.astype(bool)
 
 
+def frontier_share(free: np.ndarray, unknown: np.ndarray) -> float:
+    """The share of the free space's border cells (free cells with a non-free 8-neighbour)
+    that touch an unknown cell: near 0 for a plan, whose free space ends at walls; large for
+    a SLAM map, whose free space also ends where the sensor stopped seeing."""
+    k = np.ones((3, 3), np.uint8)
+    border = free & (cv2.erode(free.astype(np.uint8), k, borderType=cv2.BORDER_CONSTANT, borderValue=0) == 0)
+    front = border & (cv2.dilate(unknown.astype(np.uint8), k) > 0)
+    return float(front.sum()) / max(int(border.sum()), 1)
+
+
+def _max_pool(mask: np.ndarray, f: int) -> np.ndarray:
+    """``mask`` as uint8 on cells ``f`` times larger: a coarse cell is set if any of its cells is."""
+    if f <= 1:
+        return mask.astype(np.uint8)
+    h, w = mask.shape
+    hp, wp = -(-h // f) * f, -(-w // f) * f
+    padded = np.zeros((hp, wp), np.uint8)
+    padded[:h, :w] = mask
+    grown = cv2.dilate(padded, np.ones((f, f), np.uint8), anchor=(f - 1, f - 1), borderType=cv2.BORDER_CONSTANT,
+                       borderValue=0)
+    return np.ascontiguousarray(grown[f - 1::f, f - 1::f])
+
+
 def envelope(obstacle: np.ndarray, resolution: float, gap: float) -> np.ndarray:
     """The building's footprint: ``obstacle`` closed with a disk of diameter ``gap`` (m), its
     holes filled (flood fill from outside the image). Worked out at about 0.1 m per cell
     (a coarse cell is an obstacle if any of its cells is)."""
     f = max(1, int(0.1 / resolution + 1e-9))
     h, w = obstacle.shape
-    if f > 1:
-        hp, wp = -(-h // f) * f, -(-w // f) * f
-        padded = np.zeros((hp, wp), np.uint8)
-        padded[:h, :w] = obstacle
-        coarse = padded.reshape(hp // f, f, wp // f, f).max(axis=(1, 3))
-    else:
-        coarse = obstacle.astype(np.uint8)
+    coarse = _max_pool(obstacle, f)
     r = cells(gap, resolution * f) / 2.0
     margin = int(np.ceil(r)) + 2
     big = np.pad(coarse, margin)
@@ -225,9 +210,8 @@ def envelope(obstacle: np.ndarray, resolution: float, gap: float) -> np.ndarray:
 def prepare(free: np.ndarray, resolution: float, unknown: np.ndarray | None = None, *,
             speck_fill: float = DEFAULTS["speck_fill"], ray_width: float = DEFAULTS["ray_width"],
             ray_reach: float = DEFAULTS["ray_reach"], fan_area: float = DEFAULTS["fan_area"],
-            envelope_gap: float = DEFAULTS["envelope_gap"], wall_length: float = DEFAULTS["wall_length"],
-            wall_reach: float = DEFAULTS["wall_reach"], wall_gap: float = DEFAULTS["wall_gap"],
-            clutter: float = DEFAULTS["clutter"], line_gap: float = DEFAULTS["line_gap"],
+            envelope_gap: float = DEFAULTS["envelope_gap"], line_gap: float = DEFAULTS["line_gap"],
+            raw_frontier: float = DEFAULTS["raw_frontier"],
             passage: float = DEFAULTS["passage"]) -> Prepared:
     """The space to segment and the exterior of a raw map (module docstring).
 
@@ -249,37 +233,30 @@ def prepare(free: np.ndarray, resolution: float, unknown: np.ndarray | None = No
         Solid free parts outside the envelope of at most this area (m²) are exterior.
     envelope_gap : float
         The widest opening (m) in the outer walls that the envelope bridges.
-    wall_length : float
-        Walls are straight runs of obstacle cells at least this long (m).
-    wall_reach, clutter : float
-        With ``clutter`` 1, obstacle cells farther than ``wall_reach`` (m) from any wall are
-        clutter and count as free space (0: off).
-    wall_gap : float
-        Gaps of at most this width (m) between collinear walls (doorways, unseen stretches)
-        are closed while segmenting (0: none); the free cells under them join a room after.
+    line_gap, passage : float
+        Gaps of at most ``line_gap`` (m) in the building's wall lines are closed while
+        segmenting, except where the free space runs on for ``passage`` m on both sides
+        (:func:`wall_lines`; ``line_gap`` 0: none). The free cells under them join a room after.
+    raw_frontier : float
+        The map is a raw SLAM map — and its wall gaps are closed — when at least this share
+        of the free space's border cells touch unknown cells (:func:`frontier_share`; at most
+        0.5 % on the 48 rasterised office floors, 36-83 % on the Intel and Bremen SLAM maps).
     """
     space = fill_specks(free, cells2(speck_fill, resolution))
-    if line_gap > 0:
-        obstacle = ~space if unknown is None else ~space & ~unknown
-        space = space & ~wall_lines(obstacle, resolution, gap=line_gap, space=space, passage=passage)
-    if wall_length > 0 and (clutter > 0 or wall_gap > 0):
-        obstacle = ~space if unknown is None else ~space & ~unknown
-        walls = structure(obstacle, resolution, wall_length)
-        if clutter > 0:
-            near = cv2.distanceTransform((~walls).astype(np.uint8), cv2.DIST_L2, 3) <= cells(wall_reach, resolution)
-            space = space | (obstacle & ~near)
-        if wall_gap > 0:
-            space = space & ~bridge(walls, resolution, wall_gap)
     exterior = np.zeros(free.shape, bool)
+    if unknown is None or not unknown.any() or not free.any():
+        return Prepared(space, exterior, False)
+    inside_env = envelope(~free & ~unknown, resolution, envelope_gap)
+    raw = frontier_share(free, unknown) >= raw_frontier
+    if raw and line_gap > 0:
+        space = space & ~wall_lines(~space & ~unknown, resolution, gap=line_gap, space=space, passage=passage)
+    outside = ~inside_env
     r = cells(ray_width, resolution) / 2.0
-    if unknown is None or not unknown.any() or ray_width <= 0 or r < 1.0 or not free.any():
-        return Prepared(space, exterior)
-    outside = ~envelope(~free & ~unknown, resolution, envelope_gap)
-    if not (outside & free).any():
-        return Prepared(space, exterior)
+    if ray_width <= 0 or r < 1.0 or not (outside & free).any():
+        return Prepared(space, exterior, raw)
     solid = cv2.morphologyEx(space.astype(np.uint8), cv2.MORPH_OPEN, disk(r)).astype(bool)
     if not solid.any():
-        return Prepared(space, exterior)
+        return Prepared(space, exterior, raw)
     # every cell's distance (cells) to the solid free space, and which solid part is nearest
     far, part = cv2.distanceTransformWithLabels((~solid).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_5,
                                                 labelType=cv2.DIST_LABEL_CCOMP)
@@ -297,7 +274,7 @@ def prepare(free: np.ndarray, resolution: float, unknown: np.ndarray | None = No
         if fans.any():  # with the thin cells next to them (the rays' roots)
             fans = cv2.dilate(fans.astype(np.uint8), disk(cells(ray_reach, resolution))).astype(bool)
             exterior |= free & outside & fans
-    return Prepared(space & ~exterior, exterior)
+    return Prepared(space & ~exterior, exterior, raw)
 
 
 def join_passages(labels: np.ndarray, space: np.ndarray, resolution: float, ratio: float) -> np.ndarray:
@@ -305,15 +282,15 @@ def join_passages(labels: np.ndarray, space: np.ndarray, resolution: float, rati
     fits in the narrower of the two (a corridor cut into pieces, not a door: a door is
     narrower than the spaces on both of its sides). Largest contacts first; ``labels``
     ``(row, col)`` int32 on ``space``, renumbered 1..N."""
-    from scipy import ndimage
-
     from ._common import adjacency, relabel
 
     top = int(labels.max(initial=0))
     if top < 2 or ratio <= 0:
         return labels
     dist = cv2.distanceTransform(np.pad(space, 1).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)[1:-1, 1:-1]
-    widest = 2.0 * np.asarray(ndimage.maximum(dist, labels, index=np.arange(top + 1)), float)
+    widest = np.zeros(top + 1, np.float64)  # on every other cell: the maximum to a cell
+    np.maximum.at(widest, labels[::2, ::2].ravel(), dist[::2, ::2].ravel().astype(np.float64))
+    widest *= 2.0
     parent = np.arange(top + 1, dtype=np.int64)
 
     def find(i: int) -> int:

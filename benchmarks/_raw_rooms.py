@@ -1,0 +1,200 @@
+"""The raw SLAM map part of ``benchmarks/room_segmentation.py`` (issue 17).
+
+* **Raw maps** (``../shared/data/room_segmentation_raw``, ROSE²'s data): the 8 full maps and the
+  partial maps 3..16 of the Bremen exploration (map 17 is the full ``map17``): 22 maps. Each is
+  read as the data README says (grey > 230 free, the background grey +-3 unknown, the rest
+  obstacles), segmented with the default method, and scored as ROSE² scores it (Bormann's recall
+  and precision, mean over rooms then maps, GT regions and segments of <= 200 px ignored).
+  Resolution: the documented one (0.05 m, Freiburg 101 0.1 m; 0.05 m assumed for the two maps of
+  unknown origin); the table also prints the estimate of ``intellimove.rooms.resolution`` and the
+  scores at 0.8x and 1.2x the resolution.
+  **Split:** the parameters were chosen on the Intel and Bremen maps (tuned); the Freiburg maps and
+  the two maps of unknown origin were never looked at while choosing them (untuned).
+* **ROSE²** figures on the same maps: ``prec micro`` / ``rec micro`` of ROSE² ("geometrical") in
+  its repository's evaluation tables (goldleaf3i/declutter-reconstruct @ 599e1ed,
+  ``RESULTS/FULL MAPS/average_evaluation.txt`` table ``tab:new_sample`` and
+  ``RESULTS/INCREMENTAL PARTIAL MAPS/ubremen_cartesium/average_evaluation.txt`` table
+  ``tab:ubremen-cartesium``, per-map rows "All results of run").
+* **Room ids while exploring**: maps 3..17 segmented in order, each with the previous one's rooms
+  given (``segment_rooms(previous=...)``); the fraction of ground-truth rooms present in two
+  consecutive maps whose predicted id is the same in both (``evaluation.rooms.id_stability``),
+  beside the same without ``previous``.
+* **End to end**: the map ``intellimove slam`` builds from ``../shared/data/slam/intel.gfs.log``
+  (cached in the temp folder), segmented, its labels laid onto ``room_segmentation/lab_intel.png``
+  by the similarity transform that matches the two maps' free space
+  (``evaluation.registration``), scored against ``lab_intel_gt_segmentation.png`` (parts of
+  <= 100 px ignored, as in the clean benchmark).
+"""
+
+from __future__ import annotations
+
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from intellimove.core.grid import OccupancyGrid
+from intellimove.evaluation.rooms import id_stability, rooms_from_colour_ground_truth, rooms_from_ground_truth, score
+from intellimove.io.image_map import load_image_map, read_grey_image
+from intellimove.rooms import segment_rooms
+from intellimove.rooms.resolution import estimate_resolution
+
+FREE_ABOVE = 231  # grey > 230 is free (the GT was thresholded there)
+UNKNOWN_TOLERANCE = 3
+
+#: name -> (folder, building, documented resolution or None, tuned?)
+RAW_MAPS: dict[str, tuple[str, str, float | None, bool]] = {
+    "map23": ("full", "Intel Research Lab", 0.05, True),
+    "NOGT-intel_map": ("full", "Intel Research Lab", 0.05, True),
+    "freiburg_building52": ("full", "Freiburg 52", 0.05, False),
+    "freiburg_building101": ("full", "Freiburg 101", 0.1, False),
+    "ubremen-cartesium-demo4": ("full", "Bremen Cartesium", 0.05, True),
+    "map17": ("full", "Bremen Cartesium", 0.05, True),
+    "map_with_clutter": ("full", "unknown", None, False),
+    "photo_2020-01-08_09-53-31": ("full", "unknown", None, False),
+    **{f"map{k}": ("incremental_bremen", "Bremen Cartesium (partial)", 0.05, True) for k in range(3, 17)},
+}
+
+#: ROSE² ("geometrical") (recall micro, precision micro) %, from its repository's tables (module docstring).
+ROSE2: dict[str, tuple[float, float]] = {
+    "map23": (97.720, 88.792), "NOGT-intel_map": (92.601, 86.611), "freiburg_building52": (96.740, 95.306),
+    "freiburg_building101": (90.846, 99.071), "ubremen-cartesium-demo4": (89.594, 87.796),
+    "map17": (91.271, 79.782), "map_with_clutter": (85.264, 67.871), "photo_2020-01-08_09-53-31": (98.274, 91.583),
+    "map3": (94.549, 77.810), "map4": (94.942, 74.393), "map5": (93.976, 82.522), "map6": (97.160, 75.504),
+    "map7": (97.991, 77.888), "map8": (97.099, 77.437), "map9": (94.704, 84.267), "map10": (94.262, 82.358),
+    "map11": (90.489, 80.525), "map12": (93.281, 80.176), "map13": (89.278, 82.940), "map14": (95.450, 83.469),
+    "map15": (95.290, 83.913), "map16": (94.863, 82.486),
+}
+
+
+def read_raw(raw_dir: Path, name: str, resolution: float) -> tuple[OccupancyGrid, np.ndarray]:
+    """The grid and GT labels of one raw map (the map cropped to the GT where they differ by a pixel)."""
+    from PIL import Image
+
+    folder = raw_dir / RAW_MAPS[name][0] if name in RAW_MAPS else raw_dir / "incremental_bremen"
+    with Image.open(folder / f"{name}_gt.png") as img:
+        truth = rooms_from_colour_ground_truth(np.asarray(img.convert("RGB")))
+    grid = load_image_map(folder / f"{name}.png", resolution, free_threshold=FREE_ABOVE,
+                          unknown_tolerance=UNKNOWN_TOLERANCE)
+    if grid.shape != truth.shape:
+        h, w = min(grid.shape[0], truth.shape[0]), min(grid.shape[1], truth.shape[1])
+        grid = OccupancyGrid(grid.data[:h, :w], grid.resolution)
+        truth = truth[:h, :w]
+    return grid, truth
+
+
+def _timed(grid: OccupancyGrid, repeat: int):
+    runs, seg = [], None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        seg = segment_rooms(grid)
+        runs.append(time.perf_counter() - t0)
+    return seg, statistics.median(runs)
+
+
+def raw_table(raw_dir: Path, repeat: int = 1) -> list[dict]:
+    """One row per raw map (module docstring); prints the table and the means."""
+    rows = []
+    print("\nRaw SLAM maps (ROSE² data): recall / precision %, Bormann's averages, parts <= 200 px ignored")
+    head = ("| map | building | split | res. used (m) | res. estimated (m) | R / P % | time (s) | R / P at 0.8x res. "
+            "| R / P at 1.2x res. | ROSE² R / P % |")
+    print(head)
+    print("|" + "---|" * (head.count("|") - 1))
+    for name, (_folder, building, documented, tuned) in RAW_MAPS.items():
+        res = documented or 0.05
+        grid, truth = read_raw(raw_dir, name, res)
+        seg, dt = _timed(grid, repeat)
+        s = score(seg.labels, truth, min_pixels=200)
+        est, _n = estimate_resolution(grid)
+        off = []
+        for f in (0.8, 1.2):
+            g2 = OccupancyGrid(grid.data, res * f, grid.origin)
+            s2 = score(segment_rooms(g2).labels, truth, min_pixels=200)
+            off.append((s2.recall, s2.precision))
+        rr, rp = ROSE2[name]
+        row = {"map": name, "tuned": tuned, "R": s.recall, "P": s.precision, "t": dt, "est": est,
+               "R08": off[0][0], "P08": off[0][1], "R12": off[1][0], "P12": off[1][1], "roseR": rr, "roseP": rp}
+        rows.append(row)
+        used = f"{res:.2f}" if documented else f"{res:.2f} (assumed)"
+        print(f"| {name} | {building} | {'tuned' if tuned else 'untuned'} | {used} | {est:.3f} | "
+              f"{100 * s.recall:.1f} / {100 * s.precision:.1f} | {dt:.2f} | {100 * off[0][0]:.1f} / {100 * off[0][1]:.1f} "
+              f"| {100 * off[1][0]:.1f} / {100 * off[1][1]:.1f} | {rr:.1f} / {rp:.1f} |", flush=True)
+    for label, sel in (("tuned (Intel, Bremen)", [r for r in rows if r["tuned"]]),
+                       ("untuned (Freiburg 52 and 101, 2 of unknown origin)", [r for r in rows if not r["tuned"]]),
+                       ("all", rows)):
+        def m(k: str, sel: list[dict] = sel) -> float:
+            return 100 * float(np.mean([r[k] for r in sel]))
+
+        times = [r["t"] for r in sel]
+        print(f"| **mean, {label}: {len(sel)} maps** | | | | | **{m('R'):.1f} / {m('P'):.1f}** | "
+              f"median {statistics.median(times):.2f}, max {max(times):.2f} | {m('R08'):.1f} / {m('P08'):.1f} | "
+              f"{m('R12'):.1f} / {m('P12'):.1f} | {m('roseR') / 100:.1f} / {m('roseP') / 100:.1f} |")
+    return rows
+
+
+def stability(raw_dir: Path) -> None:
+    """Room ids kept across the Bremen exploration, maps 3..17 (module docstring)."""
+    truths, with_prev, without = [], [], []
+    previous = None
+    for k in range(3, 18):
+        grid, truth = _read_incremental(raw_dir, k)
+        seg = segment_rooms(grid, previous=previous)
+        previous = seg.labels
+        truths.append(truth)
+        with_prev.append(seg.labels)
+        without.append(segment_rooms(grid).labels)
+    kept, total = id_stability(truths, with_prev)
+    kept0, total0 = id_stability(truths, without)
+    print(f"\nRoom ids kept between consecutive partial maps (Bremen 3..17, 14 steps): {kept} of {total} GT rooms "
+          f"present in both ({100 * kept / max(total, 1):.1f} %) with the previous map given; "
+          f"{kept0} of {total0} ({100 * kept0 / max(total0, 1):.1f} %) segmenting each map afresh")
+
+
+def _read_incremental(raw_dir: Path, k: int) -> tuple[OccupancyGrid, np.ndarray]:
+    from PIL import Image
+
+    folder = raw_dir / "incremental_bremen"
+    with Image.open(folder / f"map{k}_gt.png") as img:
+        truth = rooms_from_colour_ground_truth(np.asarray(img.convert("RGB")))
+    grid = load_image_map(folder / f"map{k}.png", 0.05, free_threshold=FREE_ABOVE, unknown_tolerance=UNKNOWN_TOLERANCE)
+    return grid, truth
+
+
+def end_to_end(data: Path) -> None:
+    """The Intel lab from its log to rooms scored against the benchmark GT (module docstring)."""
+    from intellimove.evaluation.registration import register_similarity
+    from intellimove.io.mapserver import load_map, save_map
+    from intellimove.pipeline import slam_recording
+
+    log = data / "slam" / "intel.gfs.log"
+    bench = data / "room_segmentation"
+    if not log.is_file() or not (bench / "lab_intel.png").is_file():
+        print("\nend to end: intel.gfs.log or lab_intel.png missing; skipped")
+        return
+    cache = Path(tempfile.gettempdir()) / "intellimove-bench" / "intel_slam" / "map.yaml"
+    t0 = time.perf_counter()
+    if cache.is_file():
+        grid = load_map(cache)
+        how = f"cached {cache}"
+    else:
+        cache.parent.mkdir(parents=True, exist_ok=True)
+        grid = slam_recording(log).grid
+        save_map(grid, cache)
+        how = f"built in {time.perf_counter() - t0:.0f} s, cached in {cache}"
+    seg = segment_rooms(grid)
+    fixed = load_image_map(bench / "lab_intel.png", 0.05)
+    t1 = time.perf_counter()
+    sim = register_similarity(grid.free, fixed.free)
+    t_reg = time.perf_counter() - t1
+    truth = rooms_from_ground_truth(read_grey_image(bench / "lab_intel_gt_segmentation.png"))
+    warped = sim.warp(seg.labels.astype(np.int32), truth.shape)
+    s = score(warped, truth)
+    print(f"\nEnd to end, Intel lab: intellimove slam intel.gfs.log ({how}): {grid.height} x {grid.width} cells at "
+          f"{grid.resolution} m; {seg.n_rooms} rooms, {seg.exterior_area(grid.resolution):.1f} m^2 exterior, "
+          f"{seg.seconds:.2f} s")
+    print(f"  registered onto lab_intel.png: rotation {np.degrees(sim.angle):.1f} deg, scale {sim.scale:.3f}, "
+          f"free-space match {sim.score:.3f} ({t_reg:.0f} s)")
+    print(f"  vs lab_intel_gt_segmentation.png: recall {100 * s.recall:.1f} %, precision {100 * s.precision:.1f} % "
+          f"({s.n_segments} segments / {s.n_rooms} rooms)")
