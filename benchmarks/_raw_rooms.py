@@ -119,8 +119,9 @@ def raw_table(raw_dir: Path, repeat: int = 1) -> list[dict]:
         rows.append(row)
         used = f"{res:.2f}" if documented else f"{res:.2f} (assumed)"
         print(f"| {name} | {building} | {'tuned' if tuned else 'untuned'} | {used} | {est:.3f} | "
-              f"{100 * s.recall:.1f} / {100 * s.precision:.1f} | {dt:.2f} | {100 * off[0][0]:.1f} / {100 * off[0][1]:.1f} "
-              f"| {100 * off[1][0]:.1f} / {100 * off[1][1]:.1f} | {rr:.1f} / {rp:.1f} |", flush=True)
+              f"{100 * s.recall:.1f} / {100 * s.precision:.1f} | {dt:.2f} | "
+              f"{100 * off[0][0]:.1f} / {100 * off[0][1]:.1f} | {100 * off[1][0]:.1f} / {100 * off[1][1]:.1f} "
+              f"| {rr:.1f} / {rp:.1f} |", flush=True)
     for label, sel in (("tuned (Intel, Bremen)", [r for r in rows if r["tuned"]]),
                        ("untuned (Freiburg 52 and 101, 2 of unknown origin)", [r for r in rows if not r["tuned"]]),
                        ("all", rows)):

@@ -40,7 +40,7 @@ from intellimove.io.image_map import load_image_map, read_grey_image
 from intellimove.rooms import METHODS, segment_rooms
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _raw_rooms import end_to_end, raw_table, stability  # noqa: E402
+from _raw_rooms import end_to_end, raw_table, stability
 
 REPO = Path(__file__).resolve().parents[1]
 DATA = (REPO / ".." / "shared" / "data").resolve()

@@ -31,8 +31,8 @@ from ..core.grid import OccupancyGrid
 from ..core.semantic_map import Door, Room, SemanticMap
 from . import constriction, distance, morphological, raw, voronoi
 from ._common import clearance, grow, relabel
-from .stable import keep_ids
 from .doors import find_doors
+from .stable import keep_ids
 
 #: Method name -> segmentation function ``(free, resolution, **params) -> int32 labels``.
 METHODS: dict[str, Callable[..., np.ndarray]] = {
@@ -197,7 +197,7 @@ def segment_rooms(grid: OccupancyGrid, method: str = DEFAULT_METHOD, *, source: 
         labels16 = keep_ids(labels16, previous, grid=grid if previous_grid is not None else None,
                             previous_grid=previous_grid)
     doors = tuple(find_doors(labels16, grid))
-    used = {**method_parameters(method), **params}
+    used: dict[str, Any] = {**method_parameters(method), **params}
     if use_prepare:
         used["prepare"] = pp
     return RoomSegmentation(labels16, doors, method, used, time.perf_counter() - t0, exterior)

@@ -35,9 +35,8 @@ All lengths are metres, areas square metres, masks ``(row, col)``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import math
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -188,20 +187,24 @@ def _max_pool(mask: np.ndarray, f: int) -> np.ndarray:
 
 
 def envelope(obstacle: np.ndarray, resolution: float, gap: float) -> np.ndarray:
-    """The building's footprint: ``obstacle`` closed with a disk of diameter ``gap`` (m), its
-    holes filled (flood fill from outside the image). Worked out at about 0.1 m per cell
-    (a coarse cell is an obstacle if any of its cells is)."""
+    """The building's footprint: ``obstacle`` dilated by a disk of diameter ``gap`` (m), so
+    that gaps up to that width close, its holes filled (flood fill from outside the image),
+    then eroded by the same disk. Worked out at about 0.1 m per cell (a coarse cell is an
+    obstacle if any of its cells is)."""
     f = max(1, int(0.1 / resolution + 1e-9))
     h, w = obstacle.shape
     coarse = _max_pool(obstacle, f)
     r = cells(gap, resolution * f) / 2.0
     margin = int(np.ceil(r)) + 2
     big = np.pad(coarse, margin)
-    closed = cv2.morphologyEx(big, cv2.MORPH_CLOSE, disk(r)) if r >= 1 else big
-    flood = closed.copy()
+    kernel = disk(r)
+    flood = cv2.dilate(big, kernel) if r >= 1 else big.copy()
     mask = np.zeros((flood.shape[0] + 2, flood.shape[1] + 2), np.uint8)
     cv2.floodFill(flood, mask, (0, 0), 2)
-    inside = (flood != 2)[margin:-margin, margin:-margin]
+    filled = (flood != 2).astype(np.uint8)
+    if r >= 1:
+        filled = cv2.erode(filled, kernel, borderType=cv2.BORDER_CONSTANT, borderValue=0)
+    inside = filled[margin:-margin, margin:-margin].astype(bool)
     if f > 1:
         inside = np.repeat(np.repeat(inside, f, axis=0), f, axis=1)[:h, :w]
     return inside
