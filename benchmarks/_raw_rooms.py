@@ -163,7 +163,37 @@ def _read_incremental(raw_dir: Path, k: int) -> tuple[OccupancyGrid, np.ndarray]
     return grid, truth
 
 
-def end_to_end(data: Path) -> None:
+def picture(grid: OccupancyGrid, labels: np.ndarray, exterior: np.ndarray | None, path: Path) -> None:
+    """A small palette PNG of ``grid``'s rooms: one colour per room, the exterior red, obstacles
+    black, unknown grey, with the room ids written at their anchors."""
+    import cv2
+    from PIL import Image
+
+    rng = np.random.default_rng(7)
+    top = int(labels.max(initial=0))
+    colours = rng.integers(90, 230, (top + 1, 3)).astype(np.uint8)
+    img = np.full(grid.shape + (3,), 150, np.uint8)
+    img[grid.free] = 255
+    img[labels > 0] = colours[labels[labels > 0]]
+    img[grid.occupied] = 0
+    if exterior is not None:
+        img[exterior] = (220, 30, 30)
+    ys, xs = np.nonzero(grid.data >= 0)
+    img = img[max(0, ys.min() - 5): ys.max() + 6, max(0, xs.min() - 5): xs.max() + 6].copy()
+    lab = labels[max(0, ys.min() - 5): ys.max() + 6, max(0, xs.min() - 5): xs.max() + 6]
+    from intellimove.rooms import clearance
+
+    for rid in range(1, top + 1):
+        inside = lab == rid
+        if inside.sum() < 400:
+            continue
+        d = clearance(inside)
+        r, c = np.unravel_index(int(np.argmax(d)), d.shape)
+        cv2.putText(img, str(rid), (int(c) - 8, int(r) + 6), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
+    Image.fromarray(img).quantize(colors=64, method=Image.Quantize.MEDIANCUT).save(path, optimize=True)
+
+
+def end_to_end(data: Path, picture_path: Path | None = None) -> None:
     """The Intel lab from its log to rooms scored against the benchmark GT (module docstring)."""
     from intellimove.evaluation.registration import register_similarity
     from intellimove.io.mapserver import load_map, save_map
@@ -199,3 +229,6 @@ def end_to_end(data: Path) -> None:
           f"free-space match {sim.score:.3f} ({t_reg:.0f} s)")
     print(f"  vs lab_intel_gt_segmentation.png: recall {100 * s.recall:.1f} %, precision {100 * s.precision:.1f} % "
           f"({s.n_segments} segments / {s.n_rooms} rooms)")
+    if picture_path is not None:
+        picture(grid, seg.labels.astype(np.int32), seg.exterior, picture_path)
+        print(f"  picture: {picture_path}")

@@ -103,6 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-clean", action="store_true", help="skip the clean benchmark maps and the floors")
     ap.add_argument("--no-raw", action="store_true", help="skip the raw SLAM maps and the id stability")
     ap.add_argument("--no-e2e", action="store_true", help="skip the Intel lab from its log")
+    ap.add_argument("--picture", type=Path, default=None, help="write the Intel lab's rooms as a PNG here")
     ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                     help="a parameter for the (single) method given with --methods")
     args = ap.parse_args(argv)
@@ -116,7 +117,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             print(f"raw maps not found at {RAW}; skipped", file=sys.stderr)
     if not args.no_e2e:
-        end_to_end(DATA)
+        end_to_end(DATA, args.picture)
     if args.no_clean:
         return 0
     if not BENCH.is_dir():

@@ -1,36 +1,52 @@
-"""Preparing a raw SLAM map for room segmentation: specks, and the exterior seen through windows.
+"""Preparing a raw SLAM map for room segmentation: specks, the exterior, gaps in walls.
 
 A map a robot builds with a laser is not a clean floor plan. Inside the rooms, sensor noise and
-clutter leave specks of non-free cells; through open doors and windows the laser sees free
-space *outside* the building, which the map records as fans of thin free rays in unknown space.
-This stage runs before any segmentation method (:func:`prepare`) and returns:
+clutter leave specks of non-free cells; walls are seen in part, with gaps; through open doors and
+windows the laser sees free space *outside* the building, which the map records as fans of thin
+free rays in unknown space. This stage runs before any segmentation method (:func:`prepare`):
 
 * ``space`` — the free cells plus the small non-free specks they enclose (at most
-  ``speck_fill`` m² each), so that noise does not narrow passages or split rooms; the
-  segmentation runs on this mask and its labels are then cut back to the free cells;
-* ``exterior`` — free cells recognised as outside the building envelope, which are left out
-  of the rooms (label 0) and reported as exterior.
+  ``speck_fill`` m² each), so that noise does not narrow passages or split rooms, minus the
+  virtual walls that close gaps in the wall lines (raw maps only, below); the segmentation runs
+  on this mask, and its labels are then cut back to the free cells and grown over the cells
+  under the virtual walls;
+* ``exterior`` — free cells recognised as outside the building envelope, left out of the rooms
+  (label 0, no door) and reported as exterior.
 
-The exterior is what lies outside the **building envelope**, after the idea of ROSE² (Luperto et
-al., RA-L 2022) that the building is what its walls enclose and laser rays are not rooms:
+**Envelope and exterior** (after ROSE², Luperto et al., RA-L 2022: the building is what its
+walls enclose; laser rays are not rooms):
 
-1. **Envelope.** The obstacle cells (seen, not unknown) are closed with a disk of diameter
+1. *Envelope.* The obstacle cells (seen, not unknown) are dilated by a disk of diameter
    ``envelope_gap`` — bridging windows, doors and unseen stretches of the outer walls up to that
-   width — and the holes of the result are filled: the envelope is the building's footprint.
-2. **Rays.** The solid free space is what survives a morphological opening of ``space`` with a
+   width — their holes filled, and eroded back (:func:`envelope`): the building's footprint.
+2. *Rays.* The solid free space is what survives a morphological opening of ``space`` with a
    disk of diameter ``ray_width`` (a laser ray is narrower; a room, a corridor or a doorway is
-   wider). Free cells outside the envelope that are more than ``ray_reach`` from the solid
-   space are rays seen through an opening: exterior, if the solid part nearest them lies
-   mostly inside the envelope (or is small). Rays *inside* the envelope (into a room not yet
-   explored) stay: they are the room, seen partly; so do rays next to a large solid part
-   outside it (the envelope did not close there: a building seen in part).
-3. **Fans.** Solid parts outside the envelope of at most ``fan_area`` m² (the dense start of a
-   fan of rays outside a window) are exterior too. Larger ones stay rooms, so an envelope
-   that does not close (an outer wall never seen) costs no room.
+   wider). Free cells outside the envelope more than ``ray_reach`` from the solid space are rays
+   seen through an opening: exterior, if the solid part nearest them lies mostly inside the
+   envelope (or is small). Rays *inside* the envelope (into a room not yet explored) stay: they
+   are that room, seen in part; so do rays next to a large solid part outside it (the envelope
+   did not close there: a building seen in part).
+3. *Fans.* Solid parts outside the envelope of at most ``fan_area`` m² (the dense start of a fan
+   of rays outside a window) are exterior too; larger ones stay rooms, so an envelope that does
+   not close costs no room.
 
-Without unknown cells (a clean plan, an image read with every non-free grey as an obstacle)
-every non-free cell is an obstacle, the envelope covers the whole grid, and nothing is exterior.
-All lengths are metres, areas square metres, masks ``(row, col)``.
+**Repairs of a raw map**, applied when the map shows a SLAM map's traces — at least
+``raw_frontier`` of its free space's border touches unknown cells (:func:`frontier_share`; a plan's
+free space ends at walls):
+
+4. *Wall lines* (ROSE²'s dominant directions): straight wall pieces found by the Hough transform
+   along the dominant direction and its perpendicular are grouped into lines; gaps of at most
+   ``line_gap`` m between the pieces of a well supported line are closed, unless the free space
+   runs on for ``passage`` m on both sides across the gap (a corridor, not an opening in a wall):
+   :func:`wall_lines`. Rooms seen through a wide opening, or with a wall seen only in part, stay
+   apart from the corridor.
+5. *Cut corridors* (after the segmentation): two segments whose contact is at least ``join``
+   times the widest disk that fits in the narrower of the two are one space cut by noise, not two
+   rooms behind a door (a door is narrower than the spaces beside it): :func:`join_passages`.
+
+Without unknown cells (a clean plan, an image read with every non-free grey an obstacle) none of
+this changes anything but the specks. All lengths are metres, areas square metres, masks
+``(row, col)``.
 """
 
 from __future__ import annotations
