@@ -136,18 +136,36 @@ def raw_table(raw_dir: Path, repeat: int = 1) -> list[dict]:
 
 
 def stability(raw_dir: Path) -> None:
-    """Room ids kept across the Bremen exploration, maps 3..17 (module docstring)."""
-    truths, with_prev, without = [], [], []
-    previous = None
+    """Room ids kept across the Bremen exploration, maps 3..17 (module docstring). The partial
+    maps are images of different sizes whose content shifts when they grow: each map's offset
+    from the one before is found by FFT cross-correlation of the free masks
+    (``evaluation.registration.translation_offset``) and put into the grid's origin, so that
+    ``previous`` is aligned through the map frame."""
+    from intellimove.evaluation.registration import translation_offset
+
+    truths, with_prev, without, offsets = [], [], [], []
+    prev_seg = prev_grid = None
     for k in range(3, 18):
         grid, truth = _read_incremental(raw_dir, k)
-        seg = segment_rooms(grid, previous=previous)
-        previous = seg.labels
+        if prev_grid is not None:
+            r0, c0 = translation_offset(prev_grid.free, grid.free)
+            offsets.append((r0, c0))
+            x0 = prev_grid.origin[0] - c0 * grid.resolution
+            y0 = prev_grid.origin[1] - (grid.height - r0 - prev_grid.height) * grid.resolution
+            grid = OccupancyGrid(grid.data, grid.resolution, (x0, y0, 0.0))
+        seg = segment_rooms(grid, previous=None if prev_seg is None else prev_seg.labels, previous_grid=prev_grid)
+        prev_seg, prev_grid = seg, grid
         truths.append(truth)
         with_prev.append(seg.labels)
         without.append(segment_rooms(grid).labels)
-    kept, total = id_stability(truths, with_prev)
-    kept0, total0 = id_stability(truths, without)
+    kept, total = id_stability(truths, with_prev, offsets=offsets)
+    kept0, total0 = id_stability(truths, without, offsets=offsets)
+    sc = [score(p, t, min_pixels=200) for p, t in zip(with_prev, truths, strict=True)]
+    sc0 = [score(p, t, min_pixels=200) for p, t in zip(without, truths, strict=True)]
+    r1, p1 = 100 * np.mean([s.recall for s in sc]), 100 * np.mean([s.precision for s in sc])
+    r0, p0 = 100 * np.mean([s.recall for s in sc0]), 100 * np.mean([s.precision for s in sc0])
+    print(f"\nBremen 3..17 scores: with the previous map given R {r1:.1f} / P {p1:.1f} %; "
+          f"afresh R {r0:.1f} / P {p0:.1f} %", end="")
     print(f"\nRoom ids kept between consecutive partial maps (Bremen 3..17, 14 steps): {kept} of {total} GT rooms "
           f"present in both ({100 * kept / max(total, 1):.1f} %) with the previous map given; "
           f"{kept0} of {total0} ({100 * kept0 / max(total0, 1):.1f} %) segmenting each map afresh")

@@ -229,3 +229,21 @@ def test_cli_segment_reads_unknown_reports_exterior_and_keeps_ids(tmp_path):
     proc = run("segment", tmp_path / "map.yaml", "-o", tmp_path / "c.png", "--previous", tmp_path / "map.yaml")
     assert proc.returncode == 2 and "--previous must be a bundle directory or a room-id .png" in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_unchanged_rooms_keep_their_cells_but_a_split_the_new_map_undoes_is_released():
+    old = np.zeros((20, 30), np.uint16)
+    old[:, :10], old[:, 10:20], old[:, 20:] = 4, 6, 8
+    free = np.ones((20, 30), bool)
+    noisy = np.zeros((20, 30), np.int32)
+    noisy[:, :12], noisy[:, 12:20], noisy[:, 20:] = 1, 2, 3  # a boundary moved by two cells: noise
+    out = keep_ids(noisy, old, free=free)
+    assert (out == old).all()  # every room kept its cells and id
+    joined = np.zeros((20, 30), np.int32)
+    joined[:, :10], joined[:, 10:] = 1, 2  # the last two rooms became one
+    out = keep_ids(joined, old, free=free)
+    assert (out[:, :10] == 4).all() and len(np.unique(out[:, 10:])) == 1 and out[0, 20] in (6, 8)
+    gone = np.ones((20, 30), bool)
+    gone[:, 10:12] = False  # part of room 6 is no longer free: it changed, nothing is locked there
+    out = keep_ids(noisy, old, free=gone)
+    assert (out[:, 10:12] == 4).all()

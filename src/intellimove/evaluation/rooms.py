@@ -87,20 +87,25 @@ def rooms_from_colour_ground_truth(rgb: np.ndarray) -> np.ndarray:
 
 
 def id_stability(truth: list[np.ndarray], predicted: list[np.ndarray], *, min_pixels: int = 200,
-                 min_share: float = 0.5) -> tuple[int, int]:
+                 min_share: float = 0.5, offsets: list[tuple[int, int]] | None = None) -> tuple[int, int]:
     """``(kept, total)`` over consecutive maps of a growing map: the ground-truth rooms found in
     both maps ``k`` and ``k + 1`` (matched one to one by overlap, sharing at least ``min_share``
     of the smaller, both larger than ``min_pixels``) whose predicted id — the id covering most
-    of the room — is the same in both. The images of a sequence share their bottom-left cell.
+    of the room — is the same in both. ``offsets[k]`` is the ``(row, col)`` of map ``k``'s cell
+    (0, 0) in map ``k + 1``; by default the images share their bottom-left cell.
     """
     from scipy.optimize import linear_sum_assignment
 
     kept = total = 0
-    for (t0, t1, p0, p1) in zip(truth[:-1], truth[1:], predicted[:-1], predicted[1:], strict=True):
-        h = min(t0.shape[0], t1.shape[0])
-        w = min(t0.shape[1], t1.shape[1])
-        a, b = t0[t0.shape[0] - h:, :w].astype(np.int64), t1[t1.shape[0] - h:, :w].astype(np.int64)
-        qa, qb = p0[p0.shape[0] - h:, :w].astype(np.int64), p1[p1.shape[0] - h:, :w].astype(np.int64)
+    for k, (t0, t1, p0, p1) in enumerate(zip(truth[:-1], truth[1:], predicted[:-1], predicted[1:], strict=True)):
+        r0, c0 = offsets[k] if offsets is not None else (t1.shape[0] - t0.shape[0], 0)
+        rs, cs = max(0, r0), max(0, c0)
+        re, ce = min(t1.shape[0], r0 + t0.shape[0]), min(t1.shape[1], c0 + t0.shape[1])
+        if re <= rs or ce <= cs:
+            continue
+        a = t0[rs - r0:re - r0, cs - c0:ce - c0].astype(np.int64)
+        qa = p0[rs - r0:re - r0, cs - c0:ce - c0].astype(np.int64)
+        b, qb = t1[rs:re, cs:ce].astype(np.int64), p1[rs:re, cs:ce].astype(np.int64)
         na, nb = int(a.max()) + 1, int(b.max()) + 1
         both = (a > 0) & (b > 0)
         inter = np.bincount(a[both] * nb + b[both], minlength=na * nb).reshape(na, nb)

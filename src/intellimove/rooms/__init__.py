@@ -195,7 +195,7 @@ def segment_rooms(grid: OccupancyGrid, method: str = DEFAULT_METHOD, *, source: 
     labels16 = labels.astype(np.uint16)
     if previous is not None:
         labels16 = keep_ids(labels16, previous, grid=grid if previous_grid is not None else None,
-                            previous_grid=previous_grid)
+                            previous_grid=previous_grid, free=free)
     doors = tuple(find_doors(labels16, grid))
     used: dict[str, Any] = {**method_parameters(method), **params}
     if use_prepare:

@@ -10,6 +10,14 @@ matched segment its previous id; a pair is a match only if the shared cells are 
 id; a room that split keeps it for its larger part). Unmatched segments get fresh ids above
 every previous id, so an id never changes meaning.
 
+With the new map's free cells given (``free``), a previous room that is still in view and whose
+cells are still free (at least ``still`` of them) *did not change*: it keeps its previous cells
+and id exactly, whatever the new segmentation drew there, so that the noise of re-segmenting an
+unchanged part of the map does not rename or reshape its rooms. Newly seen space is segmented
+afresh; where it continues a kept room, the segment holding it matches that room and takes its
+id. The price: a room the previous segmentation got wrong (two rooms as one) stays wrong while
+its cells stay free.
+
 The two label images are aligned through the map frame: both grids must have the same
 resolution and orientation; the new one may extend beyond the old one on any side.
 """
@@ -39,7 +47,8 @@ def _offset(grid: OccupancyGrid, previous: OccupancyGrid) -> tuple[int, int]:
 
 
 def keep_ids(labels: np.ndarray, previous: np.ndarray, *, grid: OccupancyGrid | None = None,
-             previous_grid: OccupancyGrid | None = None, min_share: float = 0.5) -> np.ndarray:
+             previous_grid: OccupancyGrid | None = None, min_share: float = 0.5,
+             free: np.ndarray | None = None, still: float = 0.95) -> np.ndarray:
     """``labels`` (``(row, col)`` room ids, 0 = none) renumbered to keep the ids of ``previous``.
 
     Parameters
@@ -54,6 +63,10 @@ def keep_ids(labels: np.ndarray, previous: np.ndarray, *, grid: OccupancyGrid | 
         origin do).
     min_share : float
         The cells two rooms share, as a fraction of the smaller one, for them to match.
+    free : (H, W) bool array, optional
+        The new map's free cells: previous rooms that did not change keep their cells (above).
+    still : float
+        The share of a previous room's cells still free for the room to count as unchanged.
 
     Returns
     -------
@@ -108,4 +121,27 @@ def keep_ids(labels: np.ndarray, previous: np.ndarray, *, grid: OccupancyGrid | 
     lut[fresh] = np.arange(top_old + 1, top_old + 1 + len(fresh))
     if lut.max(initial=0) > 65535:
         raise MapValueError("room ids must fit in 16 bits")
-    return lut[new].astype(np.uint16)
+    out = lut[new]
+    if free is not None and top_old and re > rs and ce > cs:
+        if free.shape != new.shape:
+            raise MapValueError(f"free mask has shape {free.shape}, the labels {new.shape}")
+        aligned = np.zeros(new.shape, np.int64)
+        aligned[rs:re, cs:ce] = old[rs - r0:re - r0, cs - c0:ce - c0]
+        ids = aligned.ravel()
+        n_old = np.bincount(ids, minlength=top_old + 1)
+        free_now = np.bincount(ids, weights=free.ravel().astype(np.float64), minlength=top_old + 1)
+        whole = np.bincount(old.ravel(), minlength=top_old + 1)  # rooms partly out of view changed
+        steady = (n_old > 0) & (free_now >= still * n_old) & (n_old == whole)
+        steady[0] = False
+        # old rooms that the new segmentation joins (a new segment holds most of two or more of
+        # them) are not kept apart: the old split was the error
+        both = (aligned > 0) & (new > 0)
+        pair = np.bincount(aligned[both] * (top_new + 1) + new[both],
+                           minlength=(top_old + 1) * (top_new + 1)).reshape(top_old + 1, top_new + 1)
+        host = pair.argmax(axis=1)
+        held = pair[np.arange(top_old + 1), host] * 2 >= np.maximum(n_old, 1)
+        joined = np.bincount(host[held & steady], minlength=top_new + 1) >= 2
+        steady &= ~(held & joined[host])
+        lock = steady[aligned]
+        out = np.where(lock, aligned, out)
+    return out.astype(np.uint16)
