@@ -149,7 +149,8 @@ def build_from_grid(
     map with its graph, weighted for a robot of ``robot_radius`` metres. ``categorize`` gives
     the rooms categories from their geometry and neighbours
     (:func:`intellimove.places.categorize_rooms`); otherwise they stay ``room``."""
-    segmentation = segment_rooms(grid, method, source=(provenance or {}).get("source"), **(params or {}))
+    method_params: dict[str, Any] = dict(params or {})  # the method's own parameters (metres)
+    segmentation = segment_rooms(grid, method, source=(provenance or {}).get("source"), **method_params)
     smap = room_layer(grid, segmentation, robot_radius=robot_radius, provenance=provenance)
     if categorize:
         from .places.categorize import categorize_rooms
