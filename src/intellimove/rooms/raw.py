@@ -73,9 +73,9 @@ class Prepared:
 
 
 #: Defaults of :func:`prepare` (metres / square metres / fractions), reported with the segmentation.
-DEFAULTS: dict[str, float] = {"speck_fill": 0.05, "ray_width": 0.4, "ray_reach": 0.4, "fan_area": 4.0,
-                              "envelope_gap": 4.0, "line_gap": 5.0, "passage": 3.0, "raw_frontier": 0.02,
-                              "join": 0.7}
+DEFAULTS: dict[str, float] = {"speck_fill": 0.05, "raw_speck_fill": 0.25, "ray_width": 0.4, "ray_reach": 0.4,
+                              "fan_area": 4.0, "envelope_gap": 4.0, "line_gap": 5.0, "passage": 3.0,
+                              "raw_frontier": 0.02, "join": 0.7}
 
 
 def fill_specks(free: np.ndarray, max_cells: float) -> np.ndarray:
@@ -230,7 +230,7 @@ def prepare(free: np.ndarray, resolution: float, unknown: np.ndarray | None = No
             speck_fill: float = DEFAULTS["speck_fill"], ray_width: float = DEFAULTS["ray_width"],
             ray_reach: float = DEFAULTS["ray_reach"], fan_area: float = DEFAULTS["fan_area"],
             envelope_gap: float = DEFAULTS["envelope_gap"], line_gap: float = DEFAULTS["line_gap"],
-            raw_frontier: float = DEFAULTS["raw_frontier"],
+            raw_frontier: float = DEFAULTS["raw_frontier"], raw_speck_fill: float = DEFAULTS["raw_speck_fill"],
             passage: float = DEFAULTS["passage"]) -> Prepared:
     """The space to segment and the exterior of a raw map (module docstring).
 
@@ -256,6 +256,9 @@ def prepare(free: np.ndarray, resolution: float, unknown: np.ndarray | None = No
         Gaps of at most ``line_gap`` (m) in the building's wall lines are closed while
         segmenting, except where the free space runs on for ``passage`` m on both sides
         (:func:`wall_lines`; ``line_gap`` 0: none). The free cells under them join a room after.
+    raw_speck_fill : float
+        On a raw SLAM map, specks up to this area (m²; the benchmark's own speck size, 100 px
+        at 0.05 m) count as free space instead of ``speck_fill``.
     raw_frontier : float
         The map is a raw SLAM map — and its wall gaps are closed — when at least this share
         of the free space's border cells touch unknown cells (:func:`frontier_share`; at most
@@ -267,6 +270,8 @@ def prepare(free: np.ndarray, resolution: float, unknown: np.ndarray | None = No
         return Prepared(space, exterior, False)
     inside_env = envelope(~free & ~unknown, resolution, envelope_gap)
     raw = frontier_share(free, unknown) >= raw_frontier
+    if raw and raw_speck_fill > speck_fill:  # a SLAM map's noise specks are larger
+        space = fill_specks(free, cells2(raw_speck_fill, resolution))
     if raw and line_gap > 0:
         space = space & ~wall_lines(~space & ~unknown, resolution, gap=line_gap, space=space, passage=passage)
     outside = ~inside_env
