@@ -34,13 +34,14 @@ walls enclose; laser rays are not rooms):
 ``raw_frontier`` of its free space's border touches unknown cells (:func:`frontier_share`; a plan's
 free space ends at walls):
 
-4. *Wall lines* (ROSE²'s dominant directions): straight wall pieces found by the Hough transform
+4. *Specks*, now up to ``raw_speck_fill`` m² (a SLAM map's noise is coarser than a plan's).
+5. *Wall lines* (ROSE²'s dominant directions): straight wall pieces found by the Hough transform
    along the dominant direction and its perpendicular are grouped into lines; gaps of at most
    ``line_gap`` m between the pieces of a well supported line are closed, unless the free space
    runs on for ``passage`` m on both sides across the gap (a corridor, not an opening in a wall):
    :func:`wall_lines`. Rooms seen through a wide opening, or with a wall seen only in part, stay
    apart from the corridor.
-5. *Cut corridors* (after the segmentation): two segments whose contact is at least ``join``
+6. *Cut corridors* (after the segmentation): two segments whose contact is at least ``join``
    times the widest disk that fits in the narrower of the two are one space cut by noise, not two
    rooms behind a door (a door is narrower than the spaces beside it): :func:`join_passages`.
 
