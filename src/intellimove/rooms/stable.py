@@ -16,7 +16,8 @@ and id exactly, whatever the new segmentation drew there, so that the noise of r
 unchanged part of the map does not rename or reshape its rooms. Newly seen space is segmented
 afresh; where it continues a kept room, the segment holding it matches that room and takes its
 id. The price: a room the previous segmentation got wrong (two rooms as one) stays wrong while
-its cells stay free.
+its cells stay free, unless the new segmentation joins it with a neighbour almost whole
+(``joined_share``).
 
 The two label images are aligned through the map frame: both grids must have the same
 resolution and orientation; the new one may extend beyond the old one on any side.
@@ -48,7 +49,7 @@ def _offset(grid: OccupancyGrid, previous: OccupancyGrid) -> tuple[int, int]:
 
 def keep_ids(labels: np.ndarray, previous: np.ndarray, *, grid: OccupancyGrid | None = None,
              previous_grid: OccupancyGrid | None = None, min_share: float = 0.5,
-             free: np.ndarray | None = None, still: float = 0.95) -> np.ndarray:
+             free: np.ndarray | None = None, still: float = 0.95, joined_share: float = 0.9) -> np.ndarray:
     """``labels`` (``(row, col)`` room ids, 0 = none) renumbered to keep the ids of ``previous``.
 
     Parameters
@@ -67,6 +68,9 @@ def keep_ids(labels: np.ndarray, previous: np.ndarray, *, grid: OccupancyGrid | 
         The new map's free cells: previous rooms that did not change keep their cells (above).
     still : float
         The share of a previous room's cells still free for the room to count as unchanged.
+    joined_share : float
+        Unchanged rooms are kept apart unless one new segment holds at least this share of
+        each of two or more of them (then the new segmentation, which joins them, wins).
 
     Returns
     -------
@@ -133,13 +137,13 @@ def keep_ids(labels: np.ndarray, previous: np.ndarray, *, grid: OccupancyGrid | 
         whole = np.bincount(old.ravel(), minlength=top_old + 1)  # rooms partly out of view changed
         steady = (n_old > 0) & (free_now >= still * n_old) & (n_old == whole)
         steady[0] = False
-        # old rooms that the new segmentation joins (a new segment holds most of two or more of
-        # them) are not kept apart: the old split was the error
+        # old rooms that the new segmentation joins (one new segment holds ``joined_share`` of
+        # each of two or more of them) are not kept apart: the old split was the error
         both = (aligned > 0) & (new > 0)
         pair = np.bincount(aligned[both] * (top_new + 1) + new[both],
                            minlength=(top_old + 1) * (top_new + 1)).reshape(top_old + 1, top_new + 1)
         host = pair.argmax(axis=1)
-        held = pair[np.arange(top_old + 1), host] * 2 >= np.maximum(n_old, 1)
+        held = pair[np.arange(top_old + 1), host] >= joined_share * np.maximum(n_old, 1)
         joined = np.bincount(host[held & steady], minlength=top_new + 1) >= 2
         steady &= ~(held & joined[host])
         lock = steady[aligned]
