@@ -152,7 +152,8 @@ def build_from_grid(
     :func:`intellimove.places.categorize_rooms`: with no objects a room becomes ``corridor``
     when its shape says so, else keeps the generic ``room``, named ``room 3``, ``corridor 2``
     (see ``docs/places.md``); otherwise they stay ``room k`` with ``k`` their id."""
-    segmentation = segment_rooms(grid, method, source=(provenance or {}).get("source"), **(params or {}))
+    method_params: dict[str, Any] = dict(params or {})  # the method's own parameters (metres)
+    segmentation = segment_rooms(grid, method, source=(provenance or {}).get("source"), **method_params)
     smap = room_layer(grid, segmentation, robot_radius=robot_radius, provenance=provenance)
     if categorize:
         from .places.categorize import categorize_rooms
