@@ -370,7 +370,8 @@ def report(name: str, family: dict[object, Result], default: Result, reps: int, 
           f"  nested CV (choose on A, score on B; {reps} random halves): chosen top-1 {cv['sel_t1']:.1%} "
           f"top-2 {cv['sel_t2']:.1%} | {what} top-1 {cv['def_t1']:.1%} top-2 {cv['def_t2']:.1%}", flush=True)
     if grid is not None and grid_cv is not None:
-        union: dict[object, Result] = {**{("grid", k): v for k, v in grid.items()}, **{(name[:12], k): v for k, v in family.items()}}
+        union: dict[object, Result] = {("grid", k): v for k, v in grid.items()}
+        union.update({(name[:12], k): v for k, v in family.items()})
         both = nested_cv(union, default, reps)
         print(f"  nested CV, previous grid + this family: top-1 {both['sel_t1']:.1%} top-2 {both['sel_t2']:.1%} | "
               f"previous grid alone: top-1 {grid_cv['sel_t1']:.1%} top-2 {grid_cv['sel_t2']:.1%}", flush=True)
