@@ -181,8 +181,10 @@ class Bench:
         return out
 
 
-def family_previous_grid(b: Bench) -> dict[object, Result]:
-    """``discovery.py --tune``'s grid (neighbour settings x pool weights)."""
+def family_previous_grid(b: Bench, scores: dict[object, dict[str, dict[str, float]]] | None = None
+                         ) -> dict[object, Result]:
+    """``discovery.py --tune``'s grid (neighbour settings x pool weights); ``scores`` receives
+    every setting's category scores per object."""
     out: dict[object, Result] = {}
     for sharpen, beta_ph, hk in itertools.product((1.0, 3.0, 6.0), (0.0, 0.02, 0.05), (0.3, 1.0)):
         strength = {**SOURCE_STRENGTH, "housekeep": hk, "furnishing": hk}
@@ -194,13 +196,43 @@ def family_previous_grid(b: Bench) -> dict[object, Result]:
         for wl, ww, wv, wm in itertools.product((1.0, 2.0), (0.0, 0.5), (0.0, 0.5, 1.0), (0.0, 1.0, 2.0, 4.0)):
             wts = {"lexical": wl, "wordnet": ww, "vectors": wv, "minilm": wm}
             res: Result = {}
+            cs: dict[str, dict[str, float]] = {}
             for objs, s, cats in per:
                 for o in objs:
                     src = s[o]
                     known = list(src) == ["table"] or bool({"lexical", "wordnet", "minilm"} & set(src))
-                    res[o] = object_score(o, pooled(src, cats, wts) if known else {}, b.procthor, b.housekeep)
+                    cs[o] = pooled(src, cats, wts) if known else {}
+                    res[o] = object_score(o, cs[o], b.procthor, b.housekeep)
             out[(sharpen, beta_ph, hk, wl, ww, wv, wm)] = res
+            if scores is not None:
+                scores[(sharpen, beta_ph, hk, wl, ww, wv, wm)] = cs
     return out
+
+
+def bagged_selection(b: Bench, grid: dict[object, Result], scores: dict[object, dict[str, dict[str, float]]],
+                     sizes: Sequence[int], reps: int, seed: int = 0) -> dict[int, tuple[float, float]]:
+    """Nested CV of averaging the category scores of the ``m`` best grid settings on half A
+    (instead of taking the best one), scored on half B: ``{m: (top-1, top-2)}``."""
+    rng = random.Random(seed)
+    objs = sorted(next(iter(grid.values())))
+    acc = {m: [0.0, 0.0, 0.0] for m in sizes}
+    for _ in range(reps):
+        rng.shuffle(objs)
+        a, half_b = objs[: len(objs) // 2], objs[len(objs) // 2:]
+        order = sorted(grid, key=lambda k: -summary(grid[k], a)["obj"])
+        for m in sizes:
+            res: Result = {}
+            for o in half_b:
+                mean: dict[str, float] = {}
+                for k in order[:m]:
+                    for c, v in scores[k][o].items():
+                        mean[c] = mean.get(c, 0.0) + v / m
+                res[o] = object_score(o, mean, b.procthor, b.housekeep)
+            sm = summary(res)
+            acc[m][0] += sm["t1"]
+            acc[m][1] += sm["t2"]
+            acc[m][2] += sm["n"]
+    return {m: (t1 / n, t2 / n) for m, (t1, t2, n) in acc.items()}
 
 
 def family_knn(b: Bench) -> dict[object, Result]:
@@ -389,12 +421,16 @@ def main() -> int:
     b = Bench(args.data)
     default = b.score(lambda r, o: r.category_scores(o))
     print("## Ideas on the tuning half (report half never scored)")
-    prev = family_previous_grid(b)
+    grid_scores: dict[object, dict[str, dict[str, float]]] = {}
+    prev = family_previous_grid(b, grid_scores)
     cv = nested_cv(prev, default, args.reps)
     print(f"previous grid (discovery.py --tune, {len(prev)} settings): the default {_fmt(summary(default))}\n"
           f"  honest estimate of the default's selection (nested CV, {args.reps} random halves): "
           f"top-1 {cv['sel_t1']:.1%} top-2 {cv['sel_t2']:.1%} (the default itself on B: "
           f"{cv['def_t1']:.1%} / {cv['def_t2']:.1%}, optimistic: chosen on B too)", flush=True)
+    bag = bagged_selection(b, prev, grid_scores, (1, 5, 20, 50), args.reps)
+    print("bagged selection (mean category scores of the m best grid settings on A), nested CV: "
+          + ", ".join(f"m={m} top-1 {t1:.1%} top-2 {t2:.1%}" for m, (t1, t2) in bag.items()), flush=True)
     kw: dict[str, Any] = {"grid": prev, "grid_cv": cv}
     report("phrase neighbours: k, temperature, source/confidence weights, room base rate", family_knn(b),
            default, args.reps, **kw)
