@@ -23,7 +23,12 @@
   (cached in the temp folder), segmented, its labels laid onto ``room_segmentation/lab_intel.png``
   by the similarity transform that matches the two maps' free space
   (``evaluation.registration``), scored against ``lab_intel_gt_segmentation.png`` (parts of
-  <= 100 px ignored, as in the clean benchmark).
+  <= 100 px ignored, as in the clean benchmark) in two ways: *as warped* (the GT area the SLAM
+  map never saw as free — under furniture, behind glass — counts as missed, the warped labels
+  that land on the drawing's walls as wrong) and *laid onto the drawing's free space* (each free
+  pixel of ``lab_intel.png`` takes the nearest warped room through free space, as the clean
+  benchmark's prediction covers the drawing's free space). Each beside its ceiling: the GT itself
+  pulled onto the SLAM map's free cells (grown over them) and pushed back by the same warps.
 """
 
 from __future__ import annotations
@@ -33,12 +38,14 @@ import tempfile
 import time
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from intellimove.core.grid import OccupancyGrid
 from intellimove.evaluation.rooms import id_stability, rooms_from_colour_ground_truth, rooms_from_ground_truth, score
 from intellimove.io.image_map import load_image_map, read_grey_image
 from intellimove.rooms import segment_rooms
+from intellimove.rooms._common import grow
 from intellimove.rooms.resolution import estimate_resolution
 
 FREE_ABOVE = 231  # grey > 230 is free (the GT was thresholded there)
@@ -184,7 +191,6 @@ def _read_incremental(raw_dir: Path, k: int) -> tuple[OccupancyGrid, np.ndarray]
 def picture(grid: OccupancyGrid, labels: np.ndarray, exterior: np.ndarray | None, path: Path) -> None:
     """A small palette PNG of ``grid``'s rooms: one colour per room, the exterior red, obstacles
     black, unknown grey, with the room ids written at their anchors."""
-    import cv2
     from PIL import Image
 
     rng = np.random.default_rng(7)
@@ -209,6 +215,14 @@ def picture(grid: OccupancyGrid, labels: np.ndarray, exterior: np.ndarray | None
         r, c = np.unravel_index(int(np.argmax(d)), d.shape)
         cv2.putText(img, str(rid), (int(c) - 8, int(r) + 6), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
     Image.fromarray(img).quantize(colors=64, method=Image.Quantize.MEDIANCUT).save(path, optimize=True)
+
+
+def _lay_onto(warped: np.ndarray, free: np.ndarray) -> np.ndarray:
+    """``warped`` labels (in the drawing's frame) kept on the drawing's ``free`` pixels and
+    grown over the rest of them (a wavefront through free space: the nearest room), so that
+    the score measures the rooms and not which parts of the drawing the SLAM map saw as free."""
+    seeds = np.where(free, warped, 0).astype(np.int32)
+    return np.where(free, grow(seeds, free), 0)
 
 
 def end_to_end(data: Path, picture_path: Path | None = None) -> None:
@@ -240,13 +254,25 @@ def end_to_end(data: Path, picture_path: Path | None = None) -> None:
     truth = rooms_from_ground_truth(read_grey_image(bench / "lab_intel_gt_segmentation.png"))
     warped = sim.warp(seg.labels.astype(np.int32), truth.shape)
     s = score(warped, truth)
+    laid = _lay_onto(warped, fixed.free)
+    s_laid = score(laid, truth)
+    # the ceiling of both scores: the GT itself pulled onto the SLAM map's free cells and pushed back
+    inv = cv2.invertAffineTransform(sim.matrix)
+    pulled = cv2.warpAffine(truth.astype(np.float32), inv, (grid.width, grid.height), flags=cv2.INTER_NEAREST)
+    oracle = np.where(grid.free, grow(np.where(grid.free, pulled.astype(np.int32), 0), grid.free), 0)
+    o_warped = sim.warp(oracle.astype(np.int32), truth.shape)
+    o_strict, o_laid = score(o_warped, truth), score(_lay_onto(o_warped, fixed.free), truth)
     print(f"\nEnd to end, Intel lab: intellimove slam intel.gfs.log ({how}): {grid.height} x {grid.width} cells at "
           f"{grid.resolution} m; {seg.n_rooms} rooms, {seg.exterior_area(grid.resolution):.1f} m^2 exterior, "
           f"{seg.seconds:.2f} s")
     print(f"  registered onto lab_intel.png: rotation {np.degrees(sim.angle):.1f} deg, scale {sim.scale:.3f}, "
           f"free-space match {sim.score:.3f} ({t_reg:.0f} s)")
     print(f"  vs lab_intel_gt_segmentation.png: recall {100 * s.recall:.1f} %, precision {100 * s.precision:.1f} % "
-          f"({s.n_segments} segments / {s.n_rooms} rooms)")
+          f"({s.n_segments} segments / {s.n_rooms} rooms) as warped; the GT itself through the same two warps "
+          f"(its ceiling) {100 * o_strict.recall:.1f} / {100 * o_strict.precision:.1f}")
+    print(f"  laid onto lab_intel.png's free space (each free pixel of the drawing takes the nearest warped "
+          f"room): recall {100 * s_laid.recall:.1f} %, precision {100 * s_laid.precision:.1f} %; "
+          f"ceiling {100 * o_laid.recall:.1f} / {100 * o_laid.precision:.1f}")
     if picture_path is not None:
         picture(grid, seg.labels.astype(np.int32), seg.exterior, picture_path)
         print(f"  picture: {picture_path}")
