@@ -30,6 +30,9 @@ def test_scores_for_rooms_exact():
     assert sum(s for _, s in got) == pytest.approx(1.0)
     unknown = Room(9, "room 1", "room", (0.0, 0.0), 5.0)  # unknown category: the mean plausibility
     assert dict(scores_for_rooms({"kitchen": 1.0, "bedroom": 0.5}, [*ROOMS, unknown]))[9] > 0
+    stairs = Room(7, "stairs 1", "stairs", (0.0, 0.0), 5.0)  # a passage: the floor only
+    got = dict(scores_for_rooms({"kitchen": 1.0, "bedroom": 0.0}, [*ROOMS, stairs]))
+    assert got[7] == pytest.approx(got[3]) and got[7] < got[2]  # below the uncovered bathroom
 
 
 def test_known_label_and_lexical_fallbacks():

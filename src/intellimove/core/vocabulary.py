@@ -49,6 +49,9 @@ VOCABULARY: tuple[str, ...] = (
 
 #: Categories of open circulation space: spaces of one open area are cut, not walled, apart.
 OPEN_AREA: frozenset[str] = frozenset({"corridor", "lobby"})
+#: Categories one passes through between floors: no object-room table covers them, and
+#: discovery ranks them last for an object no source places there.
+PASSAGES: frozenset[str] = frozenset({"stairs", "elevator"})
 
 # Source label (upper case, single spaces) -> category. Office/school floors first
 # (labels documented in goldleaf3i/rooms `XML standard/labels`), then R2V and others.

@@ -27,7 +27,7 @@ from typing import Literal, Protocol, runtime_checkable
 import numpy as np
 
 from ..core.semantic_map import Room
-from ..core.vocabulary import VOCABULARY, candidates, function_words_only, normal_form, words
+from ..core.vocabulary import PASSAGES, VOCABULARY, candidates, function_words_only, normal_form, words
 from ..objects.furnish import FURNISHING
 from .phrase_vectors import PhraseVectors
 from .priors import PriorTables, shipped_tables
@@ -72,14 +72,17 @@ class TextEncoder(Protocol):
 
 def scores_for_rooms(cat_scores: Mapping[str, float], rooms: Sequence[Room]) -> list[tuple[int, float]]:
     """Room scores from category plausibilities: a room of category c gets
-    ``cat_scores[c]`` (``UNCOVERED`` if absent; a room of unknown category ``room`` the mean),
-    plus :data:`FLOOR`, normalised over ``rooms``; best first, ties by room id."""
+    ``cat_scores[c]`` plus :data:`FLOOR`, normalised over ``rooms``; best first, ties by room id.
+    A category absent from ``cat_scores`` gets :data:`UNCOVERED`, except the passages
+    (:data:`~intellimove.core.vocabulary.PASSAGES`: no table covers them and things are not
+    kept there), which get the floor alone; a room of the generic category ``room`` the mean."""
     if not rooms:
         return []
     mean = float(np.mean(list(cat_scores.values()))) if cat_scores else UNCOVERED
     raw = []
     for r in rooms:
-        v = mean if r.category == "room" else cat_scores.get(r.category, UNCOVERED)
+        absent = 0.0 if r.category in PASSAGES else UNCOVERED
+        v = mean if r.category == "room" else cat_scores.get(r.category, absent)
         raw.append(max(0.0, float(v)) + FLOOR)
     total = sum(raw)
     pairs = [(r.id, v / total) for r, v in zip(rooms, raw, strict=True)]
