@@ -125,6 +125,9 @@ def test_the_missing_room_suggests_its_category_nearest_in_number_first(resolver
 
 def test_room_shaped_phrases_still_resolve_when_the_map_has_them(resolver):
     assert resolver.resolve("corridor 2").nodes == ("room:3",)
+    for spelling in ("corridor #2", "corridor no. 2", "corridor2", "hallway 2", "the hallway number 2"):
+        assert resolver.resolve(spelling).nodes == ("room:3",), spelling
+    assert resolver.resolve("desk in hallway #2").nodes == ("object:desk#2",)
     assert resolver.resolve("a hallway").kind == "category"
     smap = resolver.smap.with_objects([ObjectInstance("room_3#1", "room 3", 2.0, 1.3, room=1)])
     assert GoalResolver(smap).resolve("room 3").nodes == ("object:room_3#1",)  # a map's own label wins

@@ -211,10 +211,23 @@ class GoalResolver:
                 return canon, []
         return None
 
+    def room_name(self, phrase: str) -> str | None:
+        """The map's room name ``phrase`` spells: itself, or a room-name shape (``office #2``,
+        ``classroom no. 2``, ``hallway 3`` for ``corridor 3``) written as the map writes it."""
+        if phrase in self.room_names:
+            return phrase
+        m = _ROOM_NAME.match(phrase)
+        if m is None:
+            return None
+        head, number = m.group("head").strip(), m.group("number")
+        heads = [head, *(self.category_of[c] for c in _singulars(head) if c in self.category_of)]
+        return next((f"{h} {number}" for h in heads if f"{h} {number}" in self.room_names), None)
+
     def rooms_named(self, phrase: str) -> tuple[str, list[int]] | None:
         """``("room" | "category", room ids)`` for a room name or category phrase."""
-        if phrase in self.room_names:
-            return "room", [self.room_names[phrase]]
+        name = self.room_name(phrase)
+        if name is not None:
+            return "room", [self.room_names[name]]
         for cand in _singulars(phrase):
             cat = self.category_of.get(cand)
             if cat is not None:
@@ -228,7 +241,7 @@ class GoalResolver:
         names of the map: those of the same category nearest in number first, then the names
         closest in spelling (difflib)."""
         m = _ROOM_NAME.match(phrase)
-        if m is None or phrase in self.room_names:
+        if m is None or self.room_name(phrase) is not None:
             return None
         head, number = m.group("head").strip(), int(m.group("number"))
         category = next((self.category_of[c] for c in _singulars(head) if c in self.category_of), None)
