@@ -18,7 +18,8 @@
 * **Room ids while exploring**: maps 3..17 segmented in order, each with the previous one's rooms
   given (``segment_rooms(previous=...)``); the fraction of ground-truth rooms present in two
   consecutive maps whose predicted id is the same in both (``evaluation.rooms.id_stability``),
-  beside the same without ``previous``.
+  beside the same without ``previous``, and with each previous map given as labels alone (no grid,
+  as ``segment --previous rooms.png`` gives it: aligned by ``rooms.stable.previous_offset``).
 * **End to end**: the map ``intellimove slam`` builds from ``../shared/data/slam/intel.gfs.log``
   (cached in the temp folder), segmented, its labels laid onto ``room_segmentation/lab_intel.png``
   by the similarity transform that matches the two maps' free space
@@ -146,12 +147,14 @@ def stability(raw_dir: Path) -> None:
     """Room ids kept across the Bremen exploration, maps 3..17 (module docstring). The partial
     maps are images of different sizes whose content shifts when they grow: each map's offset
     from the one before is found by FFT cross-correlation of the free masks
-    (``evaluation.registration.translation_offset``) and put into the grid's origin, so that
-    ``previous`` is aligned through the map frame."""
-    from intellimove.evaluation.registration import translation_offset
+    (``rooms.stable.translation_offset``) and put into the grid's origin, so that ``previous``
+    is aligned through the map frame. Then the same with each previous map given as the CLI's
+    ``--previous rooms.png`` gives it: the labels alone, no grid, aligned by ``segment_rooms``
+    itself (``rooms.stable.previous_offset``: the previous rooms laid onto the new free cells)."""
+    from intellimove.rooms.stable import previous_offset, translation_offset
 
-    truths, with_prev, without, offsets = [], [], [], []
-    prev_seg = prev_grid = None
+    truths, with_prev, without, offsets, as_png, png_offsets = [], [], [], [], [], []
+    prev_seg = prev_grid = prev_png = None
     for k in range(3, 18):
         grid, truth = _read_incremental(raw_dir, k)
         if prev_grid is not None:
@@ -161,12 +164,18 @@ def stability(raw_dir: Path) -> None:
             y0 = prev_grid.origin[1] - (grid.height - r0 - prev_grid.height) * grid.resolution
             grid = OccupancyGrid(grid.data, grid.resolution, (x0, y0, 0.0))
         seg = segment_rooms(grid, previous=None if prev_seg is None else prev_seg.labels, previous_grid=prev_grid)
+        if prev_png is not None:
+            png_offsets.append(previous_offset(prev_png, grid.free))
+        prev_png = segment_rooms(grid, previous=prev_png).labels
+        as_png.append(prev_png)
         prev_seg, prev_grid = seg, grid
         truths.append(truth)
         with_prev.append(seg.labels)
         without.append(segment_rooms(grid).labels)
     kept, total = id_stability(truths, with_prev, offsets=offsets)
     kept0, total0 = id_stability(truths, without, offsets=offsets)
+    kept_png, total_png = id_stability(truths, as_png, offsets=offsets)
+    same = sum(a == b for a, b in zip(offsets, png_offsets, strict=True))
     sc = [score(p, t, min_pixels=200) for p, t in zip(with_prev, truths, strict=True)]
     sc0 = [score(p, t, min_pixels=200) for p, t in zip(without, truths, strict=True)]
     r1, p1 = 100 * np.mean([s.recall for s in sc]), 100 * np.mean([s.precision for s in sc])
@@ -175,7 +184,10 @@ def stability(raw_dir: Path) -> None:
           f"afresh R {r0:.1f} / P {p0:.1f} %", end="")
     print(f"\nRoom ids kept between consecutive partial maps (Bremen 3..17, 14 steps): {kept} of {total} GT rooms "
           f"present in both ({100 * kept / max(total, 1):.1f} %) with the previous map given; "
-          f"{kept0} of {total0} ({100 * kept0 / max(total0, 1):.1f} %) segmenting each map afresh")
+          f"{kept0} of {total0} ({100 * kept0 / max(total0, 1):.1f} %) segmenting each map afresh; "
+          f"{kept_png} of {total_png} ({100 * kept_png / max(total_png, 1):.1f} %) with the previous map given as a "
+          f"room-id PNG (no grid: aligned by its rooms, the offset of the free masks' alignment found in {same} of "
+          f"{len(offsets)} steps)")
 
 
 def _read_incremental(raw_dir: Path, k: int) -> tuple[OccupancyGrid, np.ndarray]:

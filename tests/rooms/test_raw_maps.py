@@ -19,7 +19,7 @@ from intellimove.evaluation.registration import register_similarity
 from intellimove.evaluation.rooms import id_stability, rooms_from_colour_ground_truth
 from intellimove.io.image_map import load_image_map
 from intellimove.io.mapserver import save_map
-from intellimove.rooms import keep_ids, raw, segment_rooms
+from intellimove.rooms import keep_ids, previous_offset, raw, segment_rooms, translation_offset
 
 
 def slam_like(rays: bool = True) -> tuple[OccupancyGrid, np.ndarray]:
@@ -245,5 +245,86 @@ def test_unchanged_rooms_keep_their_cells_but_a_split_the_new_map_undoes_is_rele
     assert (out[:, :10] == 4).all() and len(np.unique(out[:, 10:])) == 1 and out[0, 20] in (6, 8)
     gone = np.ones((20, 30), bool)
     gone[:, 10:12] = False  # part of room 6 is no longer free: it changed, nothing is locked there
-    out = keep_ids(noisy, old, free=gone)
-    assert (out[:, 10:12] == 4).all()
+    out = keep_ids(np.where(gone, noisy, 0), old, free=gone)
+    assert (out[:, 10:12] == 0).all()  # no id where there is no free cell
+    assert (out[:, 12:20] == 6).all()  # the segment left of room 6 still matches it
+    assert (out[:, :10] == 4).all() and (out[:, 20:] == 8).all()
+
+
+def test_an_unchanged_room_keeps_its_id_but_writes_none_on_cells_now_obstacles():
+    old = np.zeros((20, 30), np.uint16)
+    old[:, :10], old[:, 10:20], old[:, 20:] = 4, 6, 8
+    free = np.ones((20, 30), bool)
+    free[5:7, 14:16] = False  # a box now stands in room 6: 4 of its 200 cells (< 5 %), it is unchanged
+    noisy = np.zeros((20, 30), np.int32)
+    noisy[:, :12], noisy[:, 12:20], noisy[:, 20:] = 1, 2, 3
+    out = keep_ids(np.where(free, noisy, 0), old, free=free)
+    assert (out[~free] == 0).all()  # no id on a cell that is not free
+    assert (out[free] == old[free]).all()  # every room kept its (free) cells and id
+
+
+def test_keep_ids_with_ids_near_65535_needs_no_big_matrices():
+    import tracemalloc
+
+    old = np.zeros((40, 60), np.uint16)
+    old[:, :20], old[:, 20:40], old[:, 40:] = 60000, 65000, 65535
+    new = np.zeros((40, 90), np.int32)
+    new[:, :20], new[:, 20:40], new[:, 40:60] = 1, 30000, 60000
+    free = np.ones(new.shape, bool)
+    tracemalloc.start()
+    try:
+        out = keep_ids(new, old, free=free)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 20 * 2**20  # dense matrices sized by the ids would take tens of GiB
+    assert out[0, 0] == 60000 and out[0, 30] == 65000 and out[0, 50] == 65535 and out[0, 70] == 0
+    more = new.copy()
+    more[:, 60:] = 7  # a new room: no 16-bit id is left above 65535
+    with pytest.raises(MapValueError, match="16 bits"):
+        keep_ids(more, old)
+    t = np.where(new > 0, new, 0)
+    assert id_stability([t, t], [new * 1, np.where(new == 30000, 65535, new)], min_pixels=10) == (2, 3)
+
+
+def _grown_left_and_down() -> tuple[OccupancyGrid, OccupancyGrid, tuple[int, int]]:
+    """A corridor with three offices and a hall below it (9 m x 12.2 m), and the part of it a
+    robot saw first: the top right (two offices and the corridor's right end). Returns the full
+    grid, the part, and the part's cell (0, 0) in the full grid."""
+    data = np.full((cells(9.0), cells(12.2)), OCCUPIED, np.int8)
+    data[:cells(5.4)] = corridor_with_rooms().data
+    data[cells(5.5): cells(8.9), cells(0.1): cells(12.1)] = FREE  # the hall
+    data[cells(5.3): cells(5.5), cells(6.0): cells(6.9)] = FREE  # its door from the corridor
+    r0, c0 = 0, cells(4.0)
+    part = data[:cells(5.4), c0:].copy()
+    part[:, 0] = OCCUPIED
+    return OccupancyGrid(data, RES), OccupancyGrid(part, RES), (r0, c0)
+
+
+def test_previous_without_a_grid_is_aligned_when_the_map_grew_left_and_down():
+    full, part, offset = _grown_left_and_down()
+    first = segment_rooms(part)
+    assert previous_offset(first.labels, full.free) == offset
+    assert previous_offset(first.labels, full.free) != (full.height - part.height, 0)  # not the bottom-left
+    second = segment_rooms(full, previous=first.labels)  # a PNG's ids: no grid
+    r0, c0 = offset
+    for r, c in ((cells(2.0), cells(2.0)), (cells(2.0), cells(6.0)), (cells(4.5), cells(6.0))):
+        assert second.labels[r + r0, c + c0] == first.labels[r, c] > 0  # both offices, the corridor
+    top = int(first.labels.max())
+    assert int(second.labels[cells(2.0), cells(2.0)]) > top and int(second.labels[cells(7.0), cells(6.0)]) > top
+    assert not second.labels[~full.free].any()
+    assert translation_offset(part.free, full.free) == offset
+
+
+def test_cli_previous_png_aligns_a_map_that_grew_left_and_down(tmp_path):
+    full, part, (r0, c0) = _grown_left_and_down()
+    first = segment_rooms(part)
+    Image.fromarray(first.labels).save(tmp_path / "rooms1.png")
+    save_map(OccupancyGrid(full.data, RES, (-4.0, -3.6, 0.0)), tmp_path / "map.yaml")
+    proc = run("segment", tmp_path / "map.yaml", "-o", tmp_path / "rooms2.png", "--previous", tmp_path / "rooms1.png")
+    assert proc.returncode == 0, proc.stderr
+    assert f"3 room ids kept from rooms1.png, 2 new (aligned by its rooms: its cell (0, 0) at row {r0}, col {c0})" \
+        in proc.stdout
+    with Image.open(tmp_path / "rooms2.png") as img:
+        second = np.asarray(img)
+    assert second[cells(2.0) + r0, cells(2.0) + c0] == first.labels[cells(2.0), cells(2.0)] > 0

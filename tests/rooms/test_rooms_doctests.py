@@ -4,9 +4,10 @@ import pytest
 
 import intellimove.evaluation.rooms as evaluation
 import intellimove.rooms as rooms
+import intellimove.rooms.stable as stable
 
 
-@pytest.mark.parametrize("module", [rooms, evaluation])
+@pytest.mark.parametrize("module", [rooms, evaluation, stable])
 def test_docstring_examples(module):
     result = doctest.testmod(module)
     assert result.attempted > 0 and result.failed == 0

@@ -11,7 +11,7 @@ import click
 import numpy as np
 
 from ..core.errors import IntelliMoveError
-from ..rooms import DEFAULT_METHOD, METHODS, segment_rooms
+from ..rooms import DEFAULT_METHOD, METHODS, previous_offset, segment_rooms
 from ._output import PATH, out
 
 #: ``--method`` choices: the segmentation methods, the default first.
@@ -37,7 +37,9 @@ def method_option(f: Callable[..., Any]) -> Callable[..., Any]:
                    "this many levels of it are unknown, not obstacles (needed to find the exterior).")
 @click.option("--previous", type=PATH, default=None,
               help="An earlier segmentation of this map (a bundle directory, or a room-id PNG written by segment): "
-                   "rooms that overlap one of its rooms keep its id; new rooms get fresh ids.")
+                   "rooms that overlap one of its rooms keep its id; new rooms get fresh ids. A bundle is aligned "
+                   "through the map frame when MAP is a map.yaml; a PNG (or any previous for an image MAP) by the "
+                   "shift that best lays its rooms onto MAP's free space, so a map may grow on any side.")
 def segment(map_path: Path, method: str, output: Path, resolution: float | None, free_threshold: int,
             unknown_tolerance: int | None, previous: Path | None) -> None:
     """Segment MAP (map.yaml, or an image: grey >= 250 free) into rooms: one id per room, 0 = none.
@@ -66,7 +68,14 @@ def segment(map_path: Path, method: str, output: Path, resolution: float | None,
         grid = load_image_map(map_path, resolution, free_threshold=free_threshold,
                               unknown_tolerance=unknown_tolerance)
     prev_labels, prev_grid = _previous(previous)
-    seg = segment_rooms(grid, method, source=str(map_path), previous=prev_labels, previous_grid=prev_grid)
+    if map_path.suffix.lower() not in (".yaml", ".yml"):
+        prev_grid = None  # an image has no origin: align by content
+    offset = None
+    if prev_labels is not None:
+        offset = previous_offset(prev_labels, grid.free, grid=grid if prev_grid is not None else None,
+                                 previous_grid=prev_grid)
+    seg = segment_rooms(grid, method, source=str(map_path), previous=prev_labels, previous_grid=prev_grid,
+                        previous_offset=offset)
     if not output.parent.is_dir():
         raise IntelliMoveError(f"{output}: folder {output.parent} does not exist")
     with atomic_file(output) as handle:
@@ -78,7 +87,10 @@ def segment(map_path: Path, method: str, output: Path, resolution: float | None,
     if prev_labels is not None:
         old = set(np.unique(prev_labels).tolist()) - {0}
         now = set(np.unique(seg.labels).tolist()) - {0}
-        kept = f"; {len(now & old)} room ids kept from {previous.name if previous else ''}, {len(now - old)} new"
+        how = "through the map frame" if prev_grid is not None else "by its rooms"
+        assert offset is not None
+        kept = (f"; {len(now & old)} room ids kept from {previous.name if previous else ''}, {len(now - old)} new "
+                f"(aligned {how}: its cell (0, 0) at row {offset[0]}, col {offset[1]})")
     out.print(f"{map_path.name}: {seg.n_rooms} rooms, {len(seg.doors)} doors in {area:.0f} m^2 of free space{extra} "
               f"({method}, {seg.seconds:.2f} s) -> {output}{kept}")
 

@@ -129,16 +129,3 @@ def register_similarity(moving: np.ndarray, fixed: np.ndarray, *, scale_range: t
     score, a, s, mat = result
     return Similarity(mat, math.radians(a), s, score)
 
-
-def translation_offset(previous: np.ndarray, current: np.ndarray) -> tuple[int, int]:
-    """``(row, col)`` of ``previous``'s cell (0, 0) in ``current``'s cells: the shift that best
-    lays the free mask ``previous`` onto ``current`` (FFT cross-correlation, no rotation), for
-    partial maps of one exploration saved as images of different sizes."""
-    if previous.ndim != 2 or current.ndim != 2:
-        raise MapValueError("translation_offset needs two 2D masks")
-    shape = (cv2.getOptimalDFTSize(current.shape[0] + previous.shape[0]),
-             cv2.getOptimalDFTSize(current.shape[1] + previous.shape[1]))
-    pad = np.zeros(shape, np.float32)
-    pad[:current.shape[0], :current.shape[1]] = current
-    _peak, dy, dx = _best_shift(previous.astype(np.float32), np.fft.rfft2(pad), shape)
-    return dy, dx

@@ -86,6 +86,20 @@ def rooms_from_colour_ground_truth(rgb: np.ndarray) -> np.ndarray:
     return labels if colours[0] == 0 else labels + 1
 
 
+def _dense(labels: np.ndarray) -> np.ndarray:
+    """``labels`` renumbered 0..n-1 in id order (int64), 0 staying 0 ("no room")."""
+    _ids, inv = np.unique(np.concatenate(([0], np.asarray(labels).ravel().astype(np.int64))), return_inverse=True)
+    return inv[1:].reshape(np.shape(labels)).astype(np.int64)
+
+
+def _major(ids: np.ndarray) -> int:
+    """The most common value of ``ids`` (the smallest of ties), 0 when empty."""
+    if ids.size == 0:
+        return 0
+    values, counts = np.unique(ids, return_counts=True)
+    return int(values[int(np.argmax(counts))])
+
+
 def id_stability(truth: list[np.ndarray], predicted: list[np.ndarray], *, min_pixels: int = 200,
                  min_share: float = 0.5, offsets: list[tuple[int, int]] | None = None) -> tuple[int, int]:
     """``(kept, total)`` over consecutive maps of a growing map: the ground-truth rooms found in
@@ -103,14 +117,17 @@ def id_stability(truth: list[np.ndarray], predicted: list[np.ndarray], *, min_pi
         re, ce = min(t1.shape[0], r0 + t0.shape[0]), min(t1.shape[1], c0 + t0.shape[1])
         if re <= rs or ce <= cs:
             continue
-        a = t0[rs - r0:re - r0, cs - c0:ce - c0].astype(np.int64)
-        qa = p0[rs - r0:re - r0, cs - c0:ce - c0].astype(np.int64)
-        b, qb = t1[rs:re, cs:ce].astype(np.int64), p1[rs:re, cs:ce].astype(np.int64)
-        na, nb = int(a.max()) + 1, int(b.max()) + 1
+        # ids renumbered densely (0 stays 0): the matrices are sized by the number of rooms,
+        # not by the largest id (16-bit ids may reach 65535)
+        ta, tb = _dense(t0), _dense(t1)
+        a, b = ta[rs - r0:re - r0, cs - c0:ce - c0], tb[rs:re, cs:ce]
+        qa = p0[rs - r0:re - r0, cs - c0:ce - c0]
+        qb = p1[rs:re, cs:ce]
+        na, nb = int(ta.max(initial=0)) + 1, int(tb.max(initial=0)) + 1
         both = (a > 0) & (b > 0)
         inter = np.bincount(a[both] * nb + b[both], minlength=na * nb).reshape(na, nb)
-        size_a = np.bincount(t0.ravel().astype(np.int64), minlength=na)
-        size_b = np.bincount(t1.ravel().astype(np.int64), minlength=nb)
+        size_a = np.bincount(ta.ravel(), minlength=na)
+        size_b = np.bincount(tb.ravel(), minlength=nb)
         rows, cols = linear_sum_assignment(inter, maximize=True)
         for i, j in zip(rows.tolist(), cols.tolist(), strict=True):
             if not (i and j) or size_a[i] <= min_pixels or size_b[j] <= min_pixels:
@@ -118,7 +135,5 @@ def id_stability(truth: list[np.ndarray], predicted: list[np.ndarray], *, min_pi
             if inter[i, j] < min_share * min(size_a[i], size_b[j]):
                 continue
             total += 1
-            ida = np.bincount(qa[a == i]).argmax() if (a == i).any() else 0
-            idb = np.bincount(qb[b == j]).argmax() if (b == j).any() else 0
-            kept += int(ida > 0 and ida == idb)
+            kept += int(_major(qa[a == i]) > 0 and _major(qa[a == i]) == _major(qb[b == j]))
     return kept, total

@@ -32,7 +32,7 @@ from ..core.semantic_map import Door, Room, SemanticMap
 from . import constriction, distance, morphological, raw, voronoi
 from ._common import clearance, grow, relabel
 from .doors import find_doors
-from .stable import keep_ids
+from .stable import keep_ids, previous_offset, translation_offset
 
 #: Method name -> segmentation function ``(free, resolution, **params) -> int32 labels``.
 METHODS: dict[str, Callable[..., np.ndarray]] = {
@@ -121,7 +121,7 @@ def _check(grid: OccupancyGrid, method: str, params: dict[str, Any],
 def segment_rooms(grid: OccupancyGrid, method: str = DEFAULT_METHOD, *, source: str | None = None,
                   prepare: bool | None = None, prepare_params: dict[str, float] | None = None,
                   previous: np.ndarray | None = None, previous_grid: OccupancyGrid | None = None,
-                  **params: float) -> RoomSegmentation:
+                  previous_offset: tuple[int, int] | None = None, **params: float) -> RoomSegmentation:
     """Segment the free space of ``grid`` into rooms and find the doors between them.
 
     Parameters
@@ -145,7 +145,11 @@ def segment_rooms(grid: OccupancyGrid, method: str = DEFAULT_METHOD, *, source: 
         get fresh ids (:func:`.stable.keep_ids`), so ids may then have gaps.
     previous_grid : OccupancyGrid, optional
         The grid ``previous`` belongs to, to align the two through the map frame; without it
-        the two images share their bottom-left cell.
+        the shift that best lays the previous rooms onto this grid's free cells is used
+        (:func:`.stable.previous_offset`: FFT cross-correlation, so a map that grew to the left
+        or downwards is aligned; ties go to the shared bottom-left cell).
+    previous_offset : (row, col), optional
+        The previous image's cell (0, 0) in this grid's cells, when known (overrides both).
     **params
         The method's parameters, in metres / square metres (see ``docs/rooms.md``).
 
@@ -195,7 +199,7 @@ def segment_rooms(grid: OccupancyGrid, method: str = DEFAULT_METHOD, *, source: 
     labels16 = labels.astype(np.uint16)
     if previous is not None:
         labels16 = keep_ids(labels16, previous, grid=grid if previous_grid is not None else None,
-                            previous_grid=previous_grid, free=free)
+                            previous_grid=previous_grid, offset=previous_offset, free=free)
     doors = tuple(find_doors(labels16, grid))
     used: dict[str, Any] = {**method_parameters(method), **params}
     if use_prepare:
@@ -242,4 +246,5 @@ def room_layer(grid: OccupancyGrid, seg: RoomSegmentation, *, robot_radius: floa
 
 
 __all__ = ["DEFAULT_METHOD", "METHODS", "PREPARED_BY_DEFAULT", "RoomSegmentation", "clearance", "find_doors",
-           "keep_ids", "method_parameters", "room_anchor_area", "room_layer", "segment_rooms"]
+           "keep_ids", "method_parameters", "previous_offset", "room_anchor_area", "room_layer", "segment_rooms",
+           "translation_offset"]

@@ -19,12 +19,17 @@ id. The price: a room the previous segmentation got wrong (two rooms as one) sta
 its cells stay free, unless the new segmentation joins it with a neighbour almost whole
 (``joined_share``).
 
-The two label images are aligned through the map frame: both grids must have the same
-resolution and orientation; the new one may extend beyond the old one on any side.
+The two label images are aligned through the map frame when both grids are given (same
+resolution and orientation); the new one may extend beyond the old one on any side. Without
+them (a room-id PNG has no origin) the shift that best lays the previous rooms onto the new map's
+free cells is found by FFT cross-correlation (:func:`translation_offset`), so a map that grew to
+the left or downwards is still aligned; where several shifts fit equally well (a map that did
+not move), the shared bottom-left cell wins.
 """
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 from ..core.errors import MapValueError
@@ -47,9 +52,63 @@ def _offset(grid: OccupancyGrid, previous: OccupancyGrid) -> tuple[int, int]:
     return int(round(row)), int(round(dc))
 
 
+def translation_offset(previous: np.ndarray, current: np.ndarray, *,
+                       prefer: tuple[int, int] | None = None) -> tuple[int, int]:
+    """``(row, col)`` of ``previous``'s cell (0, 0) in ``current``'s cells: the shift (whole
+    cells, no rotation) that best lays the mask ``previous`` onto the mask ``current``, as the
+    peak of their FFT cross-correlation (the cells the two share), for partial maps of one
+    exploration saved as images of different sizes. ``prefer``: a shift returned when it shares
+    as many cells as the peak (ties, e.g. a map that did not move).
+
+    Examples
+    --------
+    >>> cur = np.zeros((8, 9), bool); cur[1:7, 2:4] = True; cur[5:7, 2:8] = True   # an L
+    >>> translation_offset(cur[1:7, 2:6], cur)       # before, the L's foot was shorter
+    (1, 2)
+    """
+    prev = np.asarray(previous, bool)
+    cur = np.asarray(current, bool)
+    if prev.ndim != 2 or cur.ndim != 2:
+        raise MapValueError(f"translation_offset needs two 2D masks, got shapes {prev.shape} and {cur.shape}")
+    shape = (cv2.getOptimalDFTSize(cur.shape[0] + prev.shape[0]),
+             cv2.getOptimalDFTSize(cur.shape[1] + prev.shape[1]))
+    a = np.zeros(shape, np.float32)
+    a[:cur.shape[0], :cur.shape[1]] = cur
+    b = np.zeros(shape, np.float32)
+    b[:prev.shape[0], :prev.shape[1]] = prev
+    corr = np.fft.irfft2(np.fft.rfft2(a) * np.conj(np.fft.rfft2(b)), s=shape)
+    idx = int(np.argmax(corr))
+    dy, dx = divmod(idx, shape[1])
+    if prefer is not None and corr[prefer[0] % shape[0], prefer[1] % shape[1]] >= corr.flat[idx] - 0.5:
+        return int(prefer[0]), int(prefer[1])  # cell counts: within half a cell is a tie
+    if dy > shape[0] // 2:
+        dy -= shape[0]
+    if dx > shape[1] // 2:
+        dx -= shape[1]
+    return int(dy), int(dx)
+
+
+def previous_offset(previous: np.ndarray, free: np.ndarray, *, grid: OccupancyGrid | None = None,
+                    previous_grid: OccupancyGrid | None = None) -> tuple[int, int]:
+    """``(row, col)`` of the previous label image's cell (0, 0) in the new map's cells.
+
+    Through the map frame when both grids are given; otherwise the shift that best lays the
+    previous rooms (``previous > 0``) onto the new map's ``free`` cells
+    (:func:`translation_offset`), the shared bottom-left cell winning ties.
+    """
+    old = np.asarray(previous)
+    if grid is not None and previous_grid is not None:
+        return _offset(grid, previous_grid)
+    bottom_left = (free.shape[0] - old.shape[0], 0)
+    if not (old > 0).any() or not np.asarray(free).any():
+        return bottom_left
+    return translation_offset(old > 0, free, prefer=bottom_left)
+
+
 def keep_ids(labels: np.ndarray, previous: np.ndarray, *, grid: OccupancyGrid | None = None,
-             previous_grid: OccupancyGrid | None = None, min_share: float = 0.5,
-             free: np.ndarray | None = None, still: float = 0.95, joined_share: float = 0.9) -> np.ndarray:
+             previous_grid: OccupancyGrid | None = None, offset: tuple[int, int] | None = None,
+             min_share: float = 0.5, free: np.ndarray | None = None, still: float = 0.95,
+             joined_share: float = 0.9) -> np.ndarray:
     """``labels`` (``(row, col)`` room ids, 0 = none) renumbered to keep the ids of ``previous``.
 
     Parameters
@@ -60,12 +119,16 @@ def keep_ids(labels: np.ndarray, previous: np.ndarray, *, grid: OccupancyGrid | 
         The previous one: room ids, 0 = none.
     grid, previous_grid : OccupancyGrid, optional
         The grids of the two, to align them through the map frame (same resolution and yaw);
-        without them both images share their bottom-left cell (as map_server images of one
-        origin do).
+        without them the images are aligned by :func:`previous_offset` (cross-correlation of
+        the previous rooms with ``free``, or with ``labels > 0`` when ``free`` is not given).
+    offset : (row, col), optional
+        The previous image's cell (0, 0) in the new image's cells, when known (it then
+        overrides both of the above).
     min_share : float
         The cells two rooms share, as a fraction of the smaller one, for them to match.
     free : (H, W) bool array, optional
-        The new map's free cells: previous rooms that did not change keep their cells (above).
+        The new map's free cells: previous rooms that did not change keep their cells (above);
+        no previous id is written on a cell that is not free.
     still : float
         The share of a previous room's cells still free for the room to count as unchanged.
     joined_share : float
@@ -93,59 +156,65 @@ def keep_ids(labels: np.ndarray, previous: np.ndarray, *, grid: OccupancyGrid | 
         raise MapValueError(f"label images must be 2D, got shapes {new.shape} and {old.shape}")
     if new.min(initial=0) < 0 or old.min(initial=0) < 0:
         raise MapValueError("room ids must be >= 0")
-    if grid is not None and previous_grid is not None:
-        if grid.shape != new.shape or previous_grid.shape != old.shape:
-            raise MapValueError("each label image must have its grid's shape")
-        r0, c0 = _offset(grid, previous_grid)
-    else:
-        r0, c0 = new.shape[0] - old.shape[0], 0
-    top_old = int(old.max(initial=0))
-    top_new = int(new.max(initial=0))
-    if top_old > 65535 or top_new > 65535:
+    if grid is not None and previous_grid is not None and (grid.shape != new.shape or previous_grid.shape != old.shape):
+        raise MapValueError("each label image must have its grid's shape")
+    if free is not None and np.shape(free) != new.shape:
+        raise MapValueError(f"free mask has shape {np.shape(free)}, the labels {new.shape}")
+    if int(old.max(initial=0)) > 65535 or int(new.max(initial=0)) > 65535:
         raise MapValueError("room ids must fit in 16 bits")
-    lut = np.zeros(top_new + 1, np.int64)
-    present = np.bincount(new.ravel(), minlength=top_new + 1) > 0
-    present[0] = False
+    if offset is not None:
+        r0, c0 = int(offset[0]), int(offset[1])
+    else:
+        r0, c0 = previous_offset(old, new > 0 if free is None else np.asarray(free, bool),
+                                 grid=grid, previous_grid=previous_grid)
+    # ids renumbered densely (0 stays 0): the matrices below are sized by the number of rooms,
+    # not by the largest id (a 16-bit PNG may hold ids up to 65535)
+    old_ids, old_inv = np.unique(np.concatenate(([0], old.ravel())), return_inverse=True)
+    new_ids, new_inv = np.unique(np.concatenate(([0], new.ravel())), return_inverse=True)
+    old_c = old_inv[1:].reshape(old.shape)
+    new_c = new_inv[1:].reshape(new.shape)
+    n_o, n_n = len(old_ids), len(new_ids)  # index 0 is "no room" in both
+    top_old = int(old_ids[-1])
+    lut = np.zeros(n_n, np.int64)  # dense new index -> output id
     # the common window of the two images
     rs, cs = max(0, r0), max(0, c0)
     re, ce = min(new.shape[0], r0 + old.shape[0]), min(new.shape[1], c0 + old.shape[1])
-    if top_old and top_new and re > rs and ce > cs:
-        a = new[rs:re, cs:ce].ravel()
-        b = old[rs - r0:re - r0, cs - c0:ce - c0].ravel()
+    overlap = re > rs and ce > cs
+    if n_o > 1 and n_n > 1 and overlap:
+        a = new_c[rs:re, cs:ce].ravel()
+        b = old_c[rs - r0:re - r0, cs - c0:ce - c0].ravel()
         both = (a > 0) & (b > 0)
-        inter = np.bincount(a[both] * (top_old + 1) + b[both],
-                            minlength=(top_new + 1) * (top_old + 1)).reshape(top_new + 1, top_old + 1)
+        inter = np.bincount(a[both] * n_o + b[both], minlength=n_n * n_o).reshape(n_n, n_o)
         rows, cols = linear_sum_assignment(inter, maximize=True)
-        size_new = np.bincount(new.ravel(), minlength=top_new + 1)
-        size_old = np.bincount(old.ravel(), minlength=top_old + 1)
+        size_new = np.bincount(new_c.ravel(), minlength=n_n)
+        size_old = np.bincount(old_c.ravel(), minlength=n_o)
         for i, j in zip(rows.tolist(), cols.tolist(), strict=True):
             if i and j and inter[i, j] > 0 and inter[i, j] >= min_share * min(size_new[i], size_old[j]):
-                lut[i] = j
-    fresh = np.flatnonzero(present & (lut == 0))
+                lut[i] = old_ids[j]
+    fresh = np.flatnonzero(lut == 0)[1:]  # every new room but the 0 of "no room", in id order
     lut[fresh] = np.arange(top_old + 1, top_old + 1 + len(fresh))
     if lut.max(initial=0) > 65535:
-        raise MapValueError("room ids must fit in 16 bits")
-    out = lut[new]
-    if free is not None and top_old and re > rs and ce > cs:
-        if free.shape != new.shape:
-            raise MapValueError(f"free mask has shape {free.shape}, the labels {new.shape}")
-        aligned = np.zeros(new.shape, np.int64)
-        aligned[rs:re, cs:ce] = old[rs - r0:re - r0, cs - c0:ce - c0]
+        raise MapValueError(f"{len(fresh)} new rooms need ids above the previous largest id {top_old}; "
+                            "room ids must fit in 16 bits")
+    out = lut[new_c]
+    if free is not None and n_o > 1 and overlap:
+        free_b = np.asarray(free, bool)
+        aligned = np.zeros(new.shape, np.int64)  # dense previous indices, in the new image's cells
+        aligned[rs:re, cs:ce] = old_c[rs - r0:re - r0, cs - c0:ce - c0]
         ids = aligned.ravel()
-        n_old = np.bincount(ids, minlength=top_old + 1)
-        free_now = np.bincount(ids, weights=free.ravel().astype(np.float64), minlength=top_old + 1)
-        whole = np.bincount(old.ravel(), minlength=top_old + 1)  # rooms partly out of view changed
+        n_old = np.bincount(ids, minlength=n_o)
+        free_now = np.bincount(ids, weights=free_b.ravel().astype(np.float64), minlength=n_o)
+        whole = np.bincount(old_c.ravel(), minlength=n_o)  # rooms partly out of view changed
         steady = (n_old > 0) & (free_now >= still * n_old) & (n_old == whole)
         steady[0] = False
         # old rooms that the new segmentation joins (one new segment holds ``joined_share`` of
         # each of two or more of them) are not kept apart: the old split was the error
-        both = (aligned > 0) & (new > 0)
-        pair = np.bincount(aligned[both] * (top_new + 1) + new[both],
-                           minlength=(top_old + 1) * (top_new + 1)).reshape(top_old + 1, top_new + 1)
+        both = (aligned > 0) & (new_c > 0)
+        pair = np.bincount(aligned[both] * n_n + new_c[both], minlength=n_o * n_n).reshape(n_o, n_n)
         host = pair.argmax(axis=1)
-        held = pair[np.arange(top_old + 1), host] >= joined_share * np.maximum(n_old, 1)
-        joined = np.bincount(host[held & steady], minlength=top_new + 1) >= 2
+        held = pair[np.arange(n_o), host] >= joined_share * np.maximum(n_old, 1)
+        joined = np.bincount(host[held & steady], minlength=n_n) >= 2
         steady &= ~(held & joined[host])
-        lock = steady[aligned]
-        out = np.where(lock, aligned, out)
+        lock = steady[aligned] & free_b  # an unchanged room keeps its cells that are still free
+        out = np.where(lock, old_ids[aligned], out)
     return out.astype(np.uint16)
