@@ -156,6 +156,14 @@ def test_floor_suffixes():
     assert split_floor(b, "printer on the second floor") == ("printer", "L2")
     assert split_floor(b, "sofa on level 3") == ("sofa", "3")
     assert split_floor(b, "book on shelf") == ("book on shelf", None)  # not a floor: the whole text
+    b.floors = [Floor("L1", 0.0, None), Floor("L2", 4.0, None), Floor("3", 8.0, None)]  # type: ignore[arg-type]
+    assert split_floor(b, "kitchen on the ground floor") == ("kitchen", "L1")  # the lowest floor
+    assert split_floor(b, "spa on the top floor") == ("spa", "3")
+    assert split_floor(b, "ball on the ground") == ("ball on the ground", None)  # no floor word: not a floor
+    for goal, raw in (("suite on L9", "L9"), ("kitchen on the fifth floor", "fifth"), ("desk on 7", "7"),
+                      ("bed on level attic", "attic")):
+        with pytest.raises(GoalNotFound, match=f"has no floor '{raw}' \\(floors: L1, L2, 3\\)"):
+            split_floor(b, goal)
 
 
 def test_bundle_round_trip_and_cli(tiny_building, tmp_path, run):
@@ -174,10 +182,23 @@ def test_bundle_round_trip_and_cli(tiny_building, tmp_path, run):
     one_line_exit_2(run("plan", out, "--from-floor", "L1", "--from", "lobby", "--to", "library on L2",
                         "--closed", "lift A"), "cannot be reached")
     one_line_exit_2(run("plan", out, "--from-floor", "L7", "--from", "lobby", "--to", "library"), "no floor 'L7'")
+    one_line_exit_2(run("plan", out, "--from-floor", "L1", "--from", "lobby", "--to", "library on L9"),
+                    "building 'tiny' has no floor 'L9' (floors: L1, L2)")
+    proc = run("plan", out, "--from-floor", "L2", "--from", "library", "--to", "kitchen on the ground floor", "--json")
+    assert proc.returncode == 0 and json.loads(proc.stdout)["goal_floor"] == "L1", proc.stderr
     pic = tmp_path / "b.png"
     proc = run("render", out, "-o", pic)
     assert proc.returncode == 0 and pic.is_file() and (tmp_path / "b_L1.png").is_file(), proc.stderr
     assert run("info", out).returncode == 0
+
+
+def test_import_building_robot_radius_zero_is_zero_and_a_negative_one_an_error(tiny_rmf, tmp_path, run):
+    proc = run("import-building", tiny_rmf, "-o", tmp_path / "r0", "--robot-radius", "0")
+    assert proc.returncode == 0, proc.stderr
+    assert {f.map.robot_radius for f in load_building(tmp_path / "r0").floors} == {0.0}
+    one_line_exit_2(run("import-building", tiny_rmf, "-o", tmp_path / "rn", "--robot-radius", "-1"),
+                    "--robot-radius must be")
+    assert not (tmp_path / "rn").exists()
 
 
 def test_bad_rmf_files_fail_with_one_line_and_write_nothing(tmp_path, run):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import click
@@ -23,9 +24,11 @@ def import_building_cmd(source: Path, output: Path, resolution: float | None, ro
     from ..io.building import check_building_path, save_building
     from ..pipeline import DEFAULT_ROBOT_RADIUS, import_building
 
+    if robot_radius is not None and not (math.isfinite(robot_radius) and robot_radius >= 0):
+        raise IntelliMoveError(f"--robot-radius must be a finite number of metres >= 0, got {robot_radius}")
     check_building_path(output)
     building, layers = import_building(source, resolution=resolution,
-                                       robot_radius=robot_radius or DEFAULT_ROBOT_RADIUS)
+                                       robot_radius=DEFAULT_ROBOT_RADIUS if robot_radius is None else robot_radius)
     save_building(building, output)
     out.print(f"[bold]{building.name}[/bold] ({layers.format}): {len(building.floors)} floor(s), "
               f"{len(building.connectors)} connector(s) -> {output}")

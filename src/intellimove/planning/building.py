@@ -46,7 +46,7 @@ from .planner import Plan, SemanticPlanner
 
 Point = tuple[float, float]
 
-_ORDINALS = {"ground": "0", "first": "1", "second": "2", "third": "3", "fourth": "4", "fifth": "5",
+_ORDINALS = {"first": "1", "second": "2", "third": "3", "fourth": "4", "fifth": "5",
              "sixth": "6", "seventh": "7", "eighth": "8", "ninth": "9", "tenth": "10"}
 _FLOOR_SUFFIX = re.compile(
     r"^(?P<goal>.+?)\s+(?:on|at)\s+(?:the\s+)?(?:(?:floor|level|storey|story)\s+)?(?P<floor>[\w.-]+)"
@@ -135,14 +135,35 @@ class BuildingPlan:
 
 def split_floor(building: Building, goal: str) -> tuple[str, str | None]:
     """``"kitchen on L2"`` -> ``("kitchen", "L2")`` when the suffix names a floor of
-    ``building``; otherwise ``(goal, None)`` (the whole text is the goal)."""
-    m = _FLOOR_SUFFIX.match(goal.strip())
+    ``building``; ``"book on shelf"`` -> ``(goal, None)`` (the suffix is no floor: the whole text
+    is the goal). A suffix in the floor grammar (a floor/level word, an ordinal, ``L3``, a
+    number) that names no floor of the building raises :class:`GoalNotFound`. ``ground``
+    is the floor called ground/G/GF/0 if any, else the lowest (by elevation); ``top`` the
+    highest."""
+    text = goal.strip()
+    m = _FLOOR_SUFFIX.match(text)
     if not m:
         return goal, None
-    word = m.group("floor")
-    word = _ORDINALS.get(word.casefold(), re.sub(r"(?<=\d)(st|nd|rd|th)$", "", word, flags=re.IGNORECASE))
-    floor = building.find_floor(word)
+    raw = m.group("floor")
+    word = raw.casefold()
+    spelled = re.search(r"\b(?:floor|level|storey|story)\b", text[m.end("goal"):], re.IGNORECASE) is not None
+    floors = building.floors  # sorted by elevation, lowest first
+    floor = None
+    if word in ("ground", "top"):
+        if not spelled:  # "ball on the ground", "book on top": not floors
+            return goal, None
+        if word == "top":
+            floor = floors[-1] if floors else None
+        else:
+            floor = next((f for n in ("ground", "g", "gf", "0") if (f := building.find_floor(n)) is not None),
+                         floors[0] if floors else None)
+    else:
+        floor = building.find_floor(_ORDINALS.get(word, re.sub(r"(?<=\d)(st|nd|rd|th)$", "", raw,
+                                                               flags=re.IGNORECASE)))
     if floor is None:
+        if spelled or word in _ORDINALS or re.fullmatch(r"l?-?\d+(?:st|nd|rd|th)?", word):
+            raise GoalNotFound(f"goal {goal!r}: building {building.name!r} has no floor {raw!r} "
+                               f"(floors: {', '.join(f.name for f in floors)})")
         return goal, None
     return m.group("goal").strip(), floor.name
 
