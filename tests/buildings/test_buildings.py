@@ -250,6 +250,30 @@ def test_manifest_errors_name_the_field_and_write_nothing(tmp_path, tiny_buildin
     assert layers.report and not layers.unpaired
 
 
+def test_a_stop_pose_outside_its_map_or_room_is_refused(tmp_path, tiny_building, run):
+    floors = save_building(tiny_building, tmp_path / "b")
+    base = {"name": "m", "floors": [{"name": "1", "elevation": 0, "source": str(floors / "floor_L1")},
+                                    {"name": "2", "elevation": 4, "source": str(floors / "floor_L2")}]}
+    l1 = tiny_building.floor("L1").map
+    lobby = next(r for r in l1.rooms.values() if r.name == "lobby")
+    for k, (pose, fragment) in enumerate((((9999, 9999), "pose (9999.00, 9999.00) lies outside that floor's map"),
+                                          (lobby.anchor, "is in room 'lobby'"))):
+        doc = {**base, "connectors": [{"type": "lift", "name": "A", "stops": [
+            {"floor": "1", "room": "lift A", "x": pose[0], "y": pose[1]}, {"floor": "2", "room": "lift A"}]}]}
+        path = write(tmp_path / f"m{k}.yaml", doc)
+        one_line_exit_2(run("import-building", path, "-o", tmp_path / f"o{k}"), "connectors[0].stops[0]", fragment)
+        assert not (tmp_path / f"o{k}").exists()
+    # the same check on a bundle (load_building) and on the model
+    text = (floors / "building.yaml").read_text()
+    s1 = tiny_building.connectors[0].stops[0]
+    (floors / "building.yaml").write_text(text.replace(f"x: {round(s1.x, 4)}", "x: 9999.0", 1))
+    with pytest.raises(MapFormatError, match=r"building.yaml: lift 'lift A': stop on floor 'L1': pose \(9999"):
+        load_building(floors)
+    with pytest.raises(MapValueError, match="not in its room"):
+        Building("x", list(tiny_building.floors), [Connector("lift", "A", (
+            Stop("L1", s1.room, *lobby.anchor), tiny_building.connectors[0].stops[1]))])
+
+
 def test_auto_pairs_by_kind_then_relative_position(tiny_building):
     l1, l2 = tiny_building.floors
     report: list[str] = []
@@ -284,7 +308,7 @@ def test_stairs_are_off_for_a_wheeled_robot_unless_asked(tiny_building):
 def test_model_invariants(tiny_building):
     l1, l2 = tiny_building.floors
     with pytest.raises(MapValueError, match="floor 'L9'"):
-        Building("x", [l1, l2], [Connector("lift", "A", (Stop("L1", 1, 0, 0), Stop("L9", 1, 0, 0)))])
+        Building("x", [l1, l2], [Connector("lift", "A", (Stop("L1", 1, *l1.map.rooms[1].anchor), Stop("L9", 1, 0, 0)))])
     with pytest.raises(MapValueError, match="at least two"):
         Connector("lift", "A", (Stop("L1", 1, 0, 0),))
     with pytest.raises(MapValueError, match="appear twice"):

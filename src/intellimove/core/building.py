@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -103,7 +103,7 @@ class Building:
 
     Invariants (checked on construction, a :class:`MapValueError` naming what is wrong): floor
     names are unique and elevations finite; connector names are unique; every stop names a floor
-    of the building and a room of that floor's map.
+    of the building and a room of that floor's map, and its pose lies in that room.
     """
 
     name: str
@@ -134,9 +134,13 @@ class Building:
                 if s.floor not in by_name:
                     raise MapValueError(f"{c.kind} {c.name!r}: stop on floor {s.floor!r}, which the building does "
                                         f"not have (floors: {', '.join(names)})")
-                if s.room not in self.floors[by_name[s.floor]].map.rooms:
+                smap = self.floors[by_name[s.floor]].map
+                if s.room not in smap.rooms:
                     raise MapValueError(f"{c.kind} {c.name!r}: stop on floor {s.floor!r} is in room {s.room}, which "
                                         "that floor's map does not have")
+                problem = stop_pose_problem(smap, s.room, s.x, s.y)
+                if problem:
+                    raise MapValueError(f"{c.kind} {c.name!r}: stop on floor {s.floor!r}: {problem}")
 
     @property
     def floor_index(self) -> dict[str, int]:
@@ -235,5 +239,18 @@ def _floor_key(name: str) -> str:
     return key
 
 
-def floor_names(floors: Sequence[Floor]) -> list[str]:
-    return [f.name for f in floors]
+def stop_pose_problem(smap: SemanticMap, room: int, x: float, y: float) -> str | None:
+    """Why map-frame point ``(x, y)`` (m) cannot be the pose of a stop in room ``room`` of
+    ``smap`` (outside the map, or in no/another room), or ``None`` when it can."""
+    at = f"pose ({x:.2f}, {y:.2f})"
+    row, col = smap.grid.world_to_cell(x, y)
+    if not smap.grid.in_bounds(row, col):
+        x0, x1, y0, y1 = smap.grid.extent
+        return f"{at} lies outside that floor's map (x {x0:.2f}..{x1:.2f}, y {y0:.2f}..{y1:.2f} m at yaw 0)"
+    here = smap.room_at(x, y)
+    if here != room:
+        name = smap.rooms[room].name if room in smap.rooms else str(room)
+        there = "no room" if here is None else f"room {smap.rooms[here].name!r} ({here})" \
+            if here in smap.rooms else f"room {here}"
+        return f"{at} is in {there}, not in its room {name!r} ({room})"
+    return None

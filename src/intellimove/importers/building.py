@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.building import Connector, Floor, Stop
+from ..core.building import Connector, Floor, Stop, stop_pose_problem
 from ..core.errors import MapFormatError, MapValueError, brief
 from ..core.semantic_map import SemanticMap
 from ..io.building import ConnectorSpec, Manifest, StopSpec, looks_like_manifest, read_manifest
@@ -153,6 +153,9 @@ def _stop(at: str, s: StopSpec, floor: Floor, kind: str) -> Stop:
         raise MapFormatError(f"{at}: room {smap.rooms[room].name!r} of floor {floor.name!r} is {article} {wrong} room; "
                              f"a {kind} stops in {KIND_CATEGORY[kind]} rooms (or rooms of no such category)")
     x, y = (s.x, s.y) if s.x is not None and s.y is not None else smap.rooms[room].anchor
+    problem = stop_pose_problem(smap, room, float(x), float(y))
+    if problem:
+        raise MapFormatError(f"{at} (floor {floor.name!r}): {problem}")
     return Stop(floor.name, room, float(x), float(y), float(s.yaw))
 
 
