@@ -180,7 +180,8 @@ def test_bundle_round_trip_and_cli(tiny_building, tmp_path, run):
     doc = json.loads(proc.stdout)
     assert [leg["floor"] for leg in doc["legs"]] == ["L1", "L2"] and doc["transitions"][0]["name"] == "lift A"
     one_line_exit_2(run("plan", out, "--from-floor", "L1", "--from", "lobby", "--to", "library on L2",
-                        "--closed", "lift A"), "cannot be reached")
+                        "--closed", "lift A"), "cannot be reached", "(L2 holds it): no lift or stairway of floor L1 is "
+                    "open; stairs are off (a wheeled robot); closed: lift A")
     one_line_exit_2(run("plan", out, "--from-floor", "L7", "--from", "lobby", "--to", "library"), "no floor 'L7'")
     one_line_exit_2(run("plan", out, "--from-floor", "L1", "--from", "lobby", "--to", "library on L9"),
                     "building 'tiny' has no floor 'L9' (floors: L1, L2)")
@@ -303,6 +304,19 @@ def test_stairs_are_off_for_a_wheeled_robot_unless_asked(tiny_building):
     plan = bp.plan("L1", lobby1.anchor, "library on L2", costs=BuildingCosts(stairs=True))
     assert [(t.type, t.name) for t in plan.transitions] == [("stairs", "stairs B")]
     assert len(b.graph().edge_list()) >= sum(len(f.map.edges) for f in b.floors) + 1
+
+
+def test_unreachable_goals_name_the_actual_cause(tiny_building):
+    wide = BuildingPlanner(tiny_building, robot_radius=0.6)  # wider than the 1 m doors allow
+    with pytest.raises(NoPathError, match=r"'kitchen' cannot be reached from floor L1 \(L1 holds it\): on L1 itself: "
+                                          r".*doors too narrow for radius 0.6 m"):
+        wide.plan("L1", "lobby", "kitchen")
+    with pytest.raises(NoPathError, match=r"\(L2 holds it\): the start reaches none of floor L1's open connectors "
+                                          r"\(lift A\) for a robot of radius 0.6 m"):
+        wide.plan("L1", "lobby", "library on L2")
+    with pytest.raises(NoPathError, match="no lift or stairway of floor L1 is open.*closed: lift A"):
+        BuildingPlanner(tiny_building).plan("L1", "lobby", "library on L2",
+                                            costs=BuildingCosts(closed=frozenset({"LIFT a"})))
 
 
 def test_model_invariants(tiny_building):

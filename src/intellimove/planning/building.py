@@ -367,11 +367,7 @@ class BuildingPlanner:
                 break
         t1, c1_cpu = time.perf_counter(), time.thread_time()
         if not math.isfinite(best[0]):
-            closed = f"; closed: {', '.join(sorted(costs.closed))}" if costs.closed else ""
-            stairs = "" if costs.stairs else "; stairs are off (a wheeled robot)"
-            floors = sorted({f for t in levels for f in t}, key=b.floor_index.__getitem__)
-            raise NoPathError(f"goal {goal!r} cannot be reached from floor {sf} ({', '.join(floors)} hold it; "
-                              f"no open lift or stairway leads there{stairs}{closed})")
+            raise NoPathError(self._why_unreachable(goal, sf, point, levels, costs, fc, c0, lb))
         objective, s_end, g_end, gf = best
         targets = chosen
         legs: list[Leg] = []
@@ -406,6 +402,48 @@ class BuildingPlanner:
                             cost, objective, {"search": (t1 - t0) * 1e3, "total": (t2 - t0) * 1e3,
                                               "search_cpu": (c1_cpu - c0_cpu) * 1e3,
                                               "total_cpu": (c2_cpu - c0_cpu) * 1e3}, notes)
+
+    def _why_unreachable(self, goal: str, sf: str, point: Point, levels: list[dict[str, str | tuple[str, ...]]],
+                         costs: BuildingCosts, fc: CostModel, c0: np.ndarray, lb: np.ndarray) -> str:
+        """The message of a plan no route satisfies: what actually stops it, per cause (the goal
+        unreachable on the start floor itself, the start reaching no connector end, the
+        connectors closed or stairs off, the goal unreachable from the connector ends of its
+        floors)."""
+        b = self.building
+        floors = sorted({f for t in levels for f in t}, key=b.floor_index.__getitem__)
+        reasons: list[str] = []
+        if sf in floors:
+            target = next(t[sf] for t in levels if sf in t)
+            why = "no walkable connection"
+            try:
+                self.planners[sf].plan(point, _nodes_or_text(target) if isinstance(target, str) else target[0],
+                                       costs=fc)
+            except IntelliMoveError as e:
+                why = str(e)
+            reasons.append(f"on {sf} itself: {why}")
+        others = [f for f in floors if f != sf]
+        if others:
+            s_idx = self.on_floor[sf]
+            open_ends = [k for k in s_idx if self._open(b.connectors[self.ends[k].connector], costs)]
+            stairs = "" if costs.stairs else "; stairs are off (a wheeled robot)"
+            closed = f"; closed: {', '.join(sorted(b.connector(n).name for n in costs.closed))}" \
+                if costs.closed else ""
+            if not len(s_idx):
+                reasons.append(f"floor {sf} has no lift or stairway")
+            elif not open_ends:
+                reasons.append(f"no lift or stairway of floor {sf} is open{stairs}{closed}")
+            elif not np.isfinite(c0[[list(s_idx).index(k) for k in open_ends]]).any():
+                names = sorted({b.connectors[self.ends[k].connector].name for k in open_ends})
+                reasons.append(f"the start reaches none of floor {sf}'s open connectors ({', '.join(names)}) "
+                               f"for a robot of radius {self.planners[sf].robot_radius} m")
+            elif not any(math.isfinite(lb[k]) for f in others for k in self.on_floor[f]):
+                reasons.append(f"no open lift or stairway leads from {sf} to {', '.join(others)}{stairs}{closed}")
+            else:
+                reasons.append(f"on {', '.join(others)} no lift or stairway end reaches it for a robot of radius "
+                               f"{self.planners[others[0]].robot_radius} m")
+        verb = "holds" if len(floors) == 1 else "hold"
+        return (f"goal {goal!r} cannot be reached from floor {sf} ({', '.join(floors)} {verb} it): "
+                + "; ".join(reasons))
 
     def _leg_goal(self, floor: str, here: Point, target: str | tuple[str, ...], fc: CostModel) -> str:
         """What the last leg plans to: the goal text, or of several discovery rooms the cheapest."""
