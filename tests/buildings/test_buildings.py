@@ -314,7 +314,7 @@ def test_unreachable_goals_name_the_actual_cause(tiny_building):
     with pytest.raises(NoPathError, match=r"\(L2 holds it\): the start reaches none of floor L1's open connectors "
                                           r"\(lift A\) for a robot of radius 0.6 m"):
         wide.plan("L1", "lobby", "library on L2")
-    with pytest.raises(NoPathError, match="no lift or stairway of floor L1 is open.*closed: lift A"):
+    with pytest.raises(NoPathError, match=r"no lift or stairway of floor L1 is open.*closed: lift A"):
         BuildingPlanner(tiny_building).plan("L1", "lobby", "library on L2",
                                             costs=BuildingCosts(closed=frozenset({"LIFT a"})))
 
