@@ -182,6 +182,8 @@ def test_bundle_round_trip_and_cli(tiny_building, tmp_path, run):
     one_line_exit_2(run("plan", out, "--from-floor", "L1", "--from", "lobby", "--to", "library on L2",
                         "--closed", "lift A"), "cannot be reached", "(L2 holds it): no lift or stairway of floor L1 is "
                     "open; stairs are off (a wheeled robot); closed: lift A")
+    one_line_exit_2(run("plan", out, "--from-floor", "L1", "--from", "lobby", "--to", "library", "--closed", "nope"),
+                    "has no lift or stairway 'nope' (connectors: lift A)")
     one_line_exit_2(run("plan", out, "--from-floor", "L7", "--from", "lobby", "--to", "library"), "no floor 'L7'")
     one_line_exit_2(run("plan", out, "--from-floor", "L1", "--from", "lobby", "--to", "library on L9"),
                     "building 'tiny' has no floor 'L9' (floors: L1, L2)")
@@ -288,7 +290,8 @@ def test_auto_pairs_by_kind_then_relative_position(tiny_building):
            for rid, r in m2.rooms.items()}
     moved = Floor("L2", 4.0, type(m2)(m2.grid, m2.room_labels, far, m2.doors))
     unpaired.clear()
-    assert auto_connectors([l1, moved], [], unpaired) == [] and any("apart" in u for u in unpaired)
+    assert auto_connectors([l1, moved], [], unpaired) == []
+    assert len(unpaired) == 1 and "apart" in unpaired[0], unpaired  # the rejected pair is reported once
 
 
 def test_stairs_are_off_for_a_wheeled_robot_unless_asked(tiny_building):

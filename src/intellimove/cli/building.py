@@ -9,7 +9,7 @@ from pathlib import Path
 import click
 
 from ..core.errors import IntelliMoveError
-from ._output import PATH, keyword_default, out, xy
+from ._output import PATH, out, xy
 
 
 @click.command("import-building")
@@ -61,8 +61,6 @@ def plan_building(folder: Path, *, start: str | None, start_xy: tuple[float, flo
     floor = building.floor(start_floor).name
     if (start is None) == (not start_xy):
         raise IntelliMoveError("give exactly one of --from and --from-xy as the start")
-    for name in closed:
-        building.connector(name)
     origin: tuple[float, float] | str = start_xy if start_xy else str(start)
     planner = BuildingPlanner(building, robot_radius=robot_radius, ranker=make_ranker(ranker_name),
                               costs=BuildingCosts(stairs=stairs, closed=frozenset(closed)))
@@ -129,4 +127,4 @@ def render_building_cmd(folder: Path, output: Path) -> None:
         out.print(f"wrote {p}")
 
 
-__all__ = ["import_building_cmd", "info_building", "keyword_default", "plan_building", "render_building_cmd"]
+__all__ = ["import_building_cmd", "info_building", "plan_building", "render_building_cmd"]

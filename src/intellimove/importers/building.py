@@ -25,9 +25,9 @@ from pathlib import Path
 import numpy as np
 
 from ..core.building import Connector, Floor, Stop, stop_pose_problem
-from ..core.errors import MapFormatError, MapValueError, brief
+from ..core.errors import MapFormatError, MapValueError
 from ..core.semantic_map import SemanticMap
-from ..io.building import ConnectorSpec, Manifest, StopSpec, looks_like_manifest, read_manifest
+from ..io.building import ConnectorSpec, Manifest, StopSpec, read_manifest
 from .rmf import RMF_RESOLUTION, looks_like_rmf, read_rmf_building
 
 #: Largest offset (fraction of the floor outline's size) between two rooms auto-paired.
@@ -51,10 +51,6 @@ class BuildingLayers:
     report: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
     unpaired: list[str] = field(default_factory=list)
-
-
-def looks_like_building(path: Path) -> bool:
-    return looks_like_rmf(path) or looks_like_manifest(path)
 
 
 def read_building_layers(path: str | os.PathLike, *, resolution: float | None = None) -> BuildingLayers:
@@ -189,6 +185,7 @@ def auto_connectors(floors: list[Floor], report: list[str], unpaired: list[str],
         ends = [[r.id for r in f.map.rooms.values() if r.category == cat] for f in order]
         nxt: list[dict[int, int]] = [{} for _ in order]  # floor i room -> floor i+1 room
         paired_up: list[set[int]] = [set() for _ in order]
+        rejected: set[tuple[int, int]] = set()  # (floor index, room) already reported as too far apart
         for i in range(len(order) - 1):
             a, b = ends[i], ends[i + 1]
             if not a or not b:
@@ -201,6 +198,7 @@ def auto_connectors(floors: list[Floor], report: list[str], unpaired: list[str],
                     nxt[i][a[u]] = b[v]
                     paired_up[i + 1].add(b[v])
                 else:
+                    rejected |= {(i, a[u]), (i + 1, b[v])}
                     unpaired.append(f"{cat} {order[i].map.rooms[a[u]].name!r} on {order[i].name} and "
                                     f"{order[i + 1].map.rooms[b[v]].name!r} on {order[i + 1].name}: "
                                     f"{cost[u, v]:.2f} of the outline apart (> {max_offset})")
@@ -214,7 +212,7 @@ def auto_connectors(floors: list[Floor], report: list[str], unpaired: list[str],
                     j, room = chain[-1]
                     chain.append((j + 1, nxt[j][room]))
                 if len(chain) < 2:
-                    if not any(r in d for d in (nxt[i],)):
+                    if (i, r) not in rejected:
                         unpaired.append(f"{cat} {order[i].map.rooms[r].name!r} on {order[i].name}: no {cat} room "
                                         "of an adjacent floor matches it")
                     continue
@@ -225,8 +223,3 @@ def auto_connectors(floors: list[Floor], report: list[str], unpaired: list[str],
                 report.append(f"{kind} {name}: " + ", ".join(
                     f"{order[j].map.rooms[room].name!r} on {order[j].name}" for j, room in chain))
     return out
-
-
-def describe_source(path: str | os.PathLike) -> str:
-    p = Path(path)
-    return "rmf" if looks_like_rmf(p) else "manifest" if looks_like_manifest(p) else f"unknown ({brief(p.name)})"

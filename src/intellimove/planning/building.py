@@ -30,7 +30,6 @@ import itertools
 import math
 import re
 import time
-from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -184,6 +183,7 @@ class BuildingPlanner:
         t0 = time.perf_counter()
         self.building = building
         self.costs = costs or BuildingCosts()
+        self._check_closed(self.costs)  # before the (slow) per-floor planners
         self.planners: dict[str, SemanticPlanner] = {}
         self.build_seconds: dict[str, float] = {}
         for f in building.floors:
@@ -214,6 +214,11 @@ class BuildingPlanner:
         self.total_build_seconds = time.perf_counter() - t0
 
     # --- the connector graph --------------------------------------------------------------
+    def _check_closed(self, costs: BuildingCosts) -> None:
+        """A closed name that is no connector is a :class:`MapValueError`, not a silent no-op."""
+        for name in costs.closed:
+            self.building.connector(name)
+
     def _open(self, c: Connector, costs: BuildingCosts) -> bool:
         return c.name.casefold() not in costs.closed and (c.kind == "lift" or costs.stairs)
 
@@ -329,8 +334,7 @@ class BuildingPlanner:
         fc = floor_costs or CostModel()
         b = self.building
         sf = b.floor(start_floor).name
-        for name in costs.closed:
-            b.connector(name)  # a name that is no connector is an error, not a silent no-op
+        self._check_closed(costs)
         ps = self.planners[sf]
         point = ps.start_point(start) if not (isinstance(start, tuple | list) and len(start) == 2) else \
             (float(start[0]), float(start[1]))
@@ -458,10 +462,6 @@ class BuildingPlanner:
         self._goal_cache.clear()
         for p in self.planners.values():
             p.forget_goals()
-
-    def closed_names(self, names: Iterable[str]) -> frozenset[str]:
-        """Connector names checked against the building (an unknown one is a MapValueError)."""
-        return frozenset(self.building.connector(n).name for n in names)
 
 
 def _nodes_or_text(target: str | tuple[str, ...]) -> str | list[str]:
