@@ -277,6 +277,40 @@ def test_a_stop_pose_outside_its_map_or_room_is_refused(tmp_path, tiny_building,
             Stop("L1", s1.room, *lobby.anchor), tiny_building.connectors[0].stops[1]))])
 
 
+def test_manifest_and_bundle_fields_are_checked_where_they_are_written(tmp_path, tiny_building, run, monkeypatch):
+    import intellimove.io.building as iob
+
+    floors = save_building(tiny_building, tmp_path / "b")
+    (tmp_path / "broken").mkdir()
+    (tmp_path / "broken" / "map.yaml").write_text("image: x.pgm\n")
+    good = {"name": "m", "floors": [{"name": "1", "elevation": 0, "source": str(floors / "floor_L1")},
+                                    {"name": "2", "elevation": 4, "source": str(floors / "floor_L2")}]}
+    lifts = [{"type": "lift", "name": n, "stops": [{"floor": "1", "room": "lift A"}, {"floor": "2", "room": "lift A"}]}
+             for n in ("A", "a")]
+    cases = {"floors[1].source": {**good, "floors": [good["floors"][0], {**good["floors"][1],
+                                                                         "source": str(tmp_path / "broken")}]},
+             "connectors[1].name 'a' is already the name of connectors[0]": {**good, "connectors": lifts}}
+    for k, (fragment, doc) in enumerate(cases.items()):
+        one_line_exit_2(run("import-building", write(tmp_path / f"m{k}.yaml", doc), "-o", tmp_path / f"o{k}"),
+                        f"m{k}.yaml: {fragment}")
+        assert not (tmp_path / f"o{k}").exists()
+    text = (floors / "building.yaml").read_text()
+    calls: list[Path] = []
+    real = iob.read_yaml_file
+    monkeypatch.setattr(iob, "read_yaml_file", lambda p, **kw: calls.append(p) or real(p, **kw))
+    assert load_building(floors).warnings == [] and len(calls) == 1  # building.yaml is read once
+    for bad, fragment in (({"warnings: []": "warnings: abc"}, "warnings must be a list of texts, got 'abc'"),
+                          ({"source: floor_L2": "source: ../b/floor_L2"},
+                           "floors[1].source '../b/floor_L2' must be the name of a floor folder")):
+        edited = text
+        for a, b in bad.items():
+            assert a in edited
+            edited = edited.replace(a, b)
+        (floors / "building.yaml").write_text(edited)
+        one_line_exit_2(run("info", floors), "building.yaml: " + fragment)
+    (floors / "building.yaml").write_text(text)
+
+
 def test_auto_pairs_by_kind_then_relative_position(tiny_building):
     l1, l2 = tiny_building.floors
     report: list[str] = []

@@ -76,24 +76,25 @@ def _from_rmf(path: Path, resolution: float) -> BuildingLayers:
 
 
 def load_floor_layers(source: Path, *, resolution: float, where: str) -> SemanticMap:
-    """One floor's layers from any source the project reads (see the module docstring)."""
+    """One floor's layers from any source the project reads (see the module docstring); a
+    :class:`MapFormatError` reading it is prefixed with ``where`` (the manifest's field)."""
     from ..io.bundle import load_bundle
     from ..io.mapserver import load_map
     from ..rooms import room_layer, segment_rooms
     from .registry import importer_for
 
-    if source.is_dir():
-        return load_bundle(source)
-    if source.suffix.lower() in (".yaml", ".yml"):
-        grid = load_map(source)
-        seg = segment_rooms(grid, source=str(source))
-        return room_layer(grid, seg, provenance={"source": str(source)})
     try:
+        if source.is_dir():
+            return load_bundle(source)
+        if source.suffix.lower() in (".yaml", ".yml"):
+            grid = load_map(source)
+            seg = segment_rooms(grid, source=str(source))
+            return room_layer(grid, seg, provenance={"source": str(source)})
         importer = importer_for(source)
-    except MapFormatError as e:
+        options = {"resolution": resolution} if "resolution" in importer.options else {}
+        return importer(source, **options).map
+    except MapFormatError as e:  # the manifest's field first: which floor's source is bad
         raise MapFormatError(f"{where}: {e}") from None
-    options = {"resolution": resolution} if "resolution" in importer.options else {}
-    return importer(source, **options).map
 
 
 def _from_manifest(m: Manifest, resolution: float) -> BuildingLayers:

@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 import os
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -35,7 +35,7 @@ from ..core.building import KINDS, Building, Connector, Floor, Stop
 from ..core.errors import MapFormatError, brief
 from .atomic import atomic_directory, check_output_path, write_file
 from .bundle import load_bundle, save_bundle
-from .mapserver import MAX_YAML_DEPTH, _flow_depth
+from .mapserver import read_yaml_file
 
 BUILDING_YAML = "building.yaml"
 SCHEMA_VERSION = 1
@@ -77,6 +77,8 @@ class Manifest:
     name: str
     floors: tuple[FloorSpec, ...]
     connectors: str | tuple[ConnectorSpec, ...]
+    provenance: dict[str, Any] = field(default_factory=dict)
+    warnings: tuple[str, ...] = ()
 
 
 def looks_like_manifest(path: Path) -> bool:
@@ -91,27 +93,9 @@ def looks_like_manifest(path: Path) -> bool:
 
 
 def read_yaml(path: Path, *, max_bytes: int = MAX_BYTES, what: str = "building manifest") -> Any:
-    """``path`` parsed as YAML after checking its size (``max_bytes``) and the nesting of its
-    ``[ ]``/``{ }`` (PyYAML's scanner is quadratic in it); :class:`MapFormatError` otherwise."""
-    try:
-        size = path.stat().st_size
-    except OSError as e:
-        raise MapFormatError(f"{path}: cannot read the {what} ({e.strerror or e})") from None
-    if size > max_bytes:
-        raise MapFormatError(f"{path}: {size:,} bytes; a {what} is at most {max_bytes:,}")
-    try:
-        text = path.read_text(encoding="utf-8")
-        depth = _flow_depth(text)
-        if depth > MAX_YAML_DEPTH:
-            raise MapFormatError(f"{path}: [ ] or {{ }} nested {depth} levels deep; a {what} has at most "
-                                 f"{MAX_YAML_DEPTH}")
-        return yaml.safe_load(text)
-    except (yaml.YAMLError, UnicodeDecodeError) as e:
-        raise MapFormatError(f"{path}: not YAML ({brief(' '.join(str(e).split()), 120)})") from None
-    except RecursionError:
-        raise MapFormatError(f"{path}: not YAML (nested too deeply)") from None
-
-
+    """``path`` parsed as YAML with the size and nesting checks of
+    :func:`~intellimove.io.mapserver.read_yaml_file`; :class:`MapFormatError` otherwise."""
+    return read_yaml_file(path, max_bytes=max_bytes, what=what)
 
 
 def _text(where: str, value: Any, field: str) -> str:
@@ -149,6 +133,9 @@ def read_manifest(path: str | os.PathLike, *, bundle: bool = False) -> Manifest:
         fname = _text(where, f.get("name"), f"{at}.name")
         elevation = _float(where, f.get("elevation", 0.0), f"{at}.elevation")
         src = _text(where, f.get("source"), f"{at}.source")
+        if bundle and (src in (".", "..") or Path(src).name != src or "\\" in src):
+            raise MapFormatError(f"{where}: {at}.source {src!r} must be the name of a floor folder beside "
+                                 f"{BUILDING_YAML} (no path) in a building bundle")
         source = Path(src) if Path(src).is_absolute() else path.parent / src
         if not source.exists():
             raise MapFormatError(f"{where}: {at}.source {src!r} does not exist (looked for {source})")
@@ -167,7 +154,20 @@ def read_manifest(path: str | os.PathLike, *, bundle: bool = False) -> Manifest:
     else:
         raise MapFormatError(f"{where}: connectors must be 'auto' or a list of {{type, name, stops}}, "
                              f"got {brief(conn)}")
-    return Manifest(path, name, tuple(floors), connectors)
+    if not isinstance(connectors, str):
+        seen: dict[str, int] = {}
+        for i, c in enumerate(connectors):
+            j = seen.setdefault(c.name.casefold(), i)
+            if j != i:
+                raise MapFormatError(f"{where}: connectors[{i}].name {c.name!r} is already the name of "
+                                     f"connectors[{j}] (connector names are unique, case-insensitive)")
+    prov = doc.get("provenance", {})
+    if not isinstance(prov, dict):
+        raise MapFormatError(f"{where}: provenance must be a mapping, got {brief(prov)}")
+    warn = doc.get("warnings") or []
+    if not isinstance(warn, list) or not all(isinstance(w, str) for w in warn):
+        raise MapFormatError(f"{where}: warnings must be a list of texts, got {brief(warn)}")
+    return Manifest(path, name, tuple(floors), connectors, prov, tuple(warn))
 
 
 def _connector(where: str, i: int, c: Any, known: set[str]) -> ConnectorSpec:
@@ -276,11 +276,9 @@ def load_building(path: str | os.PathLike) -> Building:
                 raise MapFormatError(f"{where}: connectors[{i}].stops[{k}] needs a room id and x, y in a bundle")
             stops.append(Stop(s.floor, s.room, s.x, s.y, s.yaw))
         connectors.append(Connector(c.kind, c.name, tuple(stops)))  # type: ignore[arg-type]
-    doc = read_yaml(path / BUILDING_YAML)
-    prov = doc.get("provenance") if isinstance(doc.get("provenance"), dict) else {}
-    warnings = [str(w) for w in doc.get("warnings") or [] if isinstance(w, str)]
     try:
-        return Building(manifest.name, floors, connectors, provenance=prov, warnings=warnings)
+        return Building(manifest.name, floors, connectors, provenance=dict(manifest.provenance),
+                        warnings=list(manifest.warnings))
     except Exception as e:
         if isinstance(e, MapFormatError):
             raise

@@ -31,6 +31,7 @@ import io
 import os
 import re
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yaml
@@ -66,6 +67,32 @@ def _flow_depth(text: str) -> int:
         elif ch in "]}":
             depth = max(0, depth - 1)
     return deepest
+
+
+def read_yaml_file(path: Path, *, max_bytes: int = MAX_YAML_BYTES, what: str = "YAML file") -> Any:
+    """``path`` parsed with ``yaml.safe_load`` after checking its size (at most ``max_bytes``)
+    and the nesting of its ``[ ]``/``{ }`` (PyYAML's scanner is quadratic in it; at most
+    :data:`MAX_YAML_DEPTH`). ``what`` names the file's kind in messages. Every failure is a
+    :class:`MapFormatError` naming the file."""
+    try:
+        size = path.stat().st_size
+    except OSError as e:
+        raise MapFormatError(f"{path}: cannot read the {what} ({e.strerror or e})") from None
+    if size > max_bytes:
+        raise MapFormatError(f"{path}: {size:,} bytes, larger than the {max_bytes:,} a {what} may have")
+    try:
+        text = path.read_text(encoding="utf-8")
+        depth = _flow_depth(text)
+        if depth > MAX_YAML_DEPTH:
+            raise MapFormatError(f"{path}: not valid YAML ([ ] or {{ }} nested {depth} levels deep; a {what} has "
+                                 f"at most {MAX_YAML_DEPTH})")
+        return yaml.safe_load(text)
+    except (yaml.YAMLError, UnicodeDecodeError) as err:
+        raise MapFormatError(f"{path}: not valid YAML ({brief(' '.join(str(err).split()), 160)})") from None
+    except RecursionError:
+        raise MapFormatError(f"{path}: not valid YAML (lists or mappings nested too deeply)") from None
+    except OSError as e:
+        raise MapFormatError(f"{path}: cannot read the {what} ({e.strerror or e})") from None
 
 
 def _number(doc: dict, key: str, where: str, *, lo: float | None = None, hi: float | None = None,
@@ -126,21 +153,7 @@ def parse_map_yaml(path: str | os.PathLike) -> dict:
     path = Path(path)
     if not path.is_file():
         raise MapFormatError(f"{path}: map YAML file does not exist")
-    size = path.stat().st_size
-    if size > MAX_YAML_BYTES:
-        raise MapFormatError(f"{path}: {size:,} bytes, larger than the {MAX_YAML_BYTES:,} a map YAML may have "
-                             "(it holds seven short keys)")
-    try:
-        text = path.read_text(encoding="utf-8")
-        depth = _flow_depth(text)
-        if depth > MAX_YAML_DEPTH:
-            raise MapFormatError(f"{path}: not valid map YAML ([ ] or {{ }} nested {depth} levels deep; "
-                                 f"at most {MAX_YAML_DEPTH})")
-        doc = yaml.safe_load(text)
-    except (yaml.YAMLError, UnicodeDecodeError) as err:
-        raise MapFormatError(f"{path}: not valid YAML ({' '.join(str(err).split())})") from err
-    except RecursionError:
-        raise MapFormatError(f"{path}: not valid map YAML (lists or mappings nested too deeply)") from None
+    doc = read_yaml_file(path, max_bytes=MAX_YAML_BYTES, what="map YAML (it holds seven short keys)")
     if not isinstance(doc, dict):
         raise MapFormatError(f"{path}: expected a YAML mapping of map_server keys, got {type(doc).__name__}")
     where = str(path)

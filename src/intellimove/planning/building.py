@@ -420,7 +420,7 @@ class BuildingPlanner:
             target = next(t[sf] for t in levels if sf in t)
             why = "no walkable connection"
             try:
-                self.planners[sf].plan(point, _nodes_or_text(target) if isinstance(target, str) else target[0],
+                self.planners[sf].plan(point, target if isinstance(target, str) else target[0],
                                        costs=fc)
             except IntelliMoveError as e:
                 why = str(e)
