@@ -15,6 +15,7 @@ from intellimove.core.building import Building, Connector, Floor, Stop
 from intellimove.core.errors import GoalNotFound, MapFormatError, MapValueError, NoPathError
 from intellimove.core.grid import COST_INSCRIBED
 from intellimove.core.semantic_map import Room
+from intellimove.graph.costs import CostModel
 from intellimove.importers.building import auto_connectors
 from intellimove.importers.rmf import read_rmf_building
 from intellimove.io.building import load_building, read_manifest, save_building
@@ -379,6 +380,24 @@ def test_a_change_of_lifts_walks_the_middle_floor(tmp_path):
     assert middle.room_names[0] == "lift A" and middle.room_names[-1] == "lift B"
     for leg in plan.legs:
         assert valid_on(bp.planners[leg.floor], np.asarray(leg.plan.waypoints))
+    # a time model prices the middle floor's walk in seconds too (not the build's metres)
+    tm = CostModel(kind="time")
+    timed = bp.plan("L1", start, "library on L3", floor_costs=tm)
+    assert [t.name for t in timed.transitions] == ["lift A", "lift B"]
+    (a1, a2), (b2, b3) = (building.connector(n).stops for n in ("lift A", "lift B"))
+    seconds = (bp.planners["L1"].goal_cost(start, [a1.node], costs=tm)
+               + bp.planners["L2"].goal_cost(a2.point, [b2.node], costs=tm)
+               + bp.planners["L3"].goal_cost(b3.point, "library", costs=tm))
+    assert timed.objective == pytest.approx(seconds + sum(t.cost for t in timed.transitions), rel=1e-6)
+    # a time model prices the middle floor's walk in seconds too (not the build's metres)
+    tm = CostModel(kind="time")
+    timed = bp.plan("L1", start, "library on L3", floor_costs=tm)
+    assert [t.name for t in timed.transitions] == ["lift A", "lift B"]
+    (a1, a2), (b2, b3) = (building.connector(n).stops for n in ("lift A", "lift B"))
+    seconds = (bp.planners["L1"].goal_cost(start, [a1.node], costs=tm)
+               + bp.planners["L2"].goal_cost(a2.point, [b2.node], costs=tm)
+               + bp.planners["L3"].goal_cost(b3.point, "library", costs=tm))
+    assert timed.objective == pytest.approx(seconds + sum(t.cost for t in timed.transitions), rel=1e-6)
 
 
 def test_a_manifest_of_a_bundle_and_a_slam_map_with_a_stop_by_pose(tmp_path, tiny_building):

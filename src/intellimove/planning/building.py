@@ -4,8 +4,9 @@ the building's lifts and stairs.
 The search is exact over connector choices: the connector ends (stops) are the nodes of a small
 graph whose edges are
 
-* walking between two ends on one floor: the per-floor planner's cost between them (cached
-  when the planner is built, one field pass per end);
+* walking between two ends on one floor: the per-floor planner's cost between them in the
+  plan's per-floor cost model (one field pass per end, cached per model; the default model's
+  when the planner is built);
 * riding a lift between two of its stops: :attr:`BuildingCosts.lift_wait` plus
   :attr:`BuildingCosts.lift_per_floor` for each floor passed (floors counted in the building's
   order, lowest first);
@@ -13,10 +14,11 @@ graph whose edges are
   floor; stairs are off unless :attr:`BuildingCosts.stairs` (a wheeled robot takes lifts).
 
 All-pairs shortest paths over that graph are computed once per setting (closed connectors,
-stairs on/off). A plan then costs the start's field pass to the ends of its floor, one
+stairs on/off, per-floor cost model). A plan then costs the start's field pass to the ends of its floor, one
 goal-cost pass from each end of each floor the goal may be on (best-first, stopped as soon as
 a floor's lower bound cannot win), and the metric legs of the chosen route. Costs are walking
-metres (the per-floor cost model's unit); the connector costs are metre equivalents.
+metres (the per-floor cost model's unit); the connector costs are metre equivalents (with a
+``time`` per-floor model they are added as seconds: price them with :class:`BuildingCosts`).
 
 Goals may name their floor: ``kitchen on L2``, ``desk in office 3 on floor 2``, ``printer on
 the second floor``; without one, the whole building is searched (the nearest printer may be
@@ -196,21 +198,10 @@ class BuildingPlanner:
         self.on_floor: dict[str, np.ndarray] = {
             f.name: np.array([k for k, e in enumerate(self.ends) if e.stop.floor == f.name], dtype=np.int64)
             for f in building.floors}
-        # walking costs between the ends of each floor (default cost model)
-        n = len(self.ends)
-        self._walk = np.full((n, n), np.inf)
-        for _fname, idx in self.on_floor.items():
-            for k in idx:
-                e = self.ends[k]
-                p = self.planners[e.stop.floor]
-                try:
-                    self._walk[k, idx] = p.route_costs(e.stop.point, [self.ends[j].stop.node for j in idx])
-                except IntelliMoveError:
-                    self._walk[k, idx] = np.inf
-                self._walk[k, k] = 0.0
+        self._walk_cache: dict[tuple, np.ndarray] = {}
         self._apsp_cache: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
         self._goal_cache: dict[tuple, float] = {}
-        self._apsp(self.costs)
+        self._apsp(self.costs, CostModel())  # the default model's walks, computed at build
         self.total_build_seconds = time.perf_counter() - t0
 
     # --- the connector graph --------------------------------------------------------------
@@ -222,14 +213,36 @@ class BuildingPlanner:
     def _open(self, c: Connector, costs: BuildingCosts) -> bool:
         return c.name.casefold() not in costs.closed and (c.kind == "lift" or costs.stairs)
 
-    def _apsp(self, costs: BuildingCosts) -> tuple[np.ndarray, np.ndarray]:
-        key = costs.key()
+    def _walk(self, fc: CostModel) -> np.ndarray:
+        """Costs (in ``fc``'s unit) of walking between every two connector ends of one floor
+        (``inf`` between floors or when unreachable), one field pass per end; cached per
+        ``fc.key()``."""
+        key = fc.key()
+        hit = self._walk_cache.get(key)
+        if hit is not None:
+            return hit
+        n = len(self.ends)
+        walk = np.full((n, n), np.inf)
+        for idx in self.on_floor.values():
+            for k in idx:
+                e = self.ends[k]
+                try:
+                    walk[k, idx] = self.planners[e.stop.floor].route_costs(
+                        e.stop.point, [self.ends[j].stop.node for j in idx], costs=fc)
+                except IntelliMoveError:
+                    walk[k, idx] = np.inf  # this end cannot be left (e.g. the robot does not fit)
+                walk[k, k] = 0.0
+        self._walk_cache[key] = walk
+        return walk
+
+    def _apsp(self, costs: BuildingCosts, fc: CostModel) -> tuple[np.ndarray, np.ndarray]:
+        key = (costs.key(), fc.key())
         hit = self._apsp_cache.get(key)
         if hit is not None:
             return hit
         from scipy.sparse.csgraph import shortest_path
 
-        w = self._walk.copy()
+        w = self._walk(fc).copy()
         for a, ea in enumerate(self.ends):
             for b, eb in enumerate(self.ends):
                 if a == b or ea.connector != eb.connector:
@@ -326,8 +339,8 @@ class BuildingPlanner:
         """Plan from ``start`` on ``start_floor`` (a map-frame point of that floor in metres,
         or anything a goal names there) to ``goal`` (optionally ``... on FLOOR``). ``costs``
         prices and closes connectors (default: the planner's); ``floor_costs`` is the per-floor
-        cost model of the first and last legs (the walks between two connector ends use the
-        default model, cached at build). Raises :class:`GoalNotFound` or :class:`NoPathError`."""
+        cost model of every leg (the walks between connector ends in that model too: computed
+        once per model, the default one at build). Raises :class:`GoalNotFound` or :class:`NoPathError`."""
         t0, c0_cpu = time.perf_counter(), time.thread_time()
         notes: list[str] = []
         costs = costs or self.costs
@@ -340,7 +353,7 @@ class BuildingPlanner:
             (float(start[0]), float(start[1]))
         text, floor = split_floor(b, goal)
         levels, mode = self._goal_floors(text, floor)
-        dist, pred = self._apsp(costs)
+        dist, pred = self._apsp(costs, fc)
         s_idx = self.on_floor[sf]
         c0 = ps.route_costs(point, [self.ends[k].stop.node for k in s_idx], costs=fc) if len(s_idx) else np.zeros(0)
         # lower bound to each end of the building: start -> an end of the start floor -> ... -> end
