@@ -418,6 +418,20 @@ def test_a_manifest_of_a_bundle_and_a_slam_map_with_a_stop_by_pose(tmp_path, tin
     assert [t.name for t in plan.transitions] == ["L"] and plan.legs[-1].floor == "B"
 
 
+def test_auto_on_two_slam_floors_says_why_nothing_is_paired(tmp_path, tiny_building, run):
+    folder = save_building(tiny_building, tmp_path / "b")
+    doc = {"name": "slam", "connectors": "auto",
+           "floors": [{"name": n, "source": str(folder / f"floor_{f}" / "map.yaml")} for n, f in (("A", "L1"),
+                                                                                             ("B", "L2"))]}
+    proc = run("import-building", write(tmp_path / "slam.yaml", doc), "-o", tmp_path / "o")
+    assert proc.returncode == 0, proc.stderr
+    assert "0 connector(s)" in proc.stdout
+    for f in ("A", "B"):
+        assert f"unpaired : floor {f} has no stairs or elevator rooms" in proc.stdout, proc.stdout
+    assert "warning  : " in proc.stdout and "floors 'A' and 'B' have the same elevation (0 m" in proc.stdout
+    assert any("same elevation" in w for w in load_building(tmp_path / "o").warnings)
+
+
 def test_discovery_ranks_the_rooms_of_every_floor_together(tiny_building):
     bp = BuildingPlanner(tiny_building)
     start = tiny_building.floor("L1").map.rooms[1].anchor

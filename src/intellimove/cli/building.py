@@ -39,7 +39,10 @@ def import_building_cmd(source: Path, output: Path, resolution: float | None, ro
         out.print(f"  paired   : {line}")
     for line in layers.unpaired:
         out.print(f"  unpaired : {line}")
-    if layers.warnings:
+    if 0 < len(layers.warnings) <= 5:
+        for line in layers.warnings:
+            out.print(f"  warning  : {line}")
+    elif layers.warnings:
         out.print(f"  warnings : {len(layers.warnings)} (see `intellimove info {output}`)")
 
 

@@ -18,6 +18,7 @@ than :data:`AUTO_MAX_OFFSET` of the outline. Pairs chain across floors into one 
 
 from __future__ import annotations
 
+import itertools
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -103,12 +104,17 @@ def _from_manifest(m: Manifest, resolution: float) -> BuildingLayers:
               for f in m.floors]
     report: list[str] = []
     unpaired: list[str] = []
+    warnings: list[str] = []
+    for a, b in itertools.combinations(m.floors, 2):
+        if a.elevation == b.elevation:
+            warnings.append(f"{m.path}: floors {a.name!r} and {b.name!r} have the same elevation "
+                            f"({a.elevation:g} m; 0 when none is given): their order is the manifest's")
     if isinstance(m.connectors, str):
         connectors = auto_connectors(floors, report, unpaired)
     else:
         connectors = [_explicit(m.path, i, c, floors) for i, c in enumerate(m.connectors)]
         report += [f"{c.kind} {c.name}: stops on {', '.join(c.floors)}" for c in connectors]
-    return BuildingLayers(m.name, str(m.path), "manifest", floors, connectors, report, [], unpaired)
+    return BuildingLayers(m.name, str(m.path), "manifest", floors, connectors, report, warnings, unpaired)
 
 
 def _explicit(path: Path, i: int, spec: ConnectorSpec, floors: list[Floor]) -> Connector:
@@ -182,6 +188,11 @@ def auto_connectors(floors: list[Floor], report: list[str], unpaired: list[str],
 
     order = sorted(floors, key=lambda f: f.elevation)
     out: list[Connector] = []
+    cats = set(KIND_CATEGORY.values())
+    for f in order:
+        if not any(r.category in cats for r in f.map.rooms.values()):
+            unpaired.append(f"floor {f.name} has no stairs or elevator rooms (connectors: auto pairs only those; "
+                            "list its connectors in the manifest)")
     for kind, cat in KIND_CATEGORY.items():
         ends = [[r.id for r in f.map.rooms.values() if r.category == cat] for f in order]
         nxt: list[dict[int, int]] = [{} for _ in order]  # floor i room -> floor i+1 room
