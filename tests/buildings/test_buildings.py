@@ -335,13 +335,23 @@ def test_stairs_are_off_for_a_wheeled_robot_unless_asked(tiny_building):
     room2 = min(l2.map.rooms.values(), key=lambda r: r.id)
     stairs = Connector("stairs", "stairs B", (Stop("L1", lobby1.id, *lobby1.anchor),
                                               Stop("L2", room2.id, *room2.anchor)))
-    b = Building("s", [l1, l2], [stairs])
-    bp = BuildingPlanner(b)
+    b = Building("s", [l1, l2], [*tiny_building.connectors, stairs])
+    bp = BuildingPlanner(b, costs=BuildingCosts(closed=frozenset({"lift A"})))
     with pytest.raises(NoPathError, match="stairs are off"):
         bp.plan("L1", lobby1.anchor, "library on L2")
-    plan = bp.plan("L1", lobby1.anchor, "library on L2", costs=BuildingCosts(stairs=True))
+    plan = bp.plan("L1", lobby1.anchor, "library on L2", costs=BuildingCosts(stairs=True, closed=frozenset({"lift A"})))
     assert [(t.type, t.name) for t in plan.transitions] == [("stairs", "stairs B")]
-    assert len(b.graph().edge_list()) >= sum(len(f.map.edges) for f in b.floors) + 1
+    g = b.graph()
+    named = {(g[u], g[v], d["kind"], round(d["weight"], 6)) for u, v, d in g.weighted_edge_list()}
+    want = {(f"{f.name}/{e.u}", f"{f.name}/{e.v}", str(e.kind), round(float(e.weight), 6))
+            for f in b.floors for e in f.map.edges}
+    (a1, a2), (s1, s2) = tiny_building.connectors[0].stops, stairs.stops
+    want |= {(f"L1/{a1.node}", f"L2/{a2.node}", "lift", 15.0 + 2.0),  # metre equivalents, as BuildingCosts
+             (f"L1/{s1.node}", f"L2/{s2.node}", "stairs", 12.0)}
+    assert named == want and len(g.edge_list()) == len(want)
+    g3 = b.graph(lift_wait=1.0, lift_per_floor=0.5, stairs_per_floor=3.0)
+    assert sorted((d["kind"], d["floors"], d["weight"]) for d in g3.edges() if "floors" in d) == [
+        ("lift", 1, 1.5), ("stairs", 1, 3.0)]
 
 
 def test_unreachable_goals_name_the_actual_cause(tiny_building):

@@ -9,7 +9,8 @@
 
 :meth:`Building.graph` joins the floors' semantic graphs into one graph over the building:
 every node id is prefixed with its floor (``L2/room:3``) and each connector adds edges between
-its stops (``kind`` = ``lift`` or ``stairs``, ``weight`` = floors travelled).
+its stops (``kind`` = ``lift`` or ``stairs``, ``weight`` = its cost in walking-metre
+equivalents, ``floors`` = floors travelled).
 """
 
 from __future__ import annotations
@@ -28,6 +29,11 @@ if TYPE_CHECKING:
 
 ConnectorKind = Literal["lift", "stairs"]
 KINDS: tuple[ConnectorKind, ...] = ("lift", "stairs")
+#: Default connector costs, walking-metre equivalents: a lift ride's wait, per floor ridden, per
+#: floor walked on stairs (the defaults of ``planning.building.BuildingCosts``).
+LIFT_WAIT = 15.0
+LIFT_PER_FLOOR = 2.0
+STAIRS_PER_FLOOR = 12.0
 
 
 @dataclass(frozen=True)
@@ -178,11 +184,15 @@ class Building:
     def connectors_on(self, floor: str) -> list[Connector]:
         return [c for c in self.connectors if c.stop_on(floor) is not None]
 
-    def graph(self) -> rx.PyGraph[str, dict[str, Any]]:
-        """One graph over the building: each floor's semantic graph with node ids prefixed by
-        the floor (``L1/room:3``; edge data ``{"kind", "weight"}``, weights in metres), plus an
-        edge between every two stops of a connector (``kind`` lift/stairs, ``weight`` = the
-        number of floors between them; stairs only between consecutive stops)."""
+    def graph(self, *, lift_wait: float = LIFT_WAIT, lift_per_floor: float = LIFT_PER_FLOOR,
+              stairs_per_floor: float = STAIRS_PER_FLOOR) -> rx.PyGraph[str, dict[str, Any]]:
+        """One graph over the building, every weight in walking metres (or metre equivalents):
+        each floor's semantic graph with node ids prefixed by the floor (``L1/room:3``; edge
+        data ``{"kind", "weight"}``, weights in metres), plus an edge between every two stops of
+        a lift and between consecutive stops of a stairway (edge data ``kind`` lift/stairs,
+        ``name``, ``floors`` = floors between them, ``weight`` = ``lift_wait + lift_per_floor *
+        floors`` for a lift, ``stairs_per_floor * floors`` for stairs; defaults as
+        ``BuildingCosts``)."""
         import rustworkx as rx
 
         g: rx.PyGraph[str, dict[str, Any]] = rx.PyGraph()
@@ -206,8 +216,10 @@ class Building:
                 ((a, b) for i, a in enumerate(stops) for b in stops[i + 1:]) if c.kind == "lift"
                 else itertools.pairwise(stops))
             for a, b in pairs:
+                hops = abs(order[a.floor] - order[b.floor])
+                weight = lift_wait + lift_per_floor * hops if c.kind == "lift" else stairs_per_floor * hops
                 g.add_edge(node(f"{a.floor}/{a.node}"), node(f"{b.floor}/{b.node}"),
-                           {"kind": c.kind, "name": c.name, "weight": float(abs(order[a.floor] - order[b.floor]))})
+                           {"kind": c.kind, "name": c.name, "floors": hops, "weight": float(weight)})
         return g
 
     def describe(self) -> dict[str, Any]:

@@ -37,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from ..core.building import Building, Connector, Stop
+from ..core.building import LIFT_PER_FLOOR, LIFT_WAIT, STAIRS_PER_FLOOR, Building, Connector, Stop
 from ..core.errors import GoalNotFound, IntelliMoveError, MapValueError, NoPathError, brief
 from ..core.semantic_map import Room
 from ..graph.costs import CostModel
@@ -62,9 +62,9 @@ class BuildingCosts:
     ``stairs_per_floor`` per floor walked on stairs; ``stairs`` allows stairs (off: a wheeled
     robot); ``closed`` names lifts or stairways out of use (case-insensitive)."""
 
-    lift_wait: float = 15.0
-    lift_per_floor: float = 2.0
-    stairs_per_floor: float = 12.0
+    lift_wait: float = LIFT_WAIT
+    lift_per_floor: float = LIFT_PER_FLOOR
+    stairs_per_floor: float = STAIRS_PER_FLOOR
     stairs: bool = False
     closed: frozenset[str] = frozenset()
 
