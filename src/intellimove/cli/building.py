@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import click
 
 from ..core.errors import IntelliMoveError
-from ._output import PATH, keyword_default, out, xy
+from ._output import PATH, out, xy
 
 
 @click.command("import-building")
@@ -23,9 +24,11 @@ def import_building_cmd(source: Path, output: Path, resolution: float | None, ro
     from ..io.building import check_building_path, save_building
     from ..pipeline import DEFAULT_ROBOT_RADIUS, import_building
 
+    if robot_radius is not None and not (math.isfinite(robot_radius) and robot_radius >= 0):
+        raise IntelliMoveError(f"--robot-radius must be a finite number of metres >= 0, got {robot_radius}")
     check_building_path(output)
     building, layers = import_building(source, resolution=resolution,
-                                       robot_radius=robot_radius or DEFAULT_ROBOT_RADIUS)
+                                       robot_radius=DEFAULT_ROBOT_RADIUS if robot_radius is None else robot_radius)
     save_building(building, output)
     out.print(f"[bold]{building.name}[/bold] ({layers.format}): {len(building.floors)} floor(s), "
               f"{len(building.connectors)} connector(s) -> {output}")
@@ -36,7 +39,10 @@ def import_building_cmd(source: Path, output: Path, resolution: float | None, ro
         out.print(f"  paired   : {line}")
     for line in layers.unpaired:
         out.print(f"  unpaired : {line}")
-    if layers.warnings:
+    if 0 < len(layers.warnings) <= 5:
+        for line in layers.warnings:
+            out.print(f"  warning  : {line}")
+    elif layers.warnings:
         out.print(f"  warnings : {len(layers.warnings)} (see `intellimove info {output}`)")
 
 
@@ -58,8 +64,6 @@ def plan_building(folder: Path, *, start: str | None, start_xy: tuple[float, flo
     floor = building.floor(start_floor).name
     if (start is None) == (not start_xy):
         raise IntelliMoveError("give exactly one of --from and --from-xy as the start")
-    for name in closed:
-        building.connector(name)
     origin: tuple[float, float] | str = start_xy if start_xy else str(start)
     planner = BuildingPlanner(building, robot_radius=robot_radius, ranker=make_ranker(ranker_name),
                               costs=BuildingCosts(stairs=stairs, closed=frozenset(closed)))
@@ -126,4 +130,4 @@ def render_building_cmd(folder: Path, output: Path) -> None:
         out.print(f"wrote {p}")
 
 
-__all__ = ["import_building_cmd", "info_building", "keyword_default", "plan_building", "render_building_cmd"]
+__all__ = ["import_building_cmd", "info_building", "plan_building", "render_building_cmd"]

@@ -9,14 +9,15 @@
 
 :meth:`Building.graph` joins the floors' semantic graphs into one graph over the building:
 every node id is prefixed with its floor (``L2/room:3``) and each connector adds edges between
-its stops (``kind`` = ``lift`` or ``stairs``, ``weight`` = floors travelled).
+its stops (``kind`` = ``lift`` or ``stairs``, ``weight`` = its cost in walking-metre
+equivalents, ``floors`` = floors travelled).
 """
 
 from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -28,6 +29,11 @@ if TYPE_CHECKING:
 
 ConnectorKind = Literal["lift", "stairs"]
 KINDS: tuple[ConnectorKind, ...] = ("lift", "stairs")
+#: Default connector costs, walking-metre equivalents: a lift ride's wait, per floor ridden, per
+#: floor walked on stairs (the defaults of ``planning.building.BuildingCosts``).
+LIFT_WAIT = 15.0
+LIFT_PER_FLOOR = 2.0
+STAIRS_PER_FLOOR = 12.0
 
 
 @dataclass(frozen=True)
@@ -103,7 +109,7 @@ class Building:
 
     Invariants (checked on construction, a :class:`MapValueError` naming what is wrong): floor
     names are unique and elevations finite; connector names are unique; every stop names a floor
-    of the building and a room of that floor's map.
+    of the building and a room of that floor's map, and its pose lies in that room.
     """
 
     name: str
@@ -134,9 +140,13 @@ class Building:
                 if s.floor not in by_name:
                     raise MapValueError(f"{c.kind} {c.name!r}: stop on floor {s.floor!r}, which the building does "
                                         f"not have (floors: {', '.join(names)})")
-                if s.room not in self.floors[by_name[s.floor]].map.rooms:
+                smap = self.floors[by_name[s.floor]].map
+                if s.room not in smap.rooms:
                     raise MapValueError(f"{c.kind} {c.name!r}: stop on floor {s.floor!r} is in room {s.room}, which "
                                         "that floor's map does not have")
+                problem = stop_pose_problem(smap, s.room, s.x, s.y)
+                if problem:
+                    raise MapValueError(f"{c.kind} {c.name!r}: stop on floor {s.floor!r}: {problem}")
 
     @property
     def floor_index(self) -> dict[str, int]:
@@ -174,11 +184,15 @@ class Building:
     def connectors_on(self, floor: str) -> list[Connector]:
         return [c for c in self.connectors if c.stop_on(floor) is not None]
 
-    def graph(self) -> rx.PyGraph[str, dict[str, Any]]:
-        """One graph over the building: each floor's semantic graph with node ids prefixed by
-        the floor (``L1/room:3``; edge data ``{"kind", "weight"}``, weights in metres), plus an
-        edge between every two stops of a connector (``kind`` lift/stairs, ``weight`` = the
-        number of floors between them; stairs only between consecutive stops)."""
+    def graph(self, *, lift_wait: float = LIFT_WAIT, lift_per_floor: float = LIFT_PER_FLOOR,
+              stairs_per_floor: float = STAIRS_PER_FLOOR) -> rx.PyGraph[str, dict[str, Any]]:
+        """One graph over the building, every weight in walking metres (or metre equivalents):
+        each floor's semantic graph with node ids prefixed by the floor (``L1/room:3``; edge
+        data ``{"kind", "weight"}``, weights in metres), plus an edge between every two stops of
+        a lift and between consecutive stops of a stairway (edge data ``kind`` lift/stairs,
+        ``name``, ``floors`` = floors between them, ``weight`` = ``lift_wait + lift_per_floor *
+        floors`` for a lift, ``stairs_per_floor * floors`` for stairs; defaults as
+        ``BuildingCosts``)."""
         import rustworkx as rx
 
         g: rx.PyGraph[str, dict[str, Any]] = rx.PyGraph()
@@ -202,8 +216,10 @@ class Building:
                 ((a, b) for i, a in enumerate(stops) for b in stops[i + 1:]) if c.kind == "lift"
                 else itertools.pairwise(stops))
             for a, b in pairs:
+                hops = abs(order[a.floor] - order[b.floor])
+                weight = lift_wait + lift_per_floor * hops if c.kind == "lift" else stairs_per_floor * hops
                 g.add_edge(node(f"{a.floor}/{a.node}"), node(f"{b.floor}/{b.node}"),
-                           {"kind": c.kind, "name": c.name, "weight": float(abs(order[a.floor] - order[b.floor]))})
+                           {"kind": c.kind, "name": c.name, "floors": hops, "weight": float(weight)})
         return g
 
     def describe(self) -> dict[str, Any]:
@@ -235,5 +251,18 @@ def _floor_key(name: str) -> str:
     return key
 
 
-def floor_names(floors: Sequence[Floor]) -> list[str]:
-    return [f.name for f in floors]
+def stop_pose_problem(smap: SemanticMap, room: int, x: float, y: float) -> str | None:
+    """Why map-frame point ``(x, y)`` (m) cannot be the pose of a stop in room ``room`` of
+    ``smap`` (outside the map, or in no/another room), or ``None`` when it can."""
+    at = f"pose ({x:.2f}, {y:.2f})"
+    row, col = smap.grid.world_to_cell(x, y)
+    if not smap.grid.in_bounds(row, col):
+        x0, x1, y0, y1 = smap.grid.extent
+        return f"{at} lies outside that floor's map (x {x0:.2f}..{x1:.2f}, y {y0:.2f}..{y1:.2f} m at yaw 0)"
+    here = smap.room_at(x, y)
+    if here != room:
+        name = smap.rooms[room].name if room in smap.rooms else str(room)
+        there = "no room" if here is None else f"room {smap.rooms[here].name!r} ({here})" \
+            if here in smap.rooms else f"room {here}"
+        return f"{at} is in {there}, not in its room {name!r} ({room})"
+    return None

@@ -18,16 +18,17 @@ than :data:`AUTO_MAX_OFFSET` of the outline. Pairs chain across floors into one 
 
 from __future__ import annotations
 
+import itertools
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from ..core.building import Connector, Floor, Stop
-from ..core.errors import MapFormatError, MapValueError, brief
+from ..core.building import Connector, Floor, Stop, stop_pose_problem
+from ..core.errors import MapFormatError, MapValueError
 from ..core.semantic_map import SemanticMap
-from ..io.building import ConnectorSpec, Manifest, StopSpec, looks_like_manifest, read_manifest
+from ..io.building import ConnectorSpec, Manifest, StopSpec, read_manifest
 from .rmf import RMF_RESOLUTION, looks_like_rmf, read_rmf_building
 
 #: Largest offset (fraction of the floor outline's size) between two rooms auto-paired.
@@ -53,10 +54,6 @@ class BuildingLayers:
     unpaired: list[str] = field(default_factory=list)
 
 
-def looks_like_building(path: Path) -> bool:
-    return looks_like_rmf(path) or looks_like_manifest(path)
-
-
 def read_building_layers(path: str | os.PathLike, *, resolution: float | None = None) -> BuildingLayers:
     """An RMF building file or a building manifest -> :class:`BuildingLayers` (see the module
     docstring). ``resolution`` (m/cell) defaults to :data:`~.rmf.RMF_RESOLUTION` for RMF files
@@ -80,24 +77,25 @@ def _from_rmf(path: Path, resolution: float) -> BuildingLayers:
 
 
 def load_floor_layers(source: Path, *, resolution: float, where: str) -> SemanticMap:
-    """One floor's layers from any source the project reads (see the module docstring)."""
+    """One floor's layers from any source the project reads (see the module docstring); a
+    :class:`MapFormatError` reading it is prefixed with ``where`` (the manifest's field)."""
     from ..io.bundle import load_bundle
     from ..io.mapserver import load_map
     from ..rooms import room_layer, segment_rooms
     from .registry import importer_for
 
-    if source.is_dir():
-        return load_bundle(source)
-    if source.suffix.lower() in (".yaml", ".yml"):
-        grid = load_map(source)
-        seg = segment_rooms(grid, source=str(source))
-        return room_layer(grid, seg, provenance={"source": str(source)})
     try:
+        if source.is_dir():
+            return load_bundle(source)
+        if source.suffix.lower() in (".yaml", ".yml"):
+            grid = load_map(source)
+            seg = segment_rooms(grid, source=str(source))
+            return room_layer(grid, seg, provenance={"source": str(source)})
         importer = importer_for(source)
-    except MapFormatError as e:
+        options = {"resolution": resolution} if "resolution" in importer.options else {}
+        return importer(source, **options).map
+    except MapFormatError as e:  # the manifest's field first: which floor's source is bad
         raise MapFormatError(f"{where}: {e}") from None
-    options = {"resolution": resolution} if "resolution" in importer.options else {}
-    return importer(source, **options).map
 
 
 def _from_manifest(m: Manifest, resolution: float) -> BuildingLayers:
@@ -106,12 +104,17 @@ def _from_manifest(m: Manifest, resolution: float) -> BuildingLayers:
               for f in m.floors]
     report: list[str] = []
     unpaired: list[str] = []
+    warnings: list[str] = []
+    for a, b in itertools.combinations(m.floors, 2):
+        if a.elevation == b.elevation:
+            warnings.append(f"{m.path}: floors {a.name!r} and {b.name!r} have the same elevation "
+                            f"({a.elevation:g} m; 0 when none is given): their order is the manifest's")
     if isinstance(m.connectors, str):
         connectors = auto_connectors(floors, report, unpaired)
     else:
         connectors = [_explicit(m.path, i, c, floors) for i, c in enumerate(m.connectors)]
         report += [f"{c.kind} {c.name}: stops on {', '.join(c.floors)}" for c in connectors]
-    return BuildingLayers(m.name, str(m.path), "manifest", floors, connectors, report, [], unpaired)
+    return BuildingLayers(m.name, str(m.path), "manifest", floors, connectors, report, warnings, unpaired)
 
 
 def _explicit(path: Path, i: int, spec: ConnectorSpec, floors: list[Floor]) -> Connector:
@@ -153,6 +156,9 @@ def _stop(at: str, s: StopSpec, floor: Floor, kind: str) -> Stop:
         raise MapFormatError(f"{at}: room {smap.rooms[room].name!r} of floor {floor.name!r} is {article} {wrong} room; "
                              f"a {kind} stops in {KIND_CATEGORY[kind]} rooms (or rooms of no such category)")
     x, y = (s.x, s.y) if s.x is not None and s.y is not None else smap.rooms[room].anchor
+    problem = stop_pose_problem(smap, room, float(x), float(y))
+    if problem:
+        raise MapFormatError(f"{at} (floor {floor.name!r}): {problem}")
     return Stop(floor.name, room, float(x), float(y), float(s.yaw))
 
 
@@ -182,10 +188,16 @@ def auto_connectors(floors: list[Floor], report: list[str], unpaired: list[str],
 
     order = sorted(floors, key=lambda f: f.elevation)
     out: list[Connector] = []
+    cats = set(KIND_CATEGORY.values())
+    for f in order:
+        if not any(r.category in cats for r in f.map.rooms.values()):
+            unpaired.append(f"floor {f.name} has no stairs or elevator rooms (connectors: auto pairs only those; "
+                            "list its connectors in the manifest)")
     for kind, cat in KIND_CATEGORY.items():
         ends = [[r.id for r in f.map.rooms.values() if r.category == cat] for f in order]
         nxt: list[dict[int, int]] = [{} for _ in order]  # floor i room -> floor i+1 room
         paired_up: list[set[int]] = [set() for _ in order]
+        rejected: set[tuple[int, int]] = set()  # (floor index, room) already reported as too far apart
         for i in range(len(order) - 1):
             a, b = ends[i], ends[i + 1]
             if not a or not b:
@@ -198,6 +210,7 @@ def auto_connectors(floors: list[Floor], report: list[str], unpaired: list[str],
                     nxt[i][a[u]] = b[v]
                     paired_up[i + 1].add(b[v])
                 else:
+                    rejected |= {(i, a[u]), (i + 1, b[v])}
                     unpaired.append(f"{cat} {order[i].map.rooms[a[u]].name!r} on {order[i].name} and "
                                     f"{order[i + 1].map.rooms[b[v]].name!r} on {order[i + 1].name}: "
                                     f"{cost[u, v]:.2f} of the outline apart (> {max_offset})")
@@ -211,7 +224,7 @@ def auto_connectors(floors: list[Floor], report: list[str], unpaired: list[str],
                     j, room = chain[-1]
                     chain.append((j + 1, nxt[j][room]))
                 if len(chain) < 2:
-                    if not any(r in d for d in (nxt[i],)):
+                    if (i, r) not in rejected:
                         unpaired.append(f"{cat} {order[i].map.rooms[r].name!r} on {order[i].name}: no {cat} room "
                                         "of an adjacent floor matches it")
                     continue
@@ -222,8 +235,3 @@ def auto_connectors(floors: list[Floor], report: list[str], unpaired: list[str],
                 report.append(f"{kind} {name}: " + ", ".join(
                     f"{order[j].map.rooms[room].name!r} on {order[j].name}" for j, room in chain))
     return out
-
-
-def describe_source(path: str | os.PathLike) -> str:
-    p = Path(path)
-    return "rmf" if looks_like_rmf(p) else "manifest" if looks_like_manifest(p) else f"unknown ({brief(p.name)})"

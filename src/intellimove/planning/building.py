@@ -4,8 +4,9 @@ the building's lifts and stairs.
 The search is exact over connector choices: the connector ends (stops) are the nodes of a small
 graph whose edges are
 
-* walking between two ends on one floor: the per-floor planner's cost between them (cached
-  when the planner is built, one field pass per end);
+* walking between two ends on one floor: the per-floor planner's cost between them in the
+  plan's per-floor cost model (one field pass per end, cached per model; the default model's
+  when the planner is built);
 * riding a lift between two of its stops: :attr:`BuildingCosts.lift_wait` plus
   :attr:`BuildingCosts.lift_per_floor` for each floor passed (floors counted in the building's
   order, lowest first);
@@ -13,10 +14,11 @@ graph whose edges are
   floor; stairs are off unless :attr:`BuildingCosts.stairs` (a wheeled robot takes lifts).
 
 All-pairs shortest paths over that graph are computed once per setting (closed connectors,
-stairs on/off). A plan then costs the start's field pass to the ends of its floor, one
+stairs on/off, per-floor cost model). A plan then costs the start's field pass to the ends of its floor, one
 goal-cost pass from each end of each floor the goal may be on (best-first, stopped as soon as
 a floor's lower bound cannot win), and the metric legs of the chosen route. Costs are walking
-metres (the per-floor cost model's unit); the connector costs are metre equivalents.
+metres (the per-floor cost model's unit); the connector costs are metre equivalents (with a
+``time`` per-floor model they are added as seconds: price them with :class:`BuildingCosts`).
 
 Goals may name their floor: ``kitchen on L2``, ``desk in office 3 on floor 2``, ``printer on
 the second floor``; without one, the whole building is searched (the nearest printer may be
@@ -30,13 +32,12 @@ import itertools
 import math
 import re
 import time
-from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
-from ..core.building import Building, Connector, Stop
+from ..core.building import LIFT_PER_FLOOR, LIFT_WAIT, STAIRS_PER_FLOOR, Building, Connector, Stop
 from ..core.errors import GoalNotFound, IntelliMoveError, MapValueError, NoPathError, brief
 from ..core.semantic_map import Room
 from ..graph.costs import CostModel
@@ -46,7 +47,7 @@ from .planner import Plan, SemanticPlanner
 
 Point = tuple[float, float]
 
-_ORDINALS = {"ground": "0", "first": "1", "second": "2", "third": "3", "fourth": "4", "fifth": "5",
+_ORDINALS = {"first": "1", "second": "2", "third": "3", "fourth": "4", "fifth": "5",
              "sixth": "6", "seventh": "7", "eighth": "8", "ninth": "9", "tenth": "10"}
 _FLOOR_SUFFIX = re.compile(
     r"^(?P<goal>.+?)\s+(?:on|at)\s+(?:the\s+)?(?:(?:floor|level|storey|story)\s+)?(?P<floor>[\w.-]+)"
@@ -61,9 +62,9 @@ class BuildingCosts:
     ``stairs_per_floor`` per floor walked on stairs; ``stairs`` allows stairs (off: a wheeled
     robot); ``closed`` names lifts or stairways out of use (case-insensitive)."""
 
-    lift_wait: float = 15.0
-    lift_per_floor: float = 2.0
-    stairs_per_floor: float = 12.0
+    lift_wait: float = LIFT_WAIT
+    lift_per_floor: float = LIFT_PER_FLOOR
+    stairs_per_floor: float = STAIRS_PER_FLOOR
     stairs: bool = False
     closed: frozenset[str] = frozenset()
 
@@ -135,14 +136,35 @@ class BuildingPlan:
 
 def split_floor(building: Building, goal: str) -> tuple[str, str | None]:
     """``"kitchen on L2"`` -> ``("kitchen", "L2")`` when the suffix names a floor of
-    ``building``; otherwise ``(goal, None)`` (the whole text is the goal)."""
-    m = _FLOOR_SUFFIX.match(goal.strip())
+    ``building``; ``"book on shelf"`` -> ``(goal, None)`` (the suffix is no floor: the whole text
+    is the goal). A suffix in the floor grammar (a floor/level word, an ordinal, ``L3``, a
+    number) that names no floor of the building raises :class:`GoalNotFound`. ``ground``
+    is the floor called ground/G/GF/0 if any, else the lowest (by elevation); ``top`` the
+    highest."""
+    text = goal.strip()
+    m = _FLOOR_SUFFIX.match(text)
     if not m:
         return goal, None
-    word = m.group("floor")
-    word = _ORDINALS.get(word.casefold(), re.sub(r"(?<=\d)(st|nd|rd|th)$", "", word, flags=re.IGNORECASE))
-    floor = building.find_floor(word)
+    raw = m.group("floor")
+    word = raw.casefold()
+    spelled = re.search(r"\b(?:floor|level|storey|story)\b", text[m.end("goal"):], re.IGNORECASE) is not None
+    floors = building.floors  # sorted by elevation, lowest first
+    floor = None
+    if word in ("ground", "top"):
+        if not spelled:  # "ball on the ground", "book on top": not floors
+            return goal, None
+        if word == "top":
+            floor = floors[-1] if floors else None
+        else:
+            floor = next((f for n in ("ground", "g", "gf", "0") if (f := building.find_floor(n)) is not None),
+                         floors[0] if floors else None)
+    else:
+        floor = building.find_floor(_ORDINALS.get(word, re.sub(r"(?<=\d)(st|nd|rd|th)$", "", raw,
+                                                               flags=re.IGNORECASE)))
     if floor is None:
+        if spelled or word in _ORDINALS or re.fullmatch(r"l?-?\d+(?:st|nd|rd|th)?", word):
+            raise GoalNotFound(f"goal {goal!r}: building {building.name!r} has no floor {raw!r} "
+                               f"(floors: {', '.join(f.name for f in floors)})")
         return goal, None
     return m.group("goal").strip(), floor.name
 
@@ -163,6 +185,7 @@ class BuildingPlanner:
         t0 = time.perf_counter()
         self.building = building
         self.costs = costs or BuildingCosts()
+        self._check_closed(self.costs)  # before the (slow) per-floor planners
         self.planners: dict[str, SemanticPlanner] = {}
         self.build_seconds: dict[str, float] = {}
         for f in building.floors:
@@ -175,35 +198,51 @@ class BuildingPlanner:
         self.on_floor: dict[str, np.ndarray] = {
             f.name: np.array([k for k, e in enumerate(self.ends) if e.stop.floor == f.name], dtype=np.int64)
             for f in building.floors}
-        # walking costs between the ends of each floor (default cost model)
-        n = len(self.ends)
-        self._walk = np.full((n, n), np.inf)
-        for _fname, idx in self.on_floor.items():
-            for k in idx:
-                e = self.ends[k]
-                p = self.planners[e.stop.floor]
-                try:
-                    self._walk[k, idx] = p.route_costs(e.stop.point, [self.ends[j].stop.node for j in idx])
-                except IntelliMoveError:
-                    self._walk[k, idx] = np.inf
-                self._walk[k, k] = 0.0
+        self._walk_cache: dict[tuple, np.ndarray] = {}
         self._apsp_cache: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
         self._goal_cache: dict[tuple, float] = {}
-        self._apsp(self.costs)
+        self._apsp(self.costs, CostModel())  # the default model's walks, computed at build
         self.total_build_seconds = time.perf_counter() - t0
 
     # --- the connector graph --------------------------------------------------------------
+    def _check_closed(self, costs: BuildingCosts) -> None:
+        """A closed name that is no connector is a :class:`MapValueError`, not a silent no-op."""
+        for name in costs.closed:
+            self.building.connector(name)
+
     def _open(self, c: Connector, costs: BuildingCosts) -> bool:
         return c.name.casefold() not in costs.closed and (c.kind == "lift" or costs.stairs)
 
-    def _apsp(self, costs: BuildingCosts) -> tuple[np.ndarray, np.ndarray]:
-        key = costs.key()
+    def _walk(self, fc: CostModel) -> np.ndarray:
+        """Costs (in ``fc``'s unit) of walking between every two connector ends of one floor
+        (``inf`` between floors or when unreachable), one field pass per end; cached per
+        ``fc.key()``."""
+        key = fc.key()
+        hit = self._walk_cache.get(key)
+        if hit is not None:
+            return hit
+        n = len(self.ends)
+        walk = np.full((n, n), np.inf)
+        for idx in self.on_floor.values():
+            for k in idx:
+                e = self.ends[k]
+                try:
+                    walk[k, idx] = self.planners[e.stop.floor].route_costs(
+                        e.stop.point, [self.ends[j].stop.node for j in idx], costs=fc)
+                except IntelliMoveError:
+                    walk[k, idx] = np.inf  # this end cannot be left (e.g. the robot does not fit)
+                walk[k, k] = 0.0
+        self._walk_cache[key] = walk
+        return walk
+
+    def _apsp(self, costs: BuildingCosts, fc: CostModel) -> tuple[np.ndarray, np.ndarray]:
+        key = (costs.key(), fc.key())
         hit = self._apsp_cache.get(key)
         if hit is not None:
             return hit
         from scipy.sparse.csgraph import shortest_path
 
-        w = self._walk.copy()
+        w = self._walk(fc).copy()
         for a, ea in enumerate(self.ends):
             for b, eb in enumerate(self.ends):
                 if a == b or ea.connector != eb.connector:
@@ -300,22 +339,21 @@ class BuildingPlanner:
         """Plan from ``start`` on ``start_floor`` (a map-frame point of that floor in metres,
         or anything a goal names there) to ``goal`` (optionally ``... on FLOOR``). ``costs``
         prices and closes connectors (default: the planner's); ``floor_costs`` is the per-floor
-        cost model of the first and last legs (the walks between two connector ends use the
-        default model, cached at build). Raises :class:`GoalNotFound` or :class:`NoPathError`."""
+        cost model of every leg (the walks between connector ends in that model too: computed
+        once per model, the default one at build). Raises :class:`GoalNotFound` or :class:`NoPathError`."""
         t0, c0_cpu = time.perf_counter(), time.thread_time()
         notes: list[str] = []
         costs = costs or self.costs
         fc = floor_costs or CostModel()
         b = self.building
         sf = b.floor(start_floor).name
-        for name in costs.closed:
-            b.connector(name)  # a name that is no connector is an error, not a silent no-op
+        self._check_closed(costs)
         ps = self.planners[sf]
         point = ps.start_point(start) if not (isinstance(start, tuple | list) and len(start) == 2) else \
             (float(start[0]), float(start[1]))
         text, floor = split_floor(b, goal)
         levels, mode = self._goal_floors(text, floor)
-        dist, pred = self._apsp(costs)
+        dist, pred = self._apsp(costs, fc)
         s_idx = self.on_floor[sf]
         c0 = ps.route_costs(point, [self.ends[k].stop.node for k in s_idx], costs=fc) if len(s_idx) else np.zeros(0)
         # lower bound to each end of the building: start -> an end of the start floor -> ... -> end
@@ -346,11 +384,7 @@ class BuildingPlanner:
                 break
         t1, c1_cpu = time.perf_counter(), time.thread_time()
         if not math.isfinite(best[0]):
-            closed = f"; closed: {', '.join(sorted(costs.closed))}" if costs.closed else ""
-            stairs = "" if costs.stairs else "; stairs are off (a wheeled robot)"
-            floors = sorted({f for t in levels for f in t}, key=b.floor_index.__getitem__)
-            raise NoPathError(f"goal {goal!r} cannot be reached from floor {sf} ({', '.join(floors)} hold it; "
-                              f"no open lift or stairway leads there{stairs}{closed})")
+            raise NoPathError(self._why_unreachable(goal, sf, point, levels, costs, fc, c0, lb))
         objective, s_end, g_end, gf = best
         targets = chosen
         legs: list[Leg] = []
@@ -386,6 +420,48 @@ class BuildingPlanner:
                                               "search_cpu": (c1_cpu - c0_cpu) * 1e3,
                                               "total_cpu": (c2_cpu - c0_cpu) * 1e3}, notes)
 
+    def _why_unreachable(self, goal: str, sf: str, point: Point, levels: list[dict[str, str | tuple[str, ...]]],
+                         costs: BuildingCosts, fc: CostModel, c0: np.ndarray, lb: np.ndarray) -> str:
+        """The message of a plan no route satisfies: what actually stops it, per cause (the goal
+        unreachable on the start floor itself, the start reaching no connector end, the
+        connectors closed or stairs off, the goal unreachable from the connector ends of its
+        floors)."""
+        b = self.building
+        floors = sorted({f for t in levels for f in t}, key=b.floor_index.__getitem__)
+        reasons: list[str] = []
+        if sf in floors:
+            target = next(t[sf] for t in levels if sf in t)
+            why = "no walkable connection"
+            try:
+                self.planners[sf].plan(point, target if isinstance(target, str) else target[0],
+                                       costs=fc)
+            except IntelliMoveError as e:
+                why = str(e)
+            reasons.append(f"on {sf} itself: {why}")
+        others = [f for f in floors if f != sf]
+        if others:
+            s_idx = self.on_floor[sf]
+            open_ends = [k for k in s_idx if self._open(b.connectors[self.ends[k].connector], costs)]
+            stairs = "" if costs.stairs else "; stairs are off (a wheeled robot)"
+            closed = f"; closed: {', '.join(sorted(b.connector(n).name for n in costs.closed))}" \
+                if costs.closed else ""
+            if not len(s_idx):
+                reasons.append(f"floor {sf} has no lift or stairway")
+            elif not open_ends:
+                reasons.append(f"no lift or stairway of floor {sf} is open{stairs}{closed}")
+            elif not np.isfinite(c0[[list(s_idx).index(k) for k in open_ends]]).any():
+                names = sorted({b.connectors[self.ends[k].connector].name for k in open_ends})
+                reasons.append(f"the start reaches none of floor {sf}'s open connectors ({', '.join(names)}) "
+                               f"for a robot of radius {self.planners[sf].robot_radius} m")
+            elif not any(math.isfinite(lb[k]) for f in others for k in self.on_floor[f]):
+                reasons.append(f"no open lift or stairway leads from {sf} to {', '.join(others)}{stairs}{closed}")
+            else:
+                reasons.append(f"on {', '.join(others)} no lift or stairway end reaches it for a robot of radius "
+                               f"{self.planners[others[0]].robot_radius} m")
+        verb = "holds" if len(floors) == 1 else "hold"
+        return (f"goal {goal!r} cannot be reached from floor {sf} ({', '.join(floors)} {verb} it): "
+                + "; ".join(reasons))
+
     def _leg_goal(self, floor: str, here: Point, target: str | tuple[str, ...], fc: CostModel) -> str:
         """What the last leg plans to: the goal text, or of several discovery rooms the cheapest."""
         if isinstance(target, str):
@@ -399,10 +475,6 @@ class BuildingPlanner:
         self._goal_cache.clear()
         for p in self.planners.values():
             p.forget_goals()
-
-    def closed_names(self, names: Iterable[str]) -> frozenset[str]:
-        """Connector names checked against the building (an unknown one is a MapValueError)."""
-        return frozenset(self.building.connector(n).name for n in names)
 
 
 def _nodes_or_text(target: str | tuple[str, ...]) -> str | list[str]:
