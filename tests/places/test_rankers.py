@@ -30,6 +30,10 @@ def test_scores_for_rooms_exact():
     assert sum(s for _, s in got) == pytest.approx(1.0)
     unknown = Room(9, "room 1", "room", (0.0, 0.0), 5.0)  # unknown category: the mean plausibility
     assert dict(scores_for_rooms({"kitchen": 1.0, "bedroom": 0.5}, [*ROOMS, unknown]))[9] > 0
+    # weak evidence keeps its order visibly: scores are relative to the best category at hand
+    weak = dict(scores_for_rooms({"kitchen": 0.002, "bedroom": 0.001, "office": 1.0}, ROOMS))
+    assert weak[1] == pytest.approx((1.0 + FLOOR) / (1.0 + 0.5 + UNCOVERED + 3 * FLOOR))
+    assert weak[3] > 5 * FLOOR / (1.0 + 0.5 + UNCOVERED + 3 * FLOOR)
     stairs = Room(7, "stairs 1", "stairs", (0.0, 0.0), 5.0)  # a passage: the floor only
     got = dict(scores_for_rooms({"kitchen": 1.0, "bedroom": 0.0}, [*ROOMS, stairs]))
     assert got[7] == pytest.approx(got[3]) and got[7] < got[2]  # below the uncovered bathroom

@@ -78,12 +78,16 @@ def scores_for_rooms(cat_scores: Mapping[str, float], rooms: Sequence[Room]) -> 
     kept there), which get the floor alone; a room of the generic category ``room`` the mean."""
     if not rooms:
         return []
+    # relative to the best category at hand, so the floor does not drown a weak but clear order
+    top = max((cat_scores[r.category] for r in rooms if r.category in cat_scores), default=0.0)
+    scale = 1.0 / top if top > 0 else 1.0
     mean = float(np.mean(list(cat_scores.values()))) if cat_scores else UNCOVERED
     raw = []
     for r in rooms:
         absent = 0.0 if r.category in PASSAGES else UNCOVERED
-        v = mean if r.category == "room" else cat_scores.get(r.category, absent)
-        raw.append(max(0.0, float(v)) + FLOOR)
+        v = mean * scale if r.category == "room" else cat_scores[r.category] * scale \
+            if r.category in cat_scores else absent
+        raw.append(min(1.0, max(0.0, float(v))) + FLOOR)
     total = sum(raw)
     pairs = [(r.id, v / total) for r, v in zip(rooms, raw, strict=True)]
     return sorted(pairs, key=lambda p: (-p[1], p[0]))
