@@ -40,10 +40,11 @@ import numpy as np
 
 from ..core.errors import MapFormatError, brief
 from ..core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
-from ..core.semantic_map import ObjectInstance, SemanticMap
+from ..core.semantic_map import Door, DoorKind, ObjectInstance, SemanticMap
 from ..core.vocabulary import normalise_label
 from ..io.building import read_yaml
 from ..rooms import DEFAULT_METHOD, RoomSegmentation, find_doors, room_anchor_area, room_layer, segment_rooms
+from ..rooms._common import grow
 from .limits import check_raster, check_resolution
 
 #: Wall thickness drawn on the grid (m).
@@ -179,14 +180,23 @@ class _Level:
                         it[2] if len(it) > 2 else {}))
         return out
 
-    def polygons(self) -> list[np.ndarray]:
+    def polygons(self, key: str = "floors") -> list[np.ndarray]:
+        """The level's ``floors`` (or ``holes``) polygons, map frame (m)."""
+        what = key.removesuffix("s")
+        items = self.node.get(key) or []
+        if not isinstance(items, list):
+            raise MapFormatError(f"{self.where}: {key} must be a list, got {brief(items)}")
         out = []
-        for k, fl in enumerate(self.node.get("floors") or []):
+        for k, fl in enumerate(items):
             idx = fl.get("vertices") if isinstance(fl, dict) else None
             if not isinstance(idx, list) or len(idx) < 3:
-                raise MapFormatError(f"{self.where}: floor {k} needs a list of at least 3 vertex indices")
-            out.append(self.xy[[self._index(i, f"floor {k}") for i in idx]])
+                raise MapFormatError(f"{self.where}: {what} {k} needs a list of at least 3 vertex indices")
+            out.append(self.xy[[self._index(i, f"{what} {k}") for i in idx]])
         return out
+
+    def holes(self) -> list[np.ndarray]:
+        """The level's ``holes`` polygons (cut out of every floor), map frame (m)."""
+        return self.polygons("holes")
 
 
 def _similarity(src: np.ndarray, dst: np.ndarray) -> tuple[float, float, float, float]:
@@ -398,6 +408,8 @@ def _level_map(lv: _Level, cabins: Sequence[_Cabin], resolution: float, method: 
 
     for poly in polys:
         cv2.fillPoly(data, [cells(poly)], int(FREE), lineType=cv2.LINE_8, shift=4)
+    for hole in lv.holes():  # level holes are cut out of every floor (as the RMF tools do)
+        cv2.fillPoly(data, [cells(hole)], int(UNKNOWN), lineType=cv2.LINE_8, shift=4)
     thick = max(2, int(round(WALL_THICKNESS / resolution)))
     xy = lv.xy
     for a, b, _ in walls:
@@ -411,20 +423,24 @@ def _level_map(lv: _Level, cabins: Sequence[_Cabin], resolution: float, method: 
         for k in range(4):
             cv2.line(data, tuple(corners[k]), tuple(corners[(k + 1) % 4]), int(OCCUPIED), thick, cv2.LINE_8, shift=4)
         cab_masks.append(inside)
-    # doors last: cut across the wall (building doors and the cabin doors of this level)
-    cuts = [(xy[a], xy[b]) for a, b, _ in doors]
+    # the drawn doors (building doors, then the cabin doors of this level): (ends, name)
+    cuts = [(xy[a], xy[b], str(_param(prm, "name", "") or f"door {k + 1}")) for k, (a, b, prm) in enumerate(doors)]
     for cab in cabins:
-        cuts += [(seg[0], seg[1]) for seg in cab.door_segments()]
-    for p, q in cuts:
+        cuts += [(seg[0], seg[1], f"{cab.name} door") for seg in cab.door_segments()]
+    cuts = [c for c in cuts if float(np.hypot(*(c[1] - c[0]))) > 0]
+    # closed: every door shut (drawn as a wall); its free components are the walled rooms
+    closed = data.copy()
+    for p, q, _ in cuts:
+        cv2.line(closed, tuple(cells(p)), tuple(cells(q)), int(OCCUPIED), thick, cv2.LINE_8, shift=4)
+    # doors last on the open grid: cut across the wall
+    for p, q, _ in cuts:
         d = q - p
         n = float(np.hypot(*d))
-        if n <= 0:
-            continue
         inset = d / n * min(WALL_THICKNESS, 0.25 * n)
         cv2.line(data, tuple(cells(p + inset)), tuple(cells(q - inset)), int(FREE), thick * 3, cv2.LINE_8, shift=4)
     grid = OccupancyGrid(data, resolution, origin)
-    seg = segment_rooms(grid, method, source=f"{where} level {lv.name}")
-    labels = seg.labels.astype(np.int32).copy()
+    closed_grid = OccupancyGrid(closed, resolution, origin)
+    labels, seg = _closed_door_rooms(grid, closed_grid, method, f"{where} level {lv.name}", thick)
     free = grid.free
     cabin_ids = []
     nxt = int(labels.max(initial=0)) + 1
@@ -439,7 +455,7 @@ def _level_map(lv: _Level, cabins: Sequence[_Cabin], resolution: float, method: 
         nxt += 1
     labels = _compact(labels)
     labels16 = labels.astype(np.uint16)
-    doors_found = find_doors(labels16, grid)
+    doors_found = _doors(labels16, grid, cuts, thick)
     # enclosed free pockets (inside a column's walls, between a lift shaft and its cabin) are no rooms
     joined = {r for d in doors_found for r in d.rooms}
     cabins_now = set(np.unique(labels16[np.logical_or.reduce([m > 0 for m in cab_masks])]).tolist()) \
@@ -453,13 +469,106 @@ def _level_map(lv: _Level, cabins: Sequence[_Cabin], resolution: float, method: 
         data[pocket] = OCCUPIED
         grid = OccupancyGrid(data, resolution, origin)
         labels16 = _compact(np.where(pocket, 0, labels16).astype(np.int32)).astype(np.uint16)
-        doors_found = find_doors(labels16, grid)
+        doors_found = _doors(labels16, grid, cuts, thick)
     seg2 = RoomSegmentation(labels16, tuple(doors_found), seg.method, seg.params, seg.seconds)
     smap = room_layer(grid, seg2, provenance={"source": where, "level": lv.name, "importer": "rmf",
                                               "scale_m_per_px": lv.scale})
     return _annotate(smap, lv, cabins, labels16, cab_masks)
 
 
+def _closed_door_rooms(grid: OccupancyGrid, closed: OccupancyGrid, method: str, source: str,
+                       thick: int) -> tuple[np.ndarray, RoomSegmentation]:
+    """Room labels (``(row, col)`` int32, 0 = no room) of the open ``grid``: the free components
+    of ``closed`` (the same level with every drawn door shut, 4-connected) are the rooms the
+    walls and doors enclose; each is segmented on its own (:func:`segment_rooms`, ``method``)
+    so only the space a drawing leaves open (no wall, no door between) is split by the
+    segmentation. Cells free only with the doors open (the door cuts) take the room of the
+    nearest labelled cell, within ``2 * thick + 2`` cells. Also returns the segmentation of the
+    largest component (its method and parameters are the import's)."""
+    free_closed = closed.free.astype(np.uint8)
+    n, comp, stats, _ = cv2.connectedComponentsWithStats(free_closed, connectivity=4, ltype=cv2.CV_32S)
+    labels = np.zeros(grid.shape, np.int32)
+    nxt = 1
+    pad = 2
+    h, w = grid.shape
+    best: RoomSegmentation | None = None
+    best_area = -1
+    min_cells = max(1, int(round(SPECK_AREA / grid.resolution**2)))
+    for k in range(1, n):
+        x, y, bw, bh, area = (int(v) for v in stats[k])
+        r0, c0, r1, c1 = max(0, y - pad), max(0, x - pad), min(h, y + bh + pad), min(w, x + bw + pad)
+        mine = comp[r0:r1, c0:c1] == k
+        if area < min_cells:
+            continue
+        sub = closed.data[r0:r1, c0:c1].copy()
+        sub[~mine & (sub != UNKNOWN)] = OCCUPIED  # the other rooms are walls here
+        gx, gy = grid.origin[0], grid.origin[1]
+        sub_grid = OccupancyGrid(sub, grid.resolution, (gx + c0 * grid.resolution, gy + (h - r1) * grid.resolution,
+                                                        0.0))
+        seg = segment_rooms(sub_grid, method, source=source)
+        lab = seg.labels.astype(np.int32)
+        if not (lab > 0).any():
+            lab = mine.astype(np.int32)
+        elif (mine & (lab == 0)).any():  # the segmentation's leftovers (specks) join their neighbour
+            lab = grow(lab, mine)
+            lab[mine & (lab == 0)] = 0
+        lab = np.where(mine, lab, 0)
+        if area > best_area:
+            best, best_area = seg, area
+        ids = np.unique(lab[lab > 0])
+        lut = np.zeros(int(lab.max()) + 1, np.int32)
+        lut[ids] = np.arange(nxt, nxt + len(ids))
+        nxt += len(ids)
+        view = labels[r0:r1, c0:c1]
+        view[mine] = lut[lab[mine]]
+    labels = grow(labels, grid.free, 2 * thick + 2)
+    if best is None:
+        best = segment_rooms(OccupancyGrid(np.full((2, 2), OCCUPIED, np.int8), grid.resolution), method)
+    return labels, best
+
+
+def _doors(labels: np.ndarray, grid: OccupancyGrid, cuts: Sequence[tuple[np.ndarray, np.ndarray, str]],
+           thick: int) -> list[Door]:
+    """The doors of ``labels``: one per drawn door whose two sides are two rooms (at the drawn
+    door's middle, with its width and direction, named after it), then the other contacts
+    :func:`find_doors` sees (the openings the segmentation cut), minus those of a drawn door."""
+    out: list[Door] = []
+    step = grid.resolution
+    reach = 3 * thick + 3
+    free_lab = labels
+    for p, q, name in cuts:
+        d = q - p
+        width = float(np.hypot(*d))
+        mid = (p + q) / 2
+        nrm = np.array([-d[1], d[0]]) / width
+        sides = []
+        for sign in (1.0, -1.0):
+            rid = 0
+            for k in range(1, reach + 1):
+                x, y = mid + sign * k * step * nrm
+                r, c = (int(v) for v in grid.world_to_cell(float(x), float(y)))
+                if 0 <= r < labels.shape[0] and 0 <= c < labels.shape[1] and free_lab[r, c] > 0:
+                    rid = int(free_lab[r, c])
+                    break
+            sides.append(rid)
+        a, b = sides
+        if a == 0 or b == 0 or a == b:
+            continue
+        yaw = math.atan2(float(d[1]), float(d[0]))
+        if yaw <= -math.pi / 2 or yaw > math.pi / 2:
+            yaw = yaw + math.pi if yaw <= -math.pi / 2 else yaw - math.pi
+        out.append(Door(id=len(out) + 1, rooms=(a, b), center=(round(float(mid[0]), 4), round(float(mid[1]), 4)),
+                        width=round(width, 4), yaw=round(yaw, 6), kind=DoorKind.DOOR, source_id=name))
+    drawn = [(dd.rooms, np.array(dd.center), dd.width) for dd in out]
+    for dd in find_doors(labels, grid):
+        if any(rooms == dd.rooms and math.dist(dd.center, c) <= wd / 2 + 0.5 for rooms, c, wd in drawn):
+            continue
+        out.append(replace(dd, id=len(out) + 1))
+    return out
+
+
+#: Isolated free specks smaller than this (m²) after the doors are shut are no room.
+SPECK_AREA = 0.25
 #: Free pockets smaller than this (m²) with no door are drawn occupied: the inside of a column's
 #: walls, the gap between a lift shaft and its cabin; nothing can reach them.
 POCKET_AREA = 4.0
