@@ -5,7 +5,8 @@
 For every level of the shared RMF buildings (hotel, clinic, office in ``buildings/rmf/``):
 
 * **rooms / doors**: rooms and doors of the imported floor (lift cabins included);
-* **names alone / shared**: named vertices that are no place (no charger, parking...) standing
+* **names alone / shared**: named vertices that are no place (no charger, parking spot...:
+  :func:`intellimove.importers.rmf.is_place`) standing
   in a room no other such name stands in, vs in a room shared with another name;
 * **portals joined**: drawn ``doors`` whose two sides (0.5 m either side of the door's middle,
   across it) are two different rooms joined by a Door of the floor within 1 m of the drawn
@@ -29,7 +30,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-from intellimove.importers.rmf import _PLACE_WORDS, _Level, _pretty, _read_yaml, read_rmf_building  # noqa: E402
+from intellimove.importers.rmf import _Level, _pretty, _read_yaml, is_place, read_rmf_building  # noqa: E402
 
 SIDE = 0.5  # m either side of a drawn door's middle
 NEAR = 1.0  # m from the drawn door's middle to the Door
@@ -49,9 +50,8 @@ def level_figures(path: Path) -> list[dict]:
         xy = lv.xy
         rooms_of: dict[int, int] = {}
         names = 0
-        for i, raw, _params in lv.names:
-            name = _pretty(lv.name, raw).lower()
-            if any(w in name for w in _PLACE_WORDS):
+        for i, raw, params in lv.names:
+            if is_place(_pretty(lv.name, raw), params):
                 continue
             rid = smap.room_at(float(xy[i, 0]), float(xy[i, 1]))
             names += 1

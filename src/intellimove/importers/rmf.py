@@ -442,16 +442,18 @@ def _level_map(lv: _Level, cabins: Sequence[_Cabin], resolution: float, method: 
     closed_grid = OccupancyGrid(closed, resolution, origin)
     labels, seg = _closed_door_rooms(grid, closed_grid, method, f"{where} level {lv.name}", thick)
     free = grid.free
-    cabin_ids = []
     nxt = int(labels.max(initial=0)) + 1
+    sizes = np.bincount(labels.ravel())
     for mask in cab_masks:
+        # the cabin is one room: its inner cells, and every room lying mostly inside the cabin
+        # (the free rim between its inner cells and a slanted cabin wall)
         inner = cv2.erode(mask, np.ones((3, 3), np.uint8), iterations=thick) > 0
         inner &= free
         if not inner.any():
-            cabin_ids.append(0)
             continue
-        labels[inner] = nxt
-        cabin_ids.append(nxt)
+        ids, counts = np.unique(labels[(mask > 0) & (labels > 0)], return_counts=True)
+        rim = [int(i) for i, n in zip(ids.tolist(), counts.tolist(), strict=True) if 2 * n > sizes[i]]
+        labels[inner | np.isin(labels, rim)] = nxt
         nxt += 1
     labels = _compact(labels)
     labels16 = labels.astype(np.uint16)
@@ -591,6 +593,14 @@ def _pretty(level: str, name: str) -> str:
     return " ".join(low.replace("_", " ").split())
 
 
+def is_place(name: str, params: Any) -> bool:
+    """Whether a named vertex is a place inside a room rather than the room's name: a charger,
+    parking, patrol, dock or spawn point by its name, or flagged ``is_charger`` /
+    ``is_parking_spot`` in its parameters."""
+    return any(w in name.lower() for w in _PLACE_WORDS) or bool(_param(params, "is_charger", False)) or bool(
+        _param(params, "is_parking_spot", False))
+
+
 def _annotate(smap: SemanticMap, lv: _Level, cabins: Sequence[_Cabin], labels: np.ndarray,
               cab_masks: list[np.ndarray]) -> tuple[SemanticMap, list[tuple[str, int, float, float, float]]]:
     grid = smap.grid
@@ -618,8 +628,7 @@ def _annotate(smap: SemanticMap, lv: _Level, cabins: Sequence[_Cabin], labels: n
             continue
         rid = near
         name = _pretty(lv.name, raw)
-        place = any(w in name.lower() for w in _PLACE_WORDS) or bool(_param(params, "is_charger", False)) or bool(
-            _param(params, "is_parking_spot", False))
+        place = is_place(name, params)
         if not place and rid not in named:
             cat = normalise_label(name) or rooms[rid].category
             rooms[rid] = replace(rooms[rid], name=name, category=cat, label=raw, source_id=raw)
