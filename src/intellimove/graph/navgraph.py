@@ -40,7 +40,7 @@ from scipy.sparse.csgraph import shortest_path
 from ..core.errors import MapValueError
 from ..core.geodesic import distance_fields, skip_links, trace
 from ..core.grid import COST_INSCRIBED, Costmap, inflate
-from ..core.semantic_map import ObjectInstance, SemanticMap, object_node, room_node
+from ..core.semantic_map import DoorKind, ObjectInstance, SemanticMap, object_node, room_node
 from .costs import CostModel
 from .metric import grid_point, segments_clear, simplify
 from .spaces import RoomSpace, door_passable, door_reach, object_reach, room_spaces
@@ -248,12 +248,15 @@ def _portal_points(door, costmap: Costmap, labels: np.ndarray,
     """Crossing points of a door (doorway or opening) as ``(point, reach)``: the walkable
     cells where one room meets the other — both ends of each stretch of them (where paths
     round a door jamb or wall end) and points every ``spacing`` metres between; for a door
-    narrower than 1.5 ``spacing``, its centre, or the meeting cell nearest it when the
-    centre is not walkable (or the centre where no such cells are found)."""
+    narrower than 1.5 ``spacing``, or a doorway drawn in the map's source (kind ``door`` with a
+    ``source_id``), its centre, or the meeting cell nearest it when the centre is not walkable
+    (or the centre where no such cells are found)."""
     res = costmap.resolution
     centre = [(door.center, door_reach(door.width, res))]
     row, col = (int(v) for v in costmap.world_to_cell(*door.center))
-    narrow = door.width <= 1.5 * spacing
+    # a doorway drawn in the map's source (an RMF door: a leaf robots cross in its middle) is
+    # crossed at its centre whatever its width, as a narrow one
+    narrow = door.width <= 1.5 * spacing or (door.kind == DoorKind.DOOR and bool(door.source_id))
     if narrow and costmap.in_bounds(row, col) and costmap.data[row, col] < COST_INSCRIBED:
         return centre
     k = math.ceil((door.width / 2.0 + 0.6) / res)
