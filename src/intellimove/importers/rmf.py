@@ -43,8 +43,7 @@ from ..core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from ..core.semantic_map import Door, DoorKind, ObjectInstance, SemanticMap
 from ..core.vocabulary import normalise_label
 from ..io.building import read_yaml
-from ..rooms import DEFAULT_METHOD, RoomSegmentation, find_doors, room_anchor_area, room_layer, segment_rooms
-from ..rooms._common import grow
+from ..rooms import DEFAULT_METHOD, RoomSegmentation, find_doors, grow, room_anchor_area, room_layer, segment_rooms
 from .limits import check_raster, check_resolution
 
 #: Wall thickness drawn on the grid (m).
