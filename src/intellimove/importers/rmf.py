@@ -7,12 +7,15 @@ Each level is rasterised into the metric layer of its own floor, in that level's
   measurements takes the scale of the reference level;
 * drawing pixels become metres as ``x = px * s``, ``y = -py * s`` (the drawing's y axis points
   down; ``coordinate_system: reference_image``), so the map frame has x right and y up;
-* cells outside every ``floors`` polygon are unknown, inside are free; ``walls`` are drawn as
-  occupied segments :data:`WALL_THICKNESS` thick; ``doors`` are cut open across the wall;
-* rooms and the doors between them come from the room segmentation of that grid
-  (:func:`intellimove.rooms.segment_rooms`); each lift cabin that stops on the level is drawn
-  (free inside, walls around, open on the side of its door for that level) and made a room of
-  its own (category ``elevator``, named after the lift);
+* cells outside every ``floors`` polygon (or inside a level's ``holes``) are unknown, inside
+  are free; ``walls`` are drawn as occupied segments :data:`WALL_THICKNESS` thick; ``doors``
+  are cut open across the wall; each lift cabin that stops on the level is drawn (free inside,
+  walls around, open on the side of its door for that level);
+* rooms follow the drawing: they are the free components of the level with every drawn door
+  shut, each segmented on its own (:func:`intellimove.rooms.segment_rooms`), so only space the
+  drawing leaves open is split by the segmentation; each drawn door whose two sides are two
+  rooms is a ``Door`` between them at the drawn door's middle, with its width (``source_id``
+  its name); a cabin is one room (category ``elevator``, named after the lift);
 * free pockets under :data:`POCKET_AREA` with no door (inside a column's walls, between a lift
   shaft and its cabin) are drawn occupied: they are not rooms;
 * named vertices name the room they stand in (the level prefix ``L2_`` and underscores
