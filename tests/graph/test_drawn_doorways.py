@@ -1,5 +1,5 @@
-"""A doorway drawn in the map's source (kind door, with a source_id: an RMF door) is crossed at
-its centre whatever its width; a found contact as wide gets portals along it."""
+"""On a map whose doorways are drawn leaves (provenance ``door_crossing: centre``: RMF levels) a
+door is crossed at its centre whatever its width; elsewhere a contact as wide gets portals along it."""
 
 from __future__ import annotations
 
@@ -31,7 +31,9 @@ def test_a_drawn_doorway_has_one_portal_at_its_centre_a_found_one_several():
     assert door.width > 0.75
     found = build_navgraph(smap)
     assert len(found.door_portals(door.id)) > 1
-    drawn = type(smap)(smap.grid, smap.room_labels, smap.rooms, {door.id: replace(door, source_id="door1")})
+    named = type(smap)(smap.grid, smap.room_labels, smap.rooms, {door.id: replace(door, source_id="door1")})
+    assert len(build_navgraph(named).door_portals(door.id)) > 1  # a floor plan's named door: as before
+    drawn = replace(named, provenance={"door_crossing": "centre"})
     nav = build_navgraph(drawn)
     (portal,) = nav.door_portals(door.id)
     assert nav.portals[portal].point == door.center

@@ -243,20 +243,23 @@ def _in_sight(costmap: Costmap, space: RoomSpace, point: tuple[float, float],
     return (seeds[0][ok], seeds[1][ok]) if ok.any() else seeds
 
 
-def _portal_points(door, costmap: Costmap, labels: np.ndarray,
-                   spacing: float) -> list[tuple[tuple[float, float], float]]:
+#: ``provenance`` key of a map whose doorways are leaves drawn in its source, each crossed at its
+#: centre whatever its width (the RMF importer sets it: a building's halls meet ~90 drawn doors).
+DOOR_CROSSING = "door_crossing"
+
+
+def _portal_points(door, costmap: Costmap, labels: np.ndarray, spacing: float,
+                   drawn: bool = False) -> list[tuple[tuple[float, float], float]]:
     """Crossing points of a door (doorway or opening) as ``(point, reach)``: the walkable
     cells where one room meets the other — both ends of each stretch of them (where paths
     round a door jamb or wall end) and points every ``spacing`` metres between; for a door
-    narrower than 1.5 ``spacing``, or a doorway drawn in the map's source (kind ``door`` with a
-    ``source_id``), its centre, or the meeting cell nearest it when the centre is not walkable
+    narrower than 1.5 ``spacing``, or a doorway of a map whose doors are ``drawn`` leaves (kind
+    ``door``; provenance ``door_crossing: centre``), its centre, or the meeting cell nearest it when the centre is not walkable
     (or the centre where no such cells are found)."""
     res = costmap.resolution
     centre = [(door.center, door_reach(door.width, res))]
     row, col = (int(v) for v in costmap.world_to_cell(*door.center))
-    # a doorway drawn in the map's source (an RMF door: a leaf robots cross in its middle) is
-    # crossed at its centre whatever its width, as a narrow one
-    narrow = door.width <= 1.5 * spacing or (door.kind == DoorKind.DOOR and bool(door.source_id))
+    narrow = door.width <= 1.5 * spacing or (drawn and door.kind == DoorKind.DOOR)
     if narrow and costmap.in_bounds(row, col) and costmap.data[row, col] < COST_INSCRIBED:
         return centre
     k = math.ceil((door.width / 2.0 + 0.6) / res)
@@ -343,11 +346,12 @@ def build_navgraph(smap: SemanticMap, *, robot_radius: float | None = None, open
     warnings: list[str] = []
     portals: list[Portal] = []
     closed: list[int] = []
+    drawn = smap.provenance.get(DOOR_CROSSING) == "centre"
     for door in smap.doors.values():
         if not door_passable(costmap, smap.room_labels, door.center, door.width, door.rooms):
             closed.append(door.id)
             continue
-        for point, reach in _portal_points(door, costmap, smap.room_labels, opening_spacing):
+        for point, reach in _portal_points(door, costmap, smap.room_labels, opening_spacing, drawn):
             portals.append(Portal(len(portals), door.id, point, door.rooms, reach))
 
     fields: dict[int, RoomField] = {}

@@ -475,7 +475,7 @@ def _level_map(lv: _Level, cabins: Sequence[_Cabin], resolution: float, method: 
         labels16 = _compact(np.where(pocket, 0, labels16).astype(np.int32)).astype(np.uint16)
         doors_found = _doors(labels16, grid, cuts, thick)
     seg2 = RoomSegmentation(labels16, tuple(doors_found), seg.method, seg.params, seg.seconds)
-    smap = room_layer(grid, seg2, provenance={"source": where, "level": lv.name, "importer": "rmf",
+    smap = room_layer(grid, seg2, provenance={"source": where, "level": lv.name, "importer": "rmf", "door_crossing": "centre",
                                               "scale_m_per_px": lv.scale})
     return _annotate(smap, lv, cabins, labels16, cab_masks)
 
