@@ -211,6 +211,17 @@ def test_bad_rmf_files_fail_with_one_line_and_write_nothing(tmp_path, run):
         "names level(s) 'L9'": building_doc(lifts={"lift A": lift(3.0, 6.0, ["L1", "L9"])}),
         "at least two": building_doc(lifts={"lift A": lift(3.0, 6.0, ["L1"])}),
     }
+    # malformed values of the right keys (once tracebacks: unhashable lists, NaN and inf in the SVD)
+    bad_ref = building_doc(lifts={"lift A": {**lift(3.0, 6.0, ["L1", "L2"]), "reference_floor_name": ["L1"]}})
+    cases["is not a level of the file"] = bad_ref
+    cases["names door"] = building_doc(lifts={"lift A": {**lift(3.0, 6.0, ["L1"]),
+                                                         "level_doors": {"L1": ["d"], "L2": {"a": 1}}}})
+    nan_fid = building_doc()
+    nan_fid["levels"]["L2"]["fiducials"][0][0] = float("nan")
+    cases["fiducial 0 must be"] = nan_fid
+    inf_dist = building_doc()
+    inf_dist["levels"]["L2"]["measurements"][0][2] = {"distance": [3, float("inf")]}
+    cases["needs a distance > 0 m"] = inf_dist
     for k, (fragment, doc) in enumerate(cases.items()):
         path = write(tmp_path / f"bad{k}.building.yaml", doc)
         with pytest.raises(MapFormatError, match=fragment.replace("(", r"\(").replace(")", r"\)")):

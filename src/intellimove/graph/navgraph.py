@@ -254,8 +254,8 @@ def _portal_points(door, costmap: Costmap, labels: np.ndarray, spacing: float,
     cells where one room meets the other — both ends of each stretch of them (where paths
     round a door jamb or wall end) and points every ``spacing`` metres between; for a door
     narrower than 1.5 ``spacing``, or a doorway of a map whose doors are ``drawn`` leaves (kind
-    ``door``; provenance ``door_crossing: centre``), its centre, or the meeting cell nearest it when the centre is not walkable
-    (or the centre where no such cells are found)."""
+    ``door``; provenance ``door_crossing: centre``), its centre, or the meeting cell nearest it
+    when the centre is not walkable (or the centre where no such cells are found)."""
     res = costmap.resolution
     centre = [(door.center, door_reach(door.width, res))]
     row, col = (int(v) for v in costmap.world_to_cell(*door.center))

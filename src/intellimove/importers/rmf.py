@@ -148,7 +148,7 @@ class _Level:
             a, b = self._index(m[0], f"measurement {k}"), self._index(m[1], f"measurement {k}")
             dist = _param(m[2], "distance")
             pix = float(np.hypot(*(self.px[a] - self.px[b])))
-            if not isinstance(dist, int | float) or isinstance(dist, bool) or not dist > 0 or pix <= 0:
+            if not isinstance(dist, int | float) or isinstance(dist, bool) or not 0 < dist < math.inf or pix <= 0:
                 raise MapFormatError(f"{self.where}: measurement {k} needs a distance > 0 m between two distinct "
                                      f"vertices, got {brief(dist)} over {pix:.1f} px")
             ratios.append(float(dist) / pix)
@@ -165,7 +165,8 @@ class _Level:
     def fiducials(self) -> dict[str, np.ndarray]:
         out = {}
         for k, f in enumerate(self.node.get("fiducials") or []):
-            if not isinstance(f, list) or len(f) < 3 or not all(isinstance(c, int | float) for c in f[:2]):
+            if not isinstance(f, list) or len(f) < 3 or not all(
+                    isinstance(c, int | float) and not isinstance(c, bool) and math.isfinite(c) for c in f[:2]):
                 raise MapFormatError(f"{self.where}: fiducial {k} must be [x, y, name], got {brief(f)}")
             out[str(f[2])] = self.metres(np.array([float(f[0]), float(f[1])]))
         return out
@@ -294,7 +295,7 @@ def read_rmf_building(path: str | os.PathLike, *, resolution: float = RMF_RESOLU
     if not isinstance(lifts_doc, dict):
         raise MapFormatError(f"{where}: lifts must be a mapping of lift names, got {brief(lifts_doc)}")
     ref_names = {str(lf.get("reference_floor_name")) for lf in lifts_doc.values()
-                 if isinstance(lf, dict) and lf.get("reference_floor_name") in levels}
+                 if isinstance(lf, dict) and str(lf.get("reference_floor_name")) in levels}
     ref = sorted(ref_names)[0] if ref_names else min(levels, key=lambda n: levels[n].elevation)
     if levels[ref].scale is None:
         scaled = [lv for lv in levels.values() if lv.scale is not None]
@@ -375,7 +376,7 @@ def _cabins(where: str, lifts: dict, levels: dict[str, _Level], ref: str,
             names = names if isinstance(names, list) else [names]
             opened = []
             for dn in names:
-                d = doors.get(dn)
+                d = doors.get(dn) if isinstance(dn, str) else None
                 if not isinstance(d, dict):
                     raise MapFormatError(f"{at}: level_doors of {level!r} names door {brief(dn)}, which the lift "
                                          f"does not have (doors: {', '.join(map(str, doors)) or 'none'})")
@@ -475,8 +476,8 @@ def _level_map(lv: _Level, cabins: Sequence[_Cabin], resolution: float, method: 
         labels16 = _compact(np.where(pocket, 0, labels16).astype(np.int32)).astype(np.uint16)
         doors_found = _doors(labels16, grid, cuts, thick)
     seg2 = RoomSegmentation(labels16, tuple(doors_found), seg.method, seg.params, seg.seconds)
-    smap = room_layer(grid, seg2, provenance={"source": where, "level": lv.name, "importer": "rmf", "door_crossing": "centre",
-                                              "scale_m_per_px": lv.scale})
+    smap = room_layer(grid, seg2, provenance={"source": where, "level": lv.name, "importer": "rmf",
+                                              "door_crossing": "centre", "scale_m_per_px": lv.scale})
     return _annotate(smap, lv, cabins, labels16, cab_masks)
 
 
