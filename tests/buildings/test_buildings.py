@@ -410,15 +410,6 @@ def test_a_change_of_lifts_walks_the_middle_floor(tmp_path):
                + bp.planners["L2"].goal_cost(a2.point, [b2.node], costs=tm)
                + bp.planners["L3"].goal_cost(b3.point, "library", costs=tm))
     assert timed.objective == pytest.approx(seconds + sum(t.cost for t in timed.transitions), rel=1e-6)
-    # a time model prices the middle floor's walk in seconds too (not the build's metres)
-    tm = CostModel(kind="time")
-    timed = bp.plan("L1", start, "library on L3", floor_costs=tm)
-    assert [t.name for t in timed.transitions] == ["lift A", "lift B"]
-    (a1, a2), (b2, b3) = (building.connector(n).stops for n in ("lift A", "lift B"))
-    seconds = (bp.planners["L1"].goal_cost(start, [a1.node], costs=tm)
-               + bp.planners["L2"].goal_cost(a2.point, [b2.node], costs=tm)
-               + bp.planners["L3"].goal_cost(b3.point, "library", costs=tm))
-    assert timed.objective == pytest.approx(seconds + sum(t.cost for t in timed.transitions), rel=1e-6)
 
 
 def test_a_manifest_of_a_bundle_and_a_slam_map_with_a_stop_by_pose(tmp_path, tiny_building):
