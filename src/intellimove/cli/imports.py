@@ -5,7 +5,9 @@ from __future__ import annotations
 import json
 import math
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import click
 
@@ -15,12 +17,21 @@ from ..pipeline import DEFAULT_RESOLUTION, DEFAULT_ROBOT_RADIUS
 from ._output import PATH, out, print_summary
 
 
+def bundle_options(command: Callable[..., Any]) -> Callable[..., Any]:
+    """``-o/--output`` (the bundle to write), ``--resolution`` and ``--robot-radius`` (metres)."""
+    for option in reversed((
+        click.option("-o", "--output", type=PATH, required=True, help="Bundle directory to write."),
+        click.option("--resolution", default=DEFAULT_RESOLUTION, show_default=True, help="Cell size in metres."),
+        click.option("--robot-radius", default=DEFAULT_ROBOT_RADIUS, show_default=True,
+                     help="Robot radius (m) for graph weights."),
+    )):
+        command = option(command)
+    return command
+
+
 @click.command("import-floorplan")
 @click.argument("floorplan", type=PATH)
-@click.option("-o", "--output", type=PATH, required=True, help="Bundle directory to write.")
-@click.option("--resolution", default=DEFAULT_RESOLUTION, show_default=True, help="Cell size in metres.")
-@click.option("--robot-radius", default=DEFAULT_ROBOT_RADIUS, show_default=True,
-              help="Robot radius (m) for graph weights.")
+@bundle_options
 @click.option("--furnish", is_flag=True, help="Add synthetic furniture (marked synthetic).")
 @click.option("--seed", default=0, show_default=True, help="Seed for the synthetic furniture.")
 @click.option("--categorize/--no-categorize", default=True, show_default=True,
@@ -88,10 +99,7 @@ def _read_labels(path: Path | None) -> dict[int, str] | None:
 
 @click.command("import-dsg")
 @click.argument("graph", type=PATH)
-@click.option("-o", "--output", type=PATH, required=True, help="Bundle directory to write.")
-@click.option("--resolution", default=DEFAULT_RESOLUTION, show_default=True, help="Cell size in metres.")
-@click.option("--robot-radius", default=DEFAULT_ROBOT_RADIUS, show_default=True,
-              help="Robot radius (m) for graph weights.")
+@bundle_options
 @click.option("--slice-height", default=DEFAULT_SLICE_HEIGHT, show_default=True,
               help="Height (m) above the floor at which the places' free-space spheres are cut.")
 @click.option("--floor-z", type=float, default=None, help="Floor height (m) in the graph's frame [default: estimated].")

@@ -46,7 +46,16 @@ from ..core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from ..core.semantic_map import Door, DoorKind, ObjectInstance, SemanticMap
 from ..core.vocabulary import normalise_label
 from ..io.building import read_yaml
-from ..rooms import DEFAULT_METHOD, RoomSegmentation, find_doors, grow, room_anchor_area, room_layer, segment_rooms
+from ..rooms import (
+    DEFAULT_METHOD,
+    RoomSegmentation,
+    find_doors,
+    grow,
+    relabel,
+    room_anchor_area,
+    room_layer,
+    segment_rooms,
+)
 from .limits import check_raster, check_resolution
 
 #: Wall thickness drawn on the grid (m).
@@ -458,7 +467,7 @@ def _level_map(lv: _Level, cabins: Sequence[_Cabin], resolution: float, method: 
         rim = [int(i) for i, n in zip(ids.tolist(), counts.tolist(), strict=True) if 2 * n > sizes[i]]
         labels[inner | np.isin(labels, rim)] = nxt
         nxt += 1
-    labels = _compact(labels)
+    labels = relabel(labels)
     labels16 = labels.astype(np.uint16)
     doors_found = _doors(labels16, grid, cuts, thick)
     # enclosed free pockets (inside a column's walls, between a lift shaft and its cabin) are no rooms
@@ -473,7 +482,7 @@ def _level_map(lv: _Level, cabins: Sequence[_Cabin], resolution: float, method: 
         data = grid.data.copy()
         data[pocket] = OCCUPIED
         grid = OccupancyGrid(data, resolution, origin)
-        labels16 = _compact(np.where(pocket, 0, labels16).astype(np.int32)).astype(np.uint16)
+        labels16 = relabel(np.where(pocket, 0, labels16).astype(np.int32)).astype(np.uint16)
         doors_found = _doors(labels16, grid, cuts, thick)
     seg2 = RoomSegmentation(labels16, tuple(doors_found), seg.method, seg.params, seg.seconds)
     smap = room_layer(grid, seg2, provenance={"source": where, "level": lv.name, "importer": "rmf",
@@ -577,15 +586,6 @@ SPECK_AREA = 0.25
 #: Free pockets smaller than this (m²) with no door are drawn occupied: the inside of a column's
 #: walls, the gap between a lift shaft and its cabin; nothing can reach them.
 POCKET_AREA = 4.0
-
-
-def _compact(labels: np.ndarray) -> np.ndarray:
-    """Labels renumbered 1..N in order of first appearance of their ids (0 stays 0)."""
-    ids = np.unique(labels)
-    ids = ids[ids > 0]
-    lut = np.zeros(int(labels.max(initial=0)) + 1, np.int32)
-    lut[ids] = np.arange(1, len(ids) + 1)
-    return lut[labels]
 
 
 def _pretty(level: str, name: str) -> str:

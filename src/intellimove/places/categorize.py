@@ -434,7 +434,11 @@ def categorize(smap: SemanticMap, *, model: CategorizerModel | None = None,
     """``room id -> {category: probability}`` for every room of ``smap`` (the model's own
     probabilities; :func:`categorize_rooms` decides what a room without evidence becomes)."""
     model = _model_for(smap, model, domain)
-    probs = model.predict_proba(room_features(smap), _default_fallback())
+    return _probabilities(model, room_features(smap))
+
+
+def _probabilities(model: CategorizerModel, feats: Mapping[int, RoomFeatures]) -> dict[int, dict[str, float]]:
+    probs = model.predict_proba(feats, _default_fallback())
     return {r: {c: float(p[i]) for i, c in enumerate(model.classes)} for r, p in probs.items()}
 
 
@@ -473,8 +477,7 @@ def categorize_rooms(smap: SemanticMap, *, model: CategorizerModel | None = None
     go to ``provenance["categorisation"]``. Nothing else changes."""
     model = _model_for(smap, model, domain)
     feats = room_features(smap)
-    raw = model.predict_proba(feats, _default_fallback())
-    probs = {r: {c: float(p[i]) for i, c in enumerate(model.classes)} for r, p in raw.items()}
+    probs = _probabilities(model, feats)
     known = _default_known()
     used: Counter[str] = Counter()
     basis: dict[str, str] = {}
@@ -500,8 +503,7 @@ def categorize_rooms(smap: SemanticMap, *, model: CategorizerModel | None = None
         "rooms": {str(r): {c: round(p, 4) for c, p in sorted(ps.items(), key=lambda kv: -kv[1])[:3]}
                   for r, ps in probs.items()},
     }
-    out = replace(smap, rooms=rooms, provenance=prov, warnings=list(smap.warnings))
-    return out
+    return replace(smap, rooms=rooms, provenance=prov, warnings=list(smap.warnings))
 
 
 def build_categorizer_document(data: str | os.PathLike, r2v_maps: Sequence[SemanticMap],

@@ -245,6 +245,6 @@ def room_layer(grid: OccupancyGrid, seg: RoomSegmentation, *, robot_radius: floa
     return SemanticMap(grid, labels, rooms, doors, robot_radius=robot_radius, provenance=prov)
 
 
-__all__ = ["DEFAULT_METHOD", "METHODS", "PREPARED_BY_DEFAULT", "RoomSegmentation", "clearance", "find_doors",
-           "keep_ids", "method_parameters", "previous_offset", "room_anchor_area", "room_layer", "segment_rooms",
-           "translation_offset"]
+__all__ = ["DEFAULT_METHOD", "METHODS", "PREPARED_BY_DEFAULT", "RoomSegmentation", "clearance", "find_doors", "grow",
+           "keep_ids", "method_parameters", "previous_offset", "relabel", "room_anchor_area", "room_layer",
+           "segment_rooms", "translation_offset"]
