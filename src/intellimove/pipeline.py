@@ -15,9 +15,9 @@ from typing import TYPE_CHECKING, Any
 
 from .core.building import Building
 from .core.errors import MapValueError
-from .core.grid import OccupancyGrid
+from .core.grid import DEFAULT_RESOLUTION, OccupancyGrid
 from .core.recording import Recording, Trajectory
-from .core.semantic_map import ObjectInstance, SemanticMap
+from .core.semantic_map import DEFAULT_ROBOT_RADIUS, ObjectInstance, SemanticMap
 from .graph import build_graph
 from .importers.building import BuildingLayers, read_building_layers
 from .importers.dsg import DEFAULT_SLICE_HEIGHT, DsgReport, import_dsg_file
@@ -39,8 +39,6 @@ if TYPE_CHECKING:
     from .objects.mapper import MapEvent, MapperConfig
     from .places.rankers import RoomRanker
 
-DEFAULT_RESOLUTION = 0.05
-DEFAULT_ROBOT_RADIUS = 0.2
 
 
 def floorplan_format(path: str | os.PathLike) -> str:

@@ -13,7 +13,8 @@ from typing import TYPE_CHECKING
 import click
 
 from ..core.errors import IntelliMoveError
-from ..pipeline import DEFAULT_RESOLUTION, DEFAULT_ROBOT_RADIUS
+from ..core.grid import DEFAULT_RESOLUTION
+from ..core.semantic_map import DEFAULT_ROBOT_RADIUS
 from ..slam.occupancy import OccupancyConfig
 from ..slam.slam import SlamConfig
 from ._output import PATH, out, print_summary, progress_bar

@@ -12,8 +12,9 @@ from typing import Any
 import click
 
 from ..core.errors import IntelliMoveError
+from ..core.grid import DEFAULT_RESOLUTION
+from ..core.semantic_map import DEFAULT_ROBOT_RADIUS
 from ..importers.dsg import DEFAULT_SLICE_HEIGHT
-from ..pipeline import DEFAULT_RESOLUTION, DEFAULT_ROBOT_RADIUS
 from ._output import PATH, out, print_summary
 
 

@@ -21,6 +21,9 @@ import numpy as np
 
 from .errors import MapValueError
 
+#: Cell size (m) of the grids the project makes: floor plans rasterised, SLAM maps built.
+DEFAULT_RESOLUTION = 0.05
+
 #: Cell index/indices: a Python or numpy integer, or an integer array (row or col).
 CellIndex = int | np.integer | np.ndarray
 

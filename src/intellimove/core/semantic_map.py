@@ -68,6 +68,10 @@ def parse_node(node: str) -> tuple[NodeKind, str]:
     return NodeKind(kind), key
 
 
+#: Robot radius (m) a map's graph is weighted for unless told otherwise.
+DEFAULT_ROBOT_RADIUS = 0.2
+
+
 def _finite(name: str, *values: float) -> None:
     for v in values:
         if not isinstance(v, int | float) or not math.isfinite(v):
@@ -233,7 +237,7 @@ class SemanticMap:
     doors: dict[int, Door] = field(default_factory=dict)
     objects: dict[str, ObjectInstance] = field(default_factory=dict)
     edges: list[Edge] = field(default_factory=list)
-    robot_radius: float = 0.2
+    robot_radius: float = DEFAULT_ROBOT_RADIUS
     provenance: dict[str, Any] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
 
