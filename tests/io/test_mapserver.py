@@ -81,7 +81,8 @@ def test_ascii_pgm_and_absolute_image_path(tmp_path):
 
 
 def test_sixteen_bit_pgm(tmp_path):
-    Image.fromarray(np.array([[0, 65535]], np.uint16)).save(tmp_path / "m.pgm")
+    # a 16-bit P5 file as map_saver's peers write it: maxval 65535, big-endian samples
+    (tmp_path / "m.pgm").write_bytes(b"P5\n2 1\n65535\n" + np.array([[0, 65535]], ">u2").tobytes())
     (tmp_path / "map.yaml").write_text(yaml.safe_dump(
         {"image": "m.pgm", "resolution": 0.1, "origin": [0, 0, 0], "negate": 0, "occupied_thresh": 0.65,
          "free_thresh": 0.196}))

@@ -14,25 +14,47 @@ from intellimove.core.errors import MapFormatError
 from intellimove.places.minilm import MiniLMEncoder
 
 WORDS = ["coffee", "mug", "toilet", "kitchen", "bath", "##room", "a", "the"]
+VOCAB = {t: i for i, t in enumerate(["[PAD]", "[UNK]", "[CLS]", "[SEP]", "[MASK]", *WORDS])}
 H, HEADS, LAYERS, FF = 8, 2, 2, 16
+
+
+def special(token):
+    return {"id": token, "type_id": 0}
+
+
+def tokenizer_json(vocab):
+    """A BERT ``tokenizer.json`` in the file format the real model ships (written here, not by the
+    tokenizers library, whose Python API changed at 1.0 while its file format did not)."""
+    added = [{"id": vocab[t], "special": True, "content": t, "single_word": False, "lstrip": False,
+              "rstrip": False, "normalized": False} for t in ("[PAD]", "[UNK]", "[CLS]", "[SEP]", "[MASK]")]
+    return {
+        "version": "1.0", "truncation": None, "padding": None, "added_tokens": added,
+        "normalizer": {"type": "BertNormalizer", "clean_text": True, "handle_chinese_chars": True,
+                       "strip_accents": None, "lowercase": True},
+        "pre_tokenizer": {"type": "BertPreTokenizer"},
+        "post_processor": {
+            "type": "TemplateProcessing",
+            "single": [{"SpecialToken": special("[CLS]")}, {"Sequence": {"id": "A", "type_id": 0}},
+                       {"SpecialToken": special("[SEP]")}],
+            "pair": [{"SpecialToken": special("[CLS]")}, {"Sequence": {"id": "A", "type_id": 0}},
+                     {"SpecialToken": special("[SEP]")}, {"Sequence": {"id": "B", "type_id": 1}},
+                     {"SpecialToken": {"id": "[SEP]", "type_id": 1}}],
+            "special_tokens": {t: {"id": t, "ids": [vocab[t]], "tokens": [t]} for t in ("[CLS]", "[SEP]")},
+        },
+        "decoder": {"type": "WordPiece", "prefix": "##", "cleanup": True},
+        "model": {"type": "WordPiece", "unk_token": "[UNK]", "continuing_subword_prefix": "##",
+                  "max_input_chars_per_word": 100, "vocab": vocab},
+    }
 
 
 def tiny_model(folder):
     from safetensors.numpy import save_file
-    from tokenizers import Tokenizer, normalizers, pre_tokenizers, processors
-    from tokenizers.models import WordPiece
 
-    vocab = {t: i for i, t in enumerate(["[PAD]", "[UNK]", "[CLS]", "[SEP]", "[MASK]", *WORDS])}
-    tok = Tokenizer(WordPiece(vocab, unk_token="[UNK]"))
-    tok.normalizer = normalizers.BertNormalizer(lowercase=True)
-    tok.pre_tokenizer = pre_tokenizers.BertPreTokenizer()
-    tok.post_processor = processors.TemplateProcessing(single="[CLS] $A [SEP]",
-                                                       special_tokens=[("[CLS]", 2), ("[SEP]", 3)])
-    tok.save(str(folder / "tokenizer.json"))
+    (folder / "tokenizer.json").write_text(json.dumps(tokenizer_json(VOCAB)))
     (folder / "config.json").write_text(json.dumps({"hidden_size": H, "num_attention_heads": HEADS,
                                                     "num_hidden_layers": LAYERS, "layer_norm_eps": 1e-12}))
     rng = np.random.default_rng(0)
-    w = {"embeddings.word_embeddings.weight": rng.normal(size=(len(vocab), H)),
+    w = {"embeddings.word_embeddings.weight": rng.normal(size=(len(VOCAB), H)),
          "embeddings.position_embeddings.weight": rng.normal(size=(16, H)),
          "embeddings.token_type_embeddings.weight": rng.normal(size=(2, H)),
          "embeddings.LayerNorm.weight": 1 + 0.1 * rng.normal(size=H),
@@ -52,7 +74,7 @@ def tiny_model(folder):
             w[b + ln + ".weight"] = 1 + 0.1 * rng.normal(size=H)
             w[b + ln + ".bias"] = 0.1 * rng.normal(size=H)
     save_file({k: v.astype(np.float32) for k, v in w.items()}, str(folder / "model.safetensors"))
-    return w, tok
+    return w
 
 
 def reference(w, ids):
@@ -93,14 +115,26 @@ def reference(w, ids):
 
 
 def test_matches_a_plain_reference_and_is_batch_invariant(tmp_path):
-    w, tok = tiny_model(tmp_path)
+    w = tiny_model(tmp_path)
     enc = MiniLMEncoder(tmp_path)
-    phrases = ["coffee mug", "the bathroom", "toilet", "a coffee mug kitchen"]
+    # WordPiece by hand: lower case, ##room continues bath, [CLS] ... [SEP] around every phrase
+    tokens = {"coffee mug": ["coffee", "mug"], "The BATHROOM": ["the", "bath", "##room"], "toilet": ["toilet"],
+              "a coffee mug kitchen": ["a", "coffee", "mug", "kitchen"], "a dog": ["a", "[UNK]"]}
+    phrases = list(tokens)
     got = enc.encode(phrases)
     for p, v in zip(phrases, got, strict=True):
-        assert np.allclose(v, reference(w, tok.encode(p).ids), atol=1e-5), p
+        ids = [VOCAB[t] for t in ["[CLS]", *tokens[p], "[SEP]"]]
+        assert np.allclose(v, reference(w, ids), atol=1e-5), p
         assert np.allclose(enc.encode([p])[0], v, atol=1e-6)  # padding in a batch changes nothing
     assert np.allclose(np.linalg.norm(got, axis=1), 1.0, atol=1e-6)
+
+
+def test_truncates_to_max_tokens_special_tokens_included(tmp_path):
+    w = tiny_model(tmp_path)
+    enc = MiniLMEncoder(tmp_path, max_tokens=6)
+    words = ["coffee", "mug", "toilet", "kitchen", "a", "the", "coffee"]
+    v = enc.encode([" ".join(words)])[0]
+    assert np.allclose(v, reference(w, [VOCAB[t] for t in ["[CLS]", *words[:4], "[SEP]"]]), atol=1e-5)
 
 
 def test_bad_model_folders(tmp_path):
@@ -110,6 +144,10 @@ def test_bad_model_folders(tmp_path):
     (tmp_path / "config.json").write_text(json.dumps({"hidden_size": 8, "num_attention_heads": 3,
                                                       "num_hidden_layers": 1}))
     with pytest.raises(MapFormatError, match="not a multiple"):
+        MiniLMEncoder(tmp_path)
+    tiny_model(tmp_path)
+    (tmp_path / "tokenizer.json").write_text('{"model": {"type": "Nonesuch"}}')
+    with pytest.raises(MapFormatError, match=r"tokenizer\.json: not a tokenizer file"):
         MiniLMEncoder(tmp_path)
 
 

@@ -343,7 +343,7 @@ class SemanticMap:
         edge payloads :class:`Edge` values. ``graph_index[node_id]`` gives the node index."""
         import rustworkx as rx
 
-        g = rx.PyGraph(multigraph=False)
+        g: rx.PyGraph[str, Edge] = rx.PyGraph(multigraph=False)
         index = {n: g.add_node(n) for n in sorted(self.node_ids())}
         for e in self.edges:
             g.add_edge(index[e.u], index[e.v], e)

@@ -195,8 +195,8 @@ def furnish(smap: SemanticMap, *, seed: int = 0) -> list[ObjectInstance]:
         for item in items:
             n = min(item.max_count, item.fixed + math.floor(room.area * item.per_m2))
             mode, _, host = item.placement.partition(" ")
+            poses: list[tuple[float, float, float]] = []
             if mode in ("on", "at"):
-                poses = []
                 for h in placed_by_label.get(host, [])[:n]:
                     if mode == "on":
                         poses.append((h.x, h.y, h.yaw))
@@ -217,7 +217,9 @@ def furnish(smap: SemanticMap, *, seed: int = 0) -> list[ObjectInstance]:
                     poses.append((x, y, h.yaw + math.pi))
             else:
                 spots = _free_spots(item, n, clear, grad_r, grad_c, taken, rng, res)
-                poses = [(*smap.grid.cell_to_world(r + sl[0].start, c + sl[1].start), yaw) for r, c, yaw in spots]
+                for r, c, yaw in spots:
+                    x, y = smap.grid.cell_to_world(r + sl[0].start, c + sl[1].start)
+                    poses.append((float(x), float(y), yaw))
             first = len(taken) - len(poses)  # floor objects: pose k took entry first + k of taken
             for k, (x, y, yaw) in enumerate(poses):
                 counters[item.label] = counters.get(item.label, 0) + 1

@@ -46,8 +46,9 @@ def declutter(free: np.ndarray, max_cells: float, max_length_cells: float) -> np
     if max_cells <= 0 or max_length_cells <= 0:
         return free
     obstacle = np.pad(~free, 1, constant_values=True)
-    _n, comp, stats, _ = cv2.connectedComponentsWithStats(obstacle.astype(np.uint8), connectivity=8,
-                                                         ltype=cv2.CV_32S)
+    _n, labels, stats, _ = cv2.connectedComponentsWithStats(obstacle.astype(np.uint8), connectivity=8,
+                                                           ltype=cv2.CV_32S)
+    comp = np.asarray(labels, np.int32)  # (no copy) the integer type cv2's stubs do not promise
     diagonal = np.hypot(stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT])
     clutter = (stats[:, cv2.CC_STAT_AREA] <= max_cells) & (diagonal <= max_length_cells)
     clutter[0] = False

@@ -85,7 +85,8 @@ def fill_specks(free: np.ndarray, max_cells: float) -> np.ndarray:
     if max_cells <= 0:
         return free
     blocked = np.pad(~free, 1, constant_values=True).astype(np.uint8)
-    _n, comp, stats, _ = cv2.connectedComponentsWithStats(blocked, connectivity=8, ltype=cv2.CV_32S)
+    _n, labels, stats, _ = cv2.connectedComponentsWithStats(blocked, connectivity=8, ltype=cv2.CV_32S)
+    comp = np.asarray(labels, np.int32)  # (no copy) the integer type cv2's stubs do not promise
     small = stats[:, cv2.CC_STAT_AREA] <= max_cells
     small[0] = False
     small[comp[0, 0]] = False
@@ -283,8 +284,9 @@ def prepare(free: np.ndarray, resolution: float, unknown: np.ndarray | None = No
     if not solid.any():
         return Prepared(space, exterior, raw)
     # every cell's distance (cells) to the solid free space, and which solid part is nearest
-    far, part = cv2.distanceTransformWithLabels((~solid).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_5,
-                                                labelType=cv2.DIST_LABEL_CCOMP)
+    far, labels = cv2.distanceTransformWithLabels((~solid).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_5,
+                                                  labelType=cv2.DIST_LABEL_CCOMP)
+    part = np.asarray(labels, np.int32)
     n = int(part.max()) + 1
     size = np.bincount(part[solid], minlength=n)
     inside = np.bincount(part[solid & ~outside], minlength=n)
