@@ -349,6 +349,19 @@ def test_floorplan_scale_of_a_thousand_km_per_pixel_and_degenerate_spaces():
 
 
 @CASES
+@given(x=st.sampled_from([1e9, -1e9, 2e6, 1e300]) | st.floats(1e5, 1e12))
+def test_house_far_vertex_is_refused_before_allocating(x):
+    """A floor vertex far out: the reader's opening search and the raster check cost nothing
+    of the extent (once 373 GiB for x = 1e9)."""
+    from conftest import tiny_house
+    from intellimove.importers.house import import_house_file
+
+    path = scratch() / "far.house"
+    path.write_text(tiny_house(portal="").replace("V  5 1  F  6 0 0", f"V  5 1  F  {x!r} 0 0"))
+    refused(lambda: import_house_file(path), MapFormatError, str(path), f"{IMPORT_MAX_CELLS:,} cells")
+
+
+@CASES
 @given(x=st.sampled_from([1e308, -1e308, 2e6]) | st.floats(1e6 + 1, 1e300))
 def test_r2v_absurd_coordinates(x):
     path = scratch() / "plan.txt"
@@ -437,6 +450,11 @@ def test_cli_image_limits_and_resolution(tmp_path):
     (tmp_path / "map.yaml").write_text(yaml.safe_dump({**GOOD_YAML, "image": "m.pgm", "resolution": 0.5}))
     one_line(run("build", tmp_path / "map.yaml", "-o", tmp_path / "out"), str(tmp_path / "map.yaml"), "too coarse")
     assert not (tmp_path / "x.png").exists() and not (tmp_path / "out").exists()
+
+
+def test_cli_rank_rooms_caps_its_object_and_rooms():
+    one_line(run("rank-rooms", "a" * 10_000, "--rooms", "kitchen,bathroom"), "10,000 characters long", "at most 200")
+    one_line(run("rank-rooms", "mug", "--rooms", "kitchen," + "b" * 300), "--rooms", "at most 200")
 
 
 def test_cli_floorplan_and_yaml_bomb(tmp_path):

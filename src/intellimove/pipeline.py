@@ -116,8 +116,8 @@ def import_dsg(
 def _compose(smap: SemanticMap, *, categorize: bool, robot_radius: float,
              furniture_seed: int | None = None) -> SemanticMap:
     """An importer's layers (no graph) -> categories for rooms still ``room`` (when
-    ``categorize``) -> synthetic furniture placed with ``furniture_seed`` (when given) -> a
-    robot of ``robot_radius`` metres -> the graph."""
+    ``categorize``; names an RMF drawing gave its rooms stay) -> synthetic furniture placed
+    with ``furniture_seed`` (when given) -> a robot of ``robot_radius`` metres -> the graph."""
     if categorize:
         smap = _categorize_unknown(smap)
     if furniture_seed is not None:
@@ -133,7 +133,8 @@ def _categorize_unknown(smap: SemanticMap) -> SemanticMap:
         return smap
     from .places.categorize import categorize_rooms
 
-    return categorize_rooms(smap)
+    named = [r.id for r in smap.rooms.values() if smap.provenance.get("importer") == "rmf" and r.source_id]
+    return categorize_rooms(smap, keep_names=named)
 
 
 def build_from_grid(
@@ -190,11 +191,6 @@ def import_building(
     floors = []
     for f in layers.floors:
         smap = f.map if f.map.edges else _compose(f.map, categorize=categorize, robot_radius=robot_radius)
-        # names the source gave (RMF named vertices, lift cabins) survive categorisation
-        named = {r.id: r.name for r in f.map.rooms.values()
-                 if f.map.provenance.get("importer") == "rmf" and r.source_id}
-        if any(smap.rooms[i].name != n for i, n in named.items()):
-            smap.rooms = {i: replace(r, name=named.get(i, r.name)) for i, r in smap.rooms.items()}
         floors.append(replace(f, map=smap))
     building = Building(layers.name, floors, layers.connectors,
                         provenance={"source": str(path), "format": layers.format, "robot_radius": robot_radius},
@@ -299,7 +295,9 @@ def build_from_recording(
     """A recording (CARMEN log or ROS bag) -> graph SLAM with the default
     :class:`~intellimove.slam.slam.SlamConfig` -> occupancy grid of ``resolution`` metres
     (:func:`map_recording`, ``progress`` as there) -> semantic map (:func:`build_from_grid`)
-    whose provenance names the recording and holds the SLAM statistics."""
+    whose provenance names the recording and holds the SLAM statistics (the counts: the phases'
+    wall-clock seconds are in ``result.stats``, not in the map, so a map is the same bytes every
+    run)."""
     from dataclasses import asdict
 
     recording = read_recording(path)
@@ -308,7 +306,8 @@ def build_from_recording(
                            occupancy=OccupancyConfig(resolution=resolution, max_range=config.max_range),
                            progress=progress)
     smap = build_from_grid(result.grid, method=method, robot_radius=robot_radius,
-                           provenance={"source": str(path), "slam": asdict(result.stats)})
+                           provenance={"source": str(path),
+                                       "slam": {k: v for k, v in asdict(result.stats).items() if k != "seconds"}})
     return smap, result
 
 

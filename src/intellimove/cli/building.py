@@ -58,15 +58,17 @@ def plan_building(folder: Path, *, start: str | None, start_xy: tuple[float, flo
     if picture is not None:
         check_output_path(picture, "--render")
     building = load_building(folder)
-    if start_floor is None:
-        raise IntelliMoveError(f"{folder}: a building needs --from-floor (floors: "
+    if start_floor is None and start_xy:
+        raise IntelliMoveError(f"{folder}: --from-xy on a building needs --from-floor (floors: "
                                f"{', '.join(f.name for f in building.floors)})")
-    floor = building.floor(start_floor).name
+    if start_floor is not None:
+        building.floor(start_floor)  # a floor the building lacks fails before the planners are built
     if (start is None) == (not start_xy):
         raise IntelliMoveError("give exactly one of --from and --from-xy as the start")
     origin: tuple[float, float] | str = start_xy if start_xy else str(start)
     planner = BuildingPlanner(building, robot_radius=robot_radius, ranker=make_ranker(ranker_name),
                               costs=BuildingCosts(stairs=stairs, closed=frozenset(closed)))
+    floor = building.floor(start_floor).name if start_floor is not None else planner.start_floor(str(start))
     result = planner.plan(floor, origin, goal)
     if picture is not None:
         from ..exporters.building import render_building

@@ -24,11 +24,15 @@ from ._output import PATH, err, keyword_default, out
 def rank_rooms(obj: str, rooms: str, ranker_name: str, as_json: bool) -> None:
     """Rank ROOMS by how likely they hold OBJECT, best first."""
     from ..pipeline import rank_room_names
-    from ..planning.goals import object_label_error
+    from ..planning.goals import MAX_GOAL_LENGTH, object_label_error
 
     names = [n.strip() for n in rooms.split(",") if n.strip()]
     if not names:
         raise IntelliMoveError("--rooms names no room")
+    long = next((n for n in names if len(n) > MAX_GOAL_LENGTH), None)
+    if long is not None:
+        raise IntelliMoveError(f"--rooms: {long[:40]!r}... is {len(long):,} characters long; a room category may "
+                               f"have at most {MAX_GOAL_LENGTH}")
     if len(set(names)) != len(names):
         raise IntelliMoveError(f"--rooms names a room twice: {rooms!r}")
     if not obj.strip():

@@ -47,7 +47,8 @@ def _start(start: str | None, start_xy: tuple[float, float] | None) -> tuple[flo
               help="Discovery ranker for objects the map lacks.")
 @click.option("--ros-bag", "ros_bag", type=PATH, help="Also write map, plan, rooms, doors and objects as a ROS 2 bag "
               "folder (needs the 'ros' extra).")
-@click.option("--from-floor", "start_floor", help="Building: the floor the start is on.")
+@click.option("--from-floor", "start_floor",
+              help="Building: the floor the start is on (not needed for a --from name on one floor only).")
 @click.option("--closed", "closed_connectors", multiple=True, help='Building: a lift or stairway out of use '
               '("lift A"; repeatable).')
 @click.option("--stairs", is_flag=True, help="Building: the robot may take stairs (off for a wheeled robot).")
@@ -55,7 +56,7 @@ def plan(bundle: Path, start: str | None, start_xy: tuple[float, float] | None, 
          forbid: tuple[str, ...], closed: tuple[int, ...], cost: str, robot_radius: float | None, as_json: bool,
          picture: Path | None, ranker_name: str, ros_bag: Path | None, start_floor: str | None,
          closed_connectors: tuple[str, ...], stairs: bool) -> None:
-    """Plan in BUNDLE (a map bundle, or a building folder with --from-floor) from a start to a
+    """Plan in BUNDLE (a map bundle, or a building folder) from a start to a
     goal: semantic path and collision-free metric path (per floor, with the lifts/stairs between)."""
     from ..io.atomic import check_output_path
     from ..io.building import is_building

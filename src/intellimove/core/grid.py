@@ -221,6 +221,26 @@ class Costmap(_GridFrame):
         return self.data == COST_LETHAL
 
 
+def distance_to_zero(mask: np.ndarray, *, border_is_zero: bool = False) -> np.ndarray:
+    """Exact Euclidean distance (cells, float32) from each nonzero cell of ``mask`` (row, col) to
+    the centre of the nearest zero cell; with ``border_is_zero`` the cells just outside the
+    array count as zero, so a mask with no zero at its edge still has finite distances.
+
+    OpenCV's precise transform (``DIST_MASK_PRECISE``) gives values a few 1e-5 off that differ
+    between its serial and parallel code paths, so which of two equally distant cells is
+    farthest (a room's anchor, say) changed from run to run. A squared distance between cell
+    centres is an integer: rounding it makes the result exact, and the same on every run
+    (exact to 2,000 cells, 100 m at 5 cm).
+
+    >>> distance_to_zero(np.array([[0, 1, 1, 1]], np.uint8)).tolist()
+    [[0.0, 1.0, 2.0, 3.0]]
+    """
+    m = np.pad(mask, 1) if border_is_zero else mask
+    d = cv2.distanceTransform(m.astype(np.uint8, copy=False), cv2.DIST_L2, cv2.DIST_MASK_PRECISE).astype(np.float64)
+    exact = np.sqrt(np.rint(d * d)).astype(np.float32)
+    return exact[1:-1, 1:-1] if border_is_zero else exact
+
+
 def inflate(
     grid: OccupancyGrid,
     robot_radius: float,
@@ -273,8 +293,7 @@ def inflate(
     cost = np.zeros(grid.shape, np.uint8)
     if obstacle.any():
         # distance (in cells) from each cell centre to the nearest obstacle cell centre
-        dist = cv2.distanceTransform((~obstacle).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-        d = dist * grid.resolution
+        d = distance_to_zero(~obstacle) * grid.resolution
         band = (d > robot_radius) & (d <= inflation_radius)
         cost[band] = (252.0 * np.exp(-cost_scaling_factor * (d[band] - robot_radius))).astype(np.uint8)
         # tolerance: distances from the transform carry float32 rounding

@@ -113,6 +113,28 @@ def canonical_label(label: str) -> str:
     return re.sub(r"\s+", " ", re.sub(r"[_\-]", " ", label)).strip().upper()
 
 
+def name_key(name: str) -> str:
+    """The key two spellings of one room name share: lower case, without spaces, ``_``, ``-``,
+    ``.`` or ``#`` (``"L3_master_suite"``, ``"l3 master suite"`` -> ``"l3mastersuite"``;
+    ``"room 1"`` and ``"room1"`` -> ``"room1"``). Names of one map's rooms are unique by it.
+
+    >>> name_key("L3_master_suite"), name_key("Room #1"), name_key("B2-114")
+    ('l3mastersuite', 'room1', 'b2114')
+    """
+    return re.sub(r"[\s_\-.#]+", "", name.casefold())
+
+
+def looks_like_name(phrase: str) -> bool:
+    """Whether a goal phrase is shaped like a proper name or a code -- it has a digit or an
+    underscore (``room15``, ``L3_master_suite``, ``B2-114``) -- rather than words a detector
+    emits (``coffee mug``, ``CoffeeMachine``): such a phrase is never an object to search for.
+
+    >>> looks_like_name("L3_master_suite"), looks_like_name("B2-114"), looks_like_name("coffee mug")
+    (True, True, False)
+    """
+    return re.search(r"[\d_]", phrase) is not None
+
+
 def normalise_label(label: str) -> str | None:
     """Category of a source room label, or ``None`` when the label is not known.
 

@@ -29,12 +29,11 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
-import cv2
 import numpy as np
 
 from ..core.detections import Detection, Frame, Sensor
 from ..core.errors import MapValueError, NoPathError
-from ..core.grid import FREE
+from ..core.grid import FREE, distance_to_zero
 from ..core.semantic_map import ObjectInstance, SemanticMap, room_node
 from ..objects.furnish import GAP, categories_holding
 from ..objects.visibility import LineOfSight
@@ -293,8 +292,7 @@ def _free_place(smap: SemanticMap, obj: ObjectInstance, rooms: list[int], others
         inside = (smap.room_labels == rid) & (smap.grid.data == FREE)
         if not inside.any():
             continue
-        clear = cv2.distanceTransform(np.pad(inside, 1).astype(np.uint8), cv2.DIST_L2,
-                                      cv2.DIST_MASK_PRECISE)[1:-1, 1:-1] * res
+        clear = distance_to_zero(inside, border_is_zero=True) * res
         rr, cc = np.nonzero(clear >= radius + res)
         if not len(rr):
             continue

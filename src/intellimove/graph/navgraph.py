@@ -39,7 +39,7 @@ from scipy.sparse.csgraph import shortest_path
 
 from ..core.errors import MapValueError
 from ..core.geodesic import distance_fields, skip_links, trace
-from ..core.grid import COST_INSCRIBED, Costmap, inflate
+from ..core.grid import COST_INSCRIBED, Costmap, distance_to_zero, inflate
 from ..core.semantic_map import DoorKind, ObjectInstance, SemanticMap, object_node, room_node
 from .costs import CostModel
 from .metric import grid_point, segments_clear, simplify
@@ -314,7 +314,7 @@ def reflex_corners(mask: np.ndarray, resolution: float, *, window: float = 0.35,
     cand = boundary & (frac > threshold)
     if not cand.any():
         return np.zeros((0, 2), np.int64)
-    clearance = cv2.distanceTransform(np.pad(m, 1), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)[1:-1, 1:-1]
+    clearance = distance_to_zero(m, border_is_zero=True)
     rad = max(1, int(round(merge / resolution / 2)))
     grown = cv2.dilate(cand.astype(np.uint8), cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * rad + 1,) * 2))
     n, comp = cv2.connectedComponents(grown, connectivity=8)
@@ -440,7 +440,7 @@ def skip_table(space: RoomSpace, pred: np.ndarray) -> np.ndarray:
     it jumps touches only walkable cells; one move back (``pred``) where none is, or where
     the seeds are nearer than the stride."""
     mask = space.graph.mask.astype(np.uint8)
-    clearance = cv2.distanceTransform(np.pad(mask, 1), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)[1:-1, 1:-1]
+    clearance = distance_to_zero(mask, border_is_zero=True)
     cells = space.graph.cells
     clearance = clearance[cells[:, 0], cells[:, 1]]
     jump, links, moves = pred, pred, 1
@@ -461,10 +461,25 @@ def _cache(smap: SemanticMap) -> dict[tuple[float, float], tuple[Hashable, NavGr
     return cache
 
 
+class _Same:
+    """An object compared by identity: holds it (an id() could be a later object's)."""
+
+    __slots__ = ("obj",)
+
+    def __init__(self, obj: object) -> None:
+        self.obj = obj
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, _Same) and other.obj is self.obj
+
+    def __hash__(self) -> int:
+        return id(self.obj)
+
+
 def layers_signature(smap: SemanticMap) -> Hashable:
     """What a :class:`NavGraph` depends on: the grid and room layer (by identity), the doors'
     geometry and the objects' places (not the graph's edges, nor whether doors are open)."""
-    return (id(smap.grid), id(smap.room_labels), tuple(sorted(smap.rooms)),
+    return (_Same(smap.grid), _Same(smap.room_labels), tuple(sorted(smap.rooms)),
             tuple((d.id, d.center, d.width, d.rooms) for d in smap.doors.values()),
             tuple((o.id, o.x, o.y, o.size, o.room) for o in smap.objects.values()))
 

@@ -33,7 +33,7 @@ import numpy as np
 from scipy import ndimage
 
 from ..core.errors import MapFormatError, MapValueError, brief
-from ..core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+from ..core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid, distance_to_zero
 from ..core.semantic_map import Door, DoorKind, Room, SemanticMap
 from ..core.vocabulary import OPEN_AREA, normalise_label
 from ..io.floorplan import FloorPlan, PlanPortal, PlanSpace
@@ -419,9 +419,9 @@ def _rooms(cv: _Canvas, spaces: list[PlanSpace], categories: dict[int, str]) -> 
         area = float(inside.sum()) * cv.res**2
         free_inside = inside & (cv.occ[sl] == FREE)
         target = free_inside if free_inside.any() else inside
-        dist = cv2.distanceTransform(np.pad(target, 1).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+        dist = distance_to_zero(target, border_is_zero=True)
         r, c = np.unravel_index(int(np.argmax(dist)), dist.shape)
-        x, y = cv.to_world(r - 1 + sl[0].start, c - 1 + sl[1].start)
+        x, y = cv.to_world(r + sl[0].start, c + sl[1].start)
         counters[categories[rid]] += 1
         rooms[rid] = Room(
             id=rid,

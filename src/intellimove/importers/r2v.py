@@ -39,7 +39,7 @@ import numpy as np
 from scipy import ndimage
 
 from ..core.errors import MapFormatError, MapValueError, brief
-from ..core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+from ..core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid, distance_to_zero
 from ..core.semantic_map import Door, DoorKind, ObjectInstance, Room, SemanticMap
 from ..core.vocabulary import normalise_label
 from ..io.floorplan_r2v import R2VBox, R2VPlan, R2VSegment, looks_like_r2v, read_r2v
@@ -367,9 +367,9 @@ def _rooms(labels: np.ndarray, occ: np.ndarray, fr: _Frame, defs: list[tuple[str
         target = inside & (occ[sl] == FREE)
         if not target.any():
             target = inside
-        dist = cv2.distanceTransform(np.pad(target, 1).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+        dist = distance_to_zero(target, border_is_zero=True)
         r, c = np.unravel_index(int(np.argmax(dist)), dist.shape)
-        x, y = fr.world(r - 1 + sl[0].start, c - 1 + sl[1].start)
+        x, y = fr.world(r + sl[0].start, c + sl[1].start)
         cat = (normalise_label(label) if label else None) or "room"
         counters[cat] += 1
         rooms[rid] = Room(rid, f"{cat} {counters[cat]}", cat, (round(x, 4), round(y, 4)),

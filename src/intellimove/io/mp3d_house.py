@@ -352,19 +352,44 @@ CONTACT_GAP = 0.2
 CONTACT_LENGTH = 0.8
 
 
+def _clip(p: np.ndarray, q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[float, float] | None:
+    """The parameter interval ``[t0, t1]`` of segment ``p + t (q - p)``, ``t`` in [0, 1], inside the
+    box ``lo``..``hi`` (Liang-Barsky), or ``None`` when the segment misses the box."""
+    t0, t1 = 0.0, 1.0
+    for k in range(2):
+        d = float(q[k] - p[k])
+        if d == 0.0:
+            if not lo[k] <= p[k] <= hi[k]:
+                return None
+            continue
+        a, b = (float(lo[k] - p[k]) / d, float(hi[k] - p[k]) / d)
+        t0, t1 = max(t0, min(a, b)), min(t1, max(a, b))
+        if t0 > t1:
+            return None
+    return t0, t1
+
+
 def _contact(a: np.ndarray, b: np.ndarray, step: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
     """Points along polygon ``a``'s boundary within :data:`CONTACT_GAP` of polygon ``b``'s,
-    and their distances to it (m)."""
-    pts = []
+    and their distances to it (m). Each edge of ``a`` is sampled every ``step`` metres, but only
+    where it passes near ``b``'s bounding box: the work follows the contact, not the edges'
+    length (a vertex a billion metres out costs nothing here; the raster check refuses it)."""
+    lo, hi = b.min(axis=0) - (CONTACT_GAP + step), b.max(axis=0) + (CONTACT_GAP + step)
+    pts = [np.zeros((0, 2))]
     for p, q in zip(a, np.roll(a, -1, axis=0), strict=True):
+        span = _clip(p, q, lo, hi)
+        if span is None:
+            continue
         n = max(2, int(np.linalg.norm(q - p) / step))
-        pts.append(p + np.linspace(0.0, 1.0, n, endpoint=False)[:, None] * (q - p))
+        k = np.arange(math.ceil(span[0] * n), min(n - 1, math.floor(span[1] * n)) + 1)  # t = k / n, as before
+        pts.append(p + (k * (1.0 / n))[:, None] * (q - p))  # the very samples np.linspace gave
     s = np.concatenate(pts)
     best = np.full(len(s), np.inf)
-    for p, q in zip(b, np.roll(b, -1, axis=0), strict=True):
-        pq = q - p
-        t = np.clip(((s - p) @ pq) / max(float(pq @ pq), 1e-12), 0.0, 1.0)
-        best = np.minimum(best, np.linalg.norm(s - (p + t[:, None] * pq), axis=1))
+    with np.errstate(over="ignore", invalid="ignore"):  # an edge of 1e300 m: no contact (NaN), no warning
+        for p, q in zip(b, np.roll(b, -1, axis=0), strict=True):
+            pq = q - p
+            t = np.clip(((s - p) @ pq) / max(float(pq @ pq), 1e-12), 0.0, 1.0)
+            best = np.fmin(best, np.linalg.norm(s - (p + t[:, None] * pq), axis=1))
     keep = best <= CONTACT_GAP
     return s[keep], best[keep]
 

@@ -23,11 +23,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 from scipy import ndimage
 
-from ..core.grid import FREE
+from ..core.grid import FREE, distance_to_zero
 from ..core.semantic_map import ObjectInstance, SemanticMap
 
 
@@ -185,8 +184,7 @@ def furnish(smap: SemanticMap, *, seed: int = 0) -> list[ObjectInstance]:
         sl = boxes[rid - 1]
         inside = (labels[sl] == rid) & (smap.grid.data[sl] == FREE)
         # distance (m) from each room cell to the nearest cell outside the room or wall
-        clear = cv2.distanceTransform(np.pad(inside, 1).astype(np.uint8), cv2.DIST_L2,
-                                      cv2.DIST_MASK_PRECISE)[1:-1, 1:-1] * res
+        clear = distance_to_zero(inside, border_is_zero=True) * res
         grad_r, grad_c = np.gradient(clear)
         rng = np.random.default_rng([seed, rid])
         taken: list[tuple[float, float, float]] = []  # (row, col, radius in cells)

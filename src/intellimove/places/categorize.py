@@ -41,7 +41,7 @@ from __future__ import annotations
 import math
 import os
 from collections import Counter
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cache
 from typing import Any
@@ -51,9 +51,9 @@ import numpy as np
 from scipy import ndimage, optimize
 
 from ..core.errors import IntelliMoveError, MapFormatError
-from ..core.grid import UNKNOWN
+from ..core.grid import UNKNOWN, distance_to_zero
 from ..core.semantic_map import DoorKind, Room, SemanticMap
-from ..core.vocabulary import normal_form
+from ..core.vocabulary import name_key, normal_form
 
 GEOMETRY = ("log_area", "log_area_sq", "elongation", "log_width", "doors", "one_door", "opening",
             "exposure")
@@ -79,7 +79,7 @@ def _slenderness(inside: np.ndarray, resolution: float) -> float:
     standing inside a room (specks of occupied or unknown cells on a SLAM map) would otherwise
     shrink the circle and make any cluttered room look slender. ``resolution`` in m/cell."""
     filled = ndimage.binary_fill_holes(inside)
-    dist = cv2.distanceTransform(np.pad(filled, 1).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    dist = distance_to_zero(filled, border_is_zero=True)
     width = max(2.0 * float(dist.max()) * resolution, resolution)
     return float(filled.sum()) * resolution * resolution / (width * width)
 
@@ -146,7 +146,7 @@ def room_features(smap: SemanticMap) -> dict[int, RoomFeatures]:
                 elong = 1.0 - math.sqrt(max(ev[0], 1e-9) / max(ev[1], 1e-9))
             else:
                 elong = 0.0
-            dist = cv2.distanceTransform(np.pad(inside, 1).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+            dist = distance_to_zero(inside, border_is_zero=True)
             width = max(2.0 * float(dist.max()) * res, res)
             edge = inside & (cv2.erode(inside.astype(np.uint8), np.ones((3, 3), np.uint8)) == 0)
             exposure = float((edge & near_unknown[pad]).sum()) / max(1, int(edge.sum()))
@@ -468,30 +468,41 @@ def choose_category(features: RoomFeatures, probs: Mapping[str, float], model: C
 
 
 def categorize_rooms(smap: SemanticMap, *, model: CategorizerModel | None = None, domain: str | None = None,
-                     all_rooms: bool = False) -> SemanticMap:
+                     all_rooms: bool = False, keep_names: Collection[int] = ()) -> SemanticMap:
     """A copy of ``smap`` whose rooms of category ``room`` (every room with ``all_rooms``) get
     a category from :func:`choose_category`: the most probable one where there is evidence,
     else ``corridor`` or ``room`` from geometry alone (never a guess such as ``lobby``); names
     follow (``"bedroom 2"``, ``"room 3"``, ``"corridor 2"``, numbered in room-id order after
-    the names the map keeps). The probabilities of every room and the basis of each choice
-    go to ``provenance["categorisation"]``. Nothing else changes."""
+    the names the map keeps), except for the rooms in ``keep_names`` (names their source gave
+    them, such as an RMF vertex's), which keep theirs. A number whose name another room has,
+    in any spelling (:func:`~intellimove.core.vocabulary.name_key`: ``room1`` is ``room 1``),
+    is skipped, so a person can tell every two rooms apart. The probabilities of every room and
+    the basis of each choice go to ``provenance["categorisation"]``. Nothing else changes."""
     model = _model_for(smap, model, domain)
     feats = room_features(smap)
     probs = _probabilities(model, feats)
     known = _default_known()
     used: Counter[str] = Counter()
     basis: dict[str, str] = {}
+    renamed = {rid for rid, r in smap.rooms.items() if (all_rooms or r.category == "room") and rid not in keep_names}
     for r in smap.rooms.values():
         if not (all_rooms or r.category == "room"):
             used[r.category] += 1
+    taken = {name_key(r.name) for rid, r in smap.rooms.items() if rid not in renamed}
     rooms: dict[int, Room] = {}
     changed = []
     for rid in sorted(smap.rooms):
         r = smap.rooms[rid]
         if all_rooms or r.category == "room":
             best, basis[str(rid)] = choose_category(feats[rid], probs[rid], model, known)
-            used[best] += 1
-            new = replace(r, category=best, name=f"{best} {used[best]}")
+            name = r.name
+            if rid in renamed:
+                used[best] += 1
+                while name_key(f"{best} {used[best]}") in taken:
+                    used[best] += 1
+                name = f"{best} {used[best]}"
+                taken.add(name_key(name))
+            new = replace(r, category=best, name=name)
             if new.category != r.category:
                 changed.append(rid)
             rooms[rid] = new

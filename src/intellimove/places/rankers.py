@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import threading
+import weakref
 from collections.abc import Mapping, Sequence
 from typing import Literal, Protocol, runtime_checkable
 
@@ -506,17 +507,19 @@ class EmbeddingRanker:
 
 
 _VEC_LOCK = threading.Lock()
-_VEC_CACHE: dict[tuple[int, str], np.ndarray] = {}
+# per encoder object (not its id(): a freed encoder's address may be reused by another)
+_VEC_CACHE: weakref.WeakKeyDictionary[TextEncoder, dict[str, np.ndarray]] = weakref.WeakKeyDictionary()
 
 
 def _vectors(encoder: TextEncoder, texts: Sequence[str]) -> np.ndarray:
-    """Embeddings of ``texts``, each computed once per encoder and process."""
+    """Embeddings of ``texts``, each computed once per encoder (while it lives) and process."""
     with _VEC_LOCK:
-        todo = [t for t in dict.fromkeys(texts) if (id(encoder), t) not in _VEC_CACHE]
+        cache = _VEC_CACHE.setdefault(encoder, {})
+        todo = [t for t in dict.fromkeys(texts) if t not in cache]
         if todo:
             for t, v in zip(todo, encoder.encode(todo), strict=True):
-                _VEC_CACHE[(id(encoder), t)] = v
-        return np.stack([_VEC_CACHE[(id(encoder), t)] for t in texts]) if texts else np.zeros((0, 0))
+                cache[t] = v
+        return np.stack([cache[t] for t in texts]) if texts else np.zeros((0, 0))
 
 
 @runtime_checkable

@@ -333,11 +333,35 @@ class BuildingPlanner:
             self._goal_cache[key] = v
         return v
 
+    def start_floor(self, start: str | Goal) -> str:
+        """The one floor a start given by name (``lobby``, ``desk#2``) is on, or
+        :class:`GoalNotFound` when it names nothing on any floor or something on several (the
+        message lists them: give the floor)."""
+        floors: list[str] = []
+        errors: list[str] = []
+        for name, p in self.planners.items():
+            try:
+                r = p.resolve(start)
+            except GoalNotFound as e:
+                errors.append(str(e))
+                continue
+            if r.nodes:
+                floors.append(name)
+        text = start if isinstance(start, str) else start.text()
+        if not floors:
+            raise GoalNotFound(f"start {text!r} names nothing on any floor of building {self.building.name!r}"
+                               + (f" ({errors[0]})" if errors else ""))
+        if len(floors) > 1:
+            raise GoalNotFound(f"start {text!r} is on {len(floors)} floors of building {self.building.name!r} "
+                               f"({', '.join(floors)}): say which floor it is on")
+        return floors[0]
+
     # --- planning ---------------------------------------------------------------------------
-    def plan(self, start_floor: str, start: Point | str | Goal, goal: str, *,
+    def plan(self, start_floor: str | None, start: Point | str | Goal, goal: str, *,
              costs: BuildingCosts | None = None, floor_costs: CostModel | None = None) -> BuildingPlan:
         """Plan from ``start`` on ``start_floor`` (a map-frame point of that floor in metres,
-        or anything a goal names there) to ``goal`` (optionally ``... on FLOOR``). ``costs``
+        or anything a goal names there; ``start_floor`` ``None`` for a name on exactly one floor,
+        :meth:`start_floor`) to ``goal`` (optionally ``... on FLOOR``). ``costs``
         prices and closes connectors (default: the planner's); ``floor_costs`` is the per-floor
         cost model of every leg (the walks between connector ends in that model too: computed
         once per model, the default one at build). Raises :class:`GoalNotFound` or :class:`NoPathError`."""
@@ -346,11 +370,15 @@ class BuildingPlanner:
         costs = costs or self.costs
         fc = floor_costs or CostModel()
         b = self.building
+        if start_floor is None:
+            if not isinstance(start, str | Goal):
+                raise GoalNotFound(f"a start point {start} needs its floor (floors: "
+                                   f"{', '.join(f.name for f in b.floors)})")
+            start_floor = self.start_floor(start)
         sf = b.floor(start_floor).name
         self._check_closed(costs)
         ps = self.planners[sf]
-        point = ps.start_point(start) if not (isinstance(start, tuple | list) and len(start) == 2) else \
-            (float(start[0]), float(start[1]))
+        point = ps.start_point(start) if isinstance(start, str | Goal) else (float(start[0]), float(start[1]))
         text, floor = split_floor(b, goal)
         levels, mode = self._goal_floors(text, floor)
         dist, pred = self._apsp(costs, fc)

@@ -4,13 +4,21 @@ A goal (string or :class:`Goal`) resolves to candidate nodes, tried in this orde
 
 1. a node id: ``object:desk#2``, ``room:3``, ``door:7`` — or an object id alone, ``desk#2``;
 2. ``X in Y``: objects labelled X inside the rooms Y names (a room name or a category);
-3. a room name: ``office 3``;
+3. a room name: ``office 3`` -- spelled as the map writes it or with other spacing,
+   underscores or case (``Office_3``; :func:`~intellimove.core.vocabulary.name_key`);
 4. an object label: ``desk``, ``Desks``, ``couch`` (case, plurals and the synonyms of
    :mod:`intellimove.core.vocabulary`); a label matches itself, labels whose last word it is
    (``chair`` -> ``office chair``) and its :data:`~intellimove.core.vocabulary.KINDS`;
-5. a room category: ``kitchen``, ``a conference room``, ``meeting rooms``
+5. a name the room's source gave it (:attr:`Room.label <intellimove.core.semantic_map.Room>`:
+   an RMF vertex name ``L3_master_suite``, a floor-plan label ``SHARED OFFICE``, a Matterport
+   region name ``tv room``), by the same key -- unless the phrase is a category's own name
+   (``office`` stays every office, not only the rooms labelled ``OFFICE``);
+6. a room category: ``kitchen``, ``a conference room``, ``meeting rooms``
    (:data:`~intellimove.core.vocabulary.CATEGORY_SYNONYMS`);
-6. an object label the map lacks but the discovery ranker knows -> discovery.
+7. an object label the map lacks but the discovery ranker knows -> discovery, unless the
+   phrase looks like a name or a code (a digit or an underscore:
+   :func:`~intellimove.core.vocabulary.looks_like_name`): that is :class:`GoalNotFound` with the
+   closest names of the map, never a search for an object called ``B2-114``.
 
 A phrase shaped like a room name -- a category or one of its synonyms and a number, ``room 3``,
 ``office 12``, ``corridor 9``, ``meeting room 2`` -- that names no room of the map raises
@@ -36,7 +44,17 @@ from dataclasses import dataclass, field
 
 from ..core.errors import GoalNotFound, IntelliMoveError
 from ..core.semantic_map import NodeKind, SemanticMap, door_node, object_node, room_node
-from ..core.vocabulary import FUNCTION_WORDS, KINDS, RELATION_WORDS, STAND_INS, category_table, synonym_table, words
+from ..core.vocabulary import (
+    FUNCTION_WORDS,
+    KINDS,
+    RELATION_WORDS,
+    STAND_INS,
+    category_table,
+    looks_like_name,
+    name_key,
+    synonym_table,
+    words,
+)
 from ..places.rankers import RoomRanker
 
 #: Longest goal (characters) resolved: no room name, object label or "X in Y" is near it, and
@@ -130,10 +148,14 @@ def closest(phrase: str, vocabulary: Iterable[str], *, always: bool = True) -> s
 def object_label_error(label: str, ranker: RoomRanker) -> IntelliMoveError | None:
     """Why an object name given alone (``rank-rooms OBJECT``) cannot be ranked, as the error
     to raise, or ``None`` when ``ranker`` can rank it: it names nothing
-    (:func:`why_names_nothing` of its normalised form) or ``ranker`` does not know it.
-    The message suggests the closest object names of the shipped priors tables and synonyms."""
+    (:func:`why_names_nothing` of its normalised form), it is longer than :data:`MAX_GOAL_LENGTH`
+    characters, or ``ranker`` does not know it. The message suggests the closest object names of
+    the shipped priors tables and synonyms."""
     from ..places.priors import shipped_tables
 
+    if len(label) > MAX_GOAL_LENGTH:
+        return GoalNotFound(f"OBJECT {label[:40]!r}... is {len(label):,} characters long; an object name may have "
+                            f"at most {MAX_GOAL_LENGTH}")
     phrase = normalise(label)
     why = why_names_nothing(phrase)
     if why is None and ranker.knows(label):
@@ -188,6 +210,12 @@ class GoalResolver:
             label = o.label.lower()
             self.labels.setdefault(self.synonym_of.get(label, label), []).append(o.id)
         self.room_names = {r.name.lower(): r.id for r in smap.rooms.values()}
+        self.room_keys = {name_key(r.name): r.name.lower() for r in smap.rooms.values()}
+        self.source_names: dict[str, list[int]] = {}  # by name_key of the source's own label
+        for r in sorted(smap.rooms.values(), key=lambda r: r.id):
+            if r.label.strip():
+                self.source_names.setdefault(name_key(r.label), []).append(r.id)
+        self.source_labels = sorted({r.label.lower() for r in smap.rooms.values() if r.label.strip()})
         self.by_category: dict[str, list[int]] = {}
         for r in smap.rooms.values():
             self.by_category.setdefault(r.category, []).append(r.id)
@@ -197,7 +225,8 @@ class GoalResolver:
     def canonical_label(self, phrase: str) -> tuple[str, list[str]] | None:
         """``(canonical label, object ids)`` for an object phrase; ids may be empty when the
         label is known only to discovery. ``None`` when nothing knows the phrase."""
-        for cand in _singulars(phrase):
+        spaced = " ".join(phrase.replace("_", " ").split())  # an object id's spelling, "coffee_mug"
+        for cand in dict.fromkeys([*_singulars(phrase), *_singulars(spaced)]):
             canon = self.synonym_of.get(cand, cand)
             if canon in self.labels:
                 return canon, list(self.labels[canon])
@@ -216,6 +245,9 @@ class GoalResolver:
         ``classroom no. 2``, ``hallway 3`` for ``corridor 3``) written as the map writes it."""
         if phrase in self.room_names:
             return phrase
+        key = self.room_keys.get(name_key(phrase))
+        if key is not None:
+            return key
         m = _ROOM_NAME.match(phrase)
         if m is None:
             return None
@@ -223,15 +255,19 @@ class GoalResolver:
         heads = [head, *(self.category_of[c] for c in _singulars(head) if c in self.category_of)]
         return next((f"{h} {number}" for h in heads if f"{h} {number}" in self.room_names), None)
 
-    def rooms_named(self, phrase: str) -> tuple[str, list[int]] | None:
-        """``("room" | "category", room ids)`` for a room name or category phrase."""
+    def rooms_named(self, phrase: str, *, sources: bool = True) -> tuple[str, list[int]] | None:
+        """``("room" | "category", room ids)`` for a room name, a source's room label (with
+        ``sources``; not a category's own name) or a category phrase."""
         name = self.room_name(phrase)
         if name is not None:
             return "room", [self.room_names[name]]
-        for cand in _singulars(phrase):
-            cat = self.category_of.get(cand)
-            if cat is not None:
-                return "category", list(self.by_category.get(cat, []))
+        category = next((cat for cand in _singulars(phrase) if (cat := self.category_of.get(cand)) is not None), None)
+        if sources:
+            labelled = self.source_names.get(name_key(phrase))
+            if labelled and not (category is not None and category in _singulars(phrase)):
+                return "room", list(labelled)
+        if category is not None:
+            return "category", list(self.by_category.get(category, []))
         return None
 
     def missing_room(self, text: str, phrase: str) -> GoalNotFound | None:
@@ -261,13 +297,27 @@ class GoalResolver:
 
     def vocabulary(self) -> list[str]:
         words = set(self.labels) | set(self.room_names) | set(self.category_of) | set(self.synonym_of)
-        return sorted(words)
+        return sorted(words | set(self.source_labels))
+
+    def _name_like(self, text: str, phrase: str) -> GoalNotFound:
+        """The error for a phrase shaped like a name or a code (:func:`looks_like_name`) that
+        names no room, source label or object of this map: the five names of the map (rooms,
+        source labels, object labels) closest in spelling, whatever their score."""
+        names = sorted(set(self.room_names) | set(self.source_labels) | set(self.labels))
+        close = difflib.get_close_matches(phrase, names, n=5, cutoff=0.0)
+        hint = f"; closest names: {', '.join(repr(c) for c in close)}" if close else ""
+        spaced = " ".join(phrase.replace("_", " ").split())
+        also = f" (for an object to search for, write it in words: {spaced!r})" \
+            if "_" in phrase and not re.search(r"\d", phrase) else ""
+        return GoalNotFound(f"goal {text[:100]!r}: {phrase[:100]!r} looks like a name or a code (it has a digit or "
+                            f"an underscore) and names no room or object of this map{also}{hint}")
 
     def _names_nothing(self, text: str, phrase: str) -> GoalNotFound | None:
         """The error for a phrase that names nothing (:func:`why_names_nothing`), unless the
         map has a room or object label of that very name; suggestions as :meth:`_not_found`,
         for the phrase's other words first, else the best matches whatever their score."""
-        if phrase in self.room_names or any(self.synonym_of.get(c, c) in self.labels for c in _singulars(phrase)):
+        if self.room_name(phrase) is not None or name_key(phrase) in self.source_names or any(
+                self.synonym_of.get(c, c) in self.labels for c in _singulars(phrase)):
             return None
         why = why_names_nothing(phrase)
         if why is None:
@@ -305,25 +355,32 @@ class GoalResolver:
         nothing = self._names_nothing(text, phrase)
         if nothing is not None:
             raise nothing
-        named = self.rooms_named(phrase)
+        named = self.rooms_named(phrase, sources=False)
         if named is not None and named[0] == "room":
             return ResolvedGoal(text, "room", tuple(room_node(r) for r in named[1]), rooms=tuple(named[1]))
         label = self.canonical_label(phrase)
-        if label is not None:
+        if label is not None and label[1]:
             canon, ids = label
-            if ids:
-                kind = "instance" if len(ids) == 1 and phrase == ids[0] else "object"
-                return ResolvedGoal(text, kind, tuple(object_node(i) for i in ids), label=canon)
+            kind = "instance" if len(ids) == 1 and phrase == ids[0] else "object"
+            return ResolvedGoal(text, kind, tuple(object_node(i) for i in ids), label=canon)
+        sourced = self.rooms_named(phrase)  # the map's objects first: a region labelled "toilet" holds one
+        if sourced is not None and sourced[0] == "room":
+            return ResolvedGoal(text, "room", tuple(room_node(r) for r in sourced[1]), rooms=tuple(sourced[1]))
+        if label is not None:
+            canon, _ids = label
             if named is None:
                 missing = self.missing_room(text, phrase)
                 if missing is not None:
                     raise missing
+                if looks_like_name(phrase):
+                    raise self._name_like(text, phrase)
                 return ResolvedGoal(text, "unknown object", (), label=canon, rooms=tuple(self.smap.rooms))
         if named is not None:
             if not named[1]:
                 raise GoalNotFound(f"goal {text!r}: this map has no {phrase}")
             return ResolvedGoal(text, "category", tuple(room_node(r) for r in named[1]), rooms=tuple(named[1]))
-        raise self.missing_room(text, phrase) or self._not_found(text, phrase)
+        raise self.missing_room(text, phrase) or (self._name_like(text, phrase) if looks_like_name(phrase)
+                                                  else self._not_found(text, phrase))
 
     def _node(self, phrase: str) -> ResolvedGoal | None:
         kind, sep, key = phrase.partition(":")
@@ -363,6 +420,8 @@ class GoalResolver:
         if inside:
             return ResolvedGoal(text, "object in room", tuple(object_node(i) for i in inside), label=canon,
                                 rooms=tuple(sorted(rooms)))
+        if looks_like_name(what):
+            raise self._name_like(text, what)
         if self.known_label(canon):
             return ResolvedGoal(text, "unknown object", (), label=canon, rooms=tuple(sorted(rooms)))
         raise GoalNotFound(f"goal {text!r}: no {canon} in {where} and discovery does not know {canon!r}")

@@ -12,6 +12,8 @@ import math
 import cv2
 import numpy as np
 
+from ..core.grid import distance_to_zero
+
 _K3 = np.ones((3, 3), np.uint8)
 _CROSS = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
 
@@ -32,9 +34,7 @@ def clearance(free: np.ndarray) -> np.ndarray:
     Cells outside the image count as non-free, so a map with no wall at its edge still has
     finite clearance.
     """
-    padded = np.pad(free, 1).astype(np.uint8)
-    dist = cv2.distanceTransform(padded, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-    return dist[1:-1, 1:-1]
+    return distance_to_zero(free, border_is_zero=True)
 
 
 def components(mask: np.ndarray, connectivity: int = 8) -> tuple[int, np.ndarray, np.ndarray]:

@@ -58,6 +58,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from ..core.grid import distance_to_zero
 from ._common import cells, cells2, disk
 
 
@@ -314,7 +315,7 @@ def join_passages(labels: np.ndarray, space: np.ndarray, resolution: float, rati
     top = int(labels.max(initial=0))
     if top < 2 or ratio <= 0:
         return labels
-    dist = cv2.distanceTransform(np.pad(space, 1).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)[1:-1, 1:-1]
+    dist = distance_to_zero(space, border_is_zero=True)
     widest = np.zeros(top + 1, np.float64)  # on every other cell: the maximum to a cell
     np.maximum.at(widest, labels[::2, ::2].ravel(), dist[::2, ::2].ravel().astype(np.float64))
     widest *= 2.0

@@ -29,6 +29,7 @@ import cv2
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..core.grid import distance_to_zero
 from ..core.se2 import wrap
 
 UNUSED, LINE, POINT = 0, 1, 2
@@ -225,7 +226,7 @@ class LikelihoodField:
         iy = np.floor((pts[:, 1] - lo[1]) / resolution).astype(np.int64) + 1
         img = np.full((nx, ny), 255, np.uint8)
         img[ix, iy] = 0
-        dist = cv2.distanceTransform(img, cv2.DIST_L2, cv2.DIST_MASK_PRECISE) * resolution
+        dist = distance_to_zero(img) * resolution
         fine = np.exp(-0.5 * (dist / sigma) ** 2).astype(np.float32)
         fine[fine < 1e-3] = 0.0
         fine[[0, -1], :] = 0.0
