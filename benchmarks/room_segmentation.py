@@ -28,12 +28,10 @@ import sys
 import time
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from intellimove.core.grid import OccupancyGrid
-from intellimove.core.semantic_map import DoorKind
-from intellimove.evaluation.rooms import rooms_from_ground_truth, score
+from intellimove.evaluation.rooms import importer_truth, rooms_from_ground_truth, score
 from intellimove.importers.floorplan import rasterise_floorplan
 from intellimove.io.floorplan_xml import read_floorplan_xml
 from intellimove.io.image_map import load_image_map, read_grey_image
@@ -65,29 +63,7 @@ def timed(grid: OccupancyGrid, method: str, repeat: int, params: dict[str, float
 
 def floor_case(path: Path) -> tuple[OccupancyGrid, np.ndarray]:
     smap = rasterise_floorplan(read_floorplan_xml(path), resolution=RESOLUTION).map
-    truth = smap.room_labels.astype(np.int32)
-    # spaces joined by an opening are one open area
-    parent = {r: r for r in smap.rooms}
-
-    def find(r: int) -> int:
-        while parent[r] != r:
-            r = parent[r]
-        return r
-
-    for d in smap.doors.values():
-        if d.kind is DoorKind.OPENING:
-            a, b = find(d.rooms[0]), find(d.rooms[1])
-            parent[max(a, b)] = min(a, b)
-    lut = np.zeros(int(truth.max()) + 1, np.int32)
-    for r in smap.rooms:
-        lut[r] = find(r)
-    truth = lut[truth]
-    free = smap.grid.free
-    k = np.ones((3, 3), np.uint8)
-    t32 = truth.astype(np.float32)
-    mixed = (cv2.dilate(t32, k) != t32) | (cv2.erode(t32, k) != t32)
-    truth = np.where(free & ~mixed, truth, 0)
-    return smap.grid, truth
+    return smap.grid, importer_truth(smap)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -228,6 +228,17 @@ class SlamResult:
         return self.recording.warnings
 
 
+def occupancy_grid(recording: Recording, trajectory: Trajectory, occupancy: OccupancyConfig | None = None, *,
+                   trinary: bool = True) -> OccupancyGrid:
+    """The occupancy grid of ``recording``'s scans taken at ``trajectory``'s base poses (map
+    frame): log-odds ray casting (:func:`intellimove.slam.occupancy.integrate_scans`), as
+    :func:`map_recording` makes it after SLAM."""
+    occupancy = occupancy or OccupancyConfig()
+    log_odds = integrate_scans(recording.scans, trajectory.poses, occupancy)
+    return log_odds.to_occupancy(trinary=trinary, occupied_threshold=occupancy.occupied_threshold,
+                                 free_threshold=occupancy.free_threshold)
+
+
 def map_recording(
     recording: Recording,
     *,
@@ -249,9 +260,7 @@ def map_recording(
     slam, trajectory = run_slam(recording, config, progress=progress)
     if progress is not None:
         progress("grid", 0, 1)
-    log_odds = integrate_scans(recording.scans, trajectory.poses, occupancy)
-    grid = log_odds.to_occupancy(trinary=trinary, occupied_threshold=occupancy.occupied_threshold,
-                                 free_threshold=occupancy.free_threshold)
+    grid = occupancy_grid(recording, trajectory, occupancy, trinary=trinary)
     if progress is not None:
         progress("grid", 1, 1)
     poses = slam.graph.array

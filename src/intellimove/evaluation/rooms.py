@@ -13,11 +13,15 @@ component of pixels brighter than 250 (:func:`rooms_from_ground_truth`).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
 
 from ..core.errors import MapValueError
+
+if TYPE_CHECKING:
+    from ..core.semantic_map import SemanticMap
 
 
 @dataclass(frozen=True)
@@ -72,6 +76,37 @@ def score(predicted: np.ndarray, truth: np.ndarray, *, min_pixels: int = 100) ->
     if not len(rooms) and len(segs):
         precision = 0.0
     return Score(recall, precision, len(rooms), len(segs))
+
+
+def importer_truth(smap: SemanticMap) -> np.ndarray:
+    """Ground-truth room labels (int32, ``(row, col)``) of a floor plan the importer rasterised,
+    as the room benchmark scores its floors: the importer's room ids, with the spaces the plan
+    joins by an *opening* (an implicit portal drawn with no wall) as one room, since nothing in
+    the grid separates them, and the cells of opened walls (free cells next to another room's
+    cell: door cells, which belong to both rooms) and non-free cells left out (0)."""
+    from ..core.semantic_map import DoorKind
+
+    truth = smap.room_labels.astype(np.int32)
+    parent = {r: r for r in smap.rooms}
+
+    def find(r: int) -> int:
+        while parent[r] != r:
+            r = parent[r]
+        return r
+
+    for d in smap.doors.values():
+        if d.kind is DoorKind.OPENING and d.rooms[0] in parent and d.rooms[1] in parent:
+            a, b = find(d.rooms[0]), find(d.rooms[1])
+            parent[max(a, b)] = min(a, b)
+    lut = np.zeros(int(truth.max(initial=0)) + 1, np.int32)
+    for r in smap.rooms:
+        if r < len(lut):
+            lut[r] = find(r)
+    truth = lut[truth]
+    k = np.ones((3, 3), np.uint8)
+    t32 = truth.astype(np.float32)
+    mixed = (cv2.dilate(t32, k) != t32) | (cv2.erode(t32, k) != t32)
+    return np.where(smap.grid.free & ~mixed, truth, 0)
 
 
 def rooms_from_colour_ground_truth(rgb: np.ndarray) -> np.ndarray:

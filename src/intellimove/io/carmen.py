@@ -224,3 +224,34 @@ def read_carmen(path: str | os.PathLike, *, flaser_max_range: float = FLASER_MAX
         if not odometry:
             raise RecordingFormatError(f"{where}: RAWLASER1 scans carry no pose and the log has no ODOM lines")
     return finish_recording(scans, odometry, source=where, warnings=warnings, gap_seconds=gap_seconds)
+
+
+def write_carmen(path: str | os.PathLike, recording: Recording, *, host: str = "intellimove",
+                 comment: str | None = None) -> Path:
+    """Write ``recording`` as a CARMEN log of ``ROBOTLASER1`` lines, one per scan, that
+    :func:`read_carmen` reads back: the scan's angles and range limit, no remissions, the laser's
+    pose (the odometry pose composed with the scan's ``sensor_offset``) and the base's odometry
+    pose, zero velocities, the scan time as both timestamps. Ranges are written in millimetres
+    (3 decimals); a reading that is no return is written as the range limit (``range_max``, or
+    81.83 m when it is unbounded). Every scan needs its odometry pose. Returns ``path``."""
+    path = Path(path)
+    lines = [f"# {comment}" if comment else "# CARMEN log written by intellimove"]
+    for s in recording.scans:
+        if s.odometry is None:
+            raise RecordingFormatError(f"{s.source or 'scan'}: a scan without an odometry pose cannot be written "
+                                       "as ROBOTLASER1")
+        limit = s.range_max if math.isfinite(s.range_max) else FLASER_MAX_RANGE
+        r = np.where(s.valid(), s.ranges, limit)
+        x, y, th = s.odometry
+        ox, oy, oth = s.sensor_offset
+        c, sn = math.cos(th), math.sin(th)
+        lx, ly, lth = x + c * ox - sn * oy, y + sn * ox + c * oy, math.atan2(math.sin(th + oth), math.cos(th + oth))
+        n = s.ranges.size
+        fov = s.angle_increment * n
+        ranges = " ".join(f"{v:.3f}" for v in r.tolist())
+        lines.append(f"ROBOTLASER1 0 {s.angle_min:.9f} {fov:.9f} {s.angle_increment:.9f} {limit:.3f} 0.01 0 {n} "
+                     f"{ranges} 0 {lx:.6f} {ly:.6f} {lth:.6f} {x:.6f} {y:.6f} {th:.6f} 0 0 0 0 0 "
+                     f"{s.timestamp:.6f} {host} {s.timestamp:.6f}")
+    with path.open("w", encoding="utf-8") as handle:
+        handle.write("\n".join(lines) + "\n")
+    return path

@@ -227,3 +227,73 @@ def _read(reader: Any, where: str, scan_topic: str | None, odom_topic: str | Non
                                float(msg.angle_min), float(msg.angle_increment), float(msg.range_min),
                                float(msg.range_max), None, offsets[frame], f"{where}:{conn.topic}"))
     return finish_recording(scans, odometry, source=where, warnings=warnings, gap_seconds=gap_seconds)
+
+
+def write_bag(path: str | os.PathLike, recording: Recording, *, scan_topic: str = "/scan",
+              odom_topic: str = "/odom", base_frame: str = "base_link", laser_frame: str = "laser") -> Path:
+    """Write ``recording`` as a ROS 2 bag folder (sqlite3, rosbag2 metadata version 8, ROS 2
+    Humble messages) that :func:`read_bag` reads back: each scan a ``sensor_msgs/LaserScan`` on
+    ``scan_topic`` in ``laser_frame`` (no return as ``inf``), its odometry pose a
+    ``nav_msgs/Odometry`` on ``odom_topic`` (``odom`` -> ``base_frame``) at the same stamp, and the
+    laser's mounting pose (the first scan's ``sensor_offset``) one ``/tf_static`` transform
+    ``base_frame`` -> ``laser_frame``. Every scan needs its odometry pose; ``path`` must not
+    exist. Returns ``path``."""
+    from .atomic import atomic_directory
+    from .quaternion import yaw_quaternion
+
+    path = Path(path)
+    if path.exists():
+        raise RecordingFormatError(f"{path}: exists; a ROS 2 bag is written to a new folder")
+    rosbags = import_rosbags("writing ROS bags")
+    ts = rosbags.typesys.get_typestore(rosbags.typesys.Stores.ROS2_HUMBLE)
+    T = ts.types
+
+    def stamp(t: float) -> Any:
+        ns = round(t * 1e9)
+        return T["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9)
+
+    def quat(yaw: float) -> Any:
+        w, x, y, z = yaw_quaternion(yaw)
+        return T["geometry_msgs/msg/Quaternion"](x=x, y=y, z=z, w=w)
+
+    def vec(x: float = 0.0, y: float = 0.0) -> Any:
+        return T["geometry_msgs/msg/Vector3"](x=float(x), y=float(y), z=0.0)
+
+    scans = recording.scans
+    if not scans:
+        raise RecordingFormatError(f"{path}: the recording holds no scans")
+    zero_cov = np.zeros(36)
+    with atomic_directory(path, fresh=True) as tmp, rosbags.rosbag2.Writer(tmp, version=8) as writer:
+        c_static = writer.add_connection("/tf_static", "tf2_msgs/msg/TFMessage", typestore=ts)
+        c_scan = writer.add_connection(scan_topic, "sensor_msgs/msg/LaserScan", typestore=ts)
+        c_odom = writer.add_connection(odom_topic, "nav_msgs/msg/Odometry", typestore=ts)
+        ox, oy, oth = scans[0].sensor_offset
+        t0 = scans[0].timestamp
+        mount = T["geometry_msgs/msg/TransformStamped"](
+            header=T["std_msgs/msg/Header"](stamp=stamp(t0), frame_id=base_frame), child_frame_id=laser_frame,
+            transform=T["geometry_msgs/msg/Transform"](translation=vec(ox, oy), rotation=quat(oth)))
+        writer.write(c_static, round(t0 * 1e9), ts.serialize_cdr(T["tf2_msgs/msg/TFMessage"](transforms=[mount]),
+                                                                   "tf2_msgs/msg/TFMessage"))
+        for s in scans:
+            if s.odometry is None:
+                raise RecordingFormatError(f"{s.source or 'scan'}: a scan without an odometry pose cannot be written")
+            ns = round(s.timestamp * 1e9)
+            ranges = np.where(s.valid(), s.ranges, np.inf).astype(np.float32)
+            n = s.ranges.size
+            msg = T["sensor_msgs/msg/LaserScan"](
+                header=T["std_msgs/msg/Header"](stamp=stamp(s.timestamp), frame_id=laser_frame),
+                angle_min=float(s.angle_min), angle_max=float(s.angle_min + (n - 1) * s.angle_increment),
+                angle_increment=float(s.angle_increment), time_increment=0.0, scan_time=0.0,
+                range_min=float(s.range_min), range_max=float(s.range_max if math.isfinite(s.range_max) else 1e9),
+                ranges=ranges, intensities=np.zeros(0, np.float32))
+            writer.write(c_scan, ns, ts.serialize_cdr(msg, "sensor_msgs/msg/LaserScan"))
+            x, y, th = s.odometry
+            pose = T["geometry_msgs/msg/PoseWithCovariance"](
+                pose=T["geometry_msgs/msg/Pose"](position=T["geometry_msgs/msg/Point"](x=float(x), y=float(y), z=0.0),
+                                                 orientation=quat(th)), covariance=zero_cov)
+            twist = T["geometry_msgs/msg/TwistWithCovariance"](
+                twist=T["geometry_msgs/msg/Twist"](linear=vec(), angular=vec()), covariance=zero_cov)
+            header = T["std_msgs/msg/Header"](stamp=stamp(s.timestamp), frame_id="odom")
+            odom = T["nav_msgs/msg/Odometry"](header=header, child_frame_id=base_frame, pose=pose, twist=twist)
+            writer.write(c_odom, ns, ts.serialize_cdr(odom, "nav_msgs/msg/Odometry"))
+    return path

@@ -62,7 +62,11 @@ class PointMap:
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         if voxel > 0 and len(pts):
             keys = np.floor(pts / voxel).astype(np.int64)
-            _, inv, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+            keys -= keys.min(axis=0)
+            # one int64 key per voxel, in the (x, y) lexicographic order np.unique(axis=0) gives
+            # (a 1-D sort: several times faster than sorting rows)
+            flat = keys[:, 0] * (int(keys[:, 1].max()) + 1) + keys[:, 1]
+            _, inv, counts = np.unique(flat, return_inverse=True, return_counts=True)
             inv = inv.reshape(-1)
             merged = np.zeros((counts.size, 2))
             np.add.at(merged, inv, pts)
