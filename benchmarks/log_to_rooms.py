@@ -110,7 +110,11 @@ class Row:
 
 
 def _slam_key(log: Path) -> str:
-    h = hashlib.sha256(log.read_bytes())
+    h = hashlib.sha256()
+    for part in sorted(p for p in log.rglob("*") if p.is_file()) if log.is_dir() else [log]:
+        if log.is_dir():  # a bag folder: its files' names (the folder's own name aside) and contents
+            h.update(str(part.relative_to(log)).replace(log.name, "").encode())
+        h.update(part.read_bytes())
     for name in SLAM_SOURCES:
         h.update((REPO / "src" / "intellimove" / "slam" / name).read_bytes())
     return h.hexdigest()[:20]

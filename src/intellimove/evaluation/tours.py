@@ -7,7 +7,8 @@ the truth (walls, rooms, doors); the robot tours it and writes what it would hav
   for a furnished floor, every object's footprint (a ``length x width`` box at its pose, the
   width along its yaw as :mod:`intellimove.objects.furnish` places them) as an obstacle, and
   *see-through panes* (:class:`PaneModel`): a seeded share of the wall cells is glass —
-  windows on the outer walls, glass partitions inside. The wall is cut into pieces of
+  windows on the outer walls (wall cells within two cells of the unknown space joined to the
+  grid's edge), glass partitions inside. The wall is cut into pieces of
   ``length`` metres along a square lattice of that size; each piece is glass with its share's
   probability. Outside the building there is nothing (beams that leave it return nothing).
 * **Route**: the planner's paths through every room it can reach
@@ -158,6 +159,15 @@ def object_footprints(shape: tuple[int, int], resolution: float, origin: tuple[f
 _FREE_CELL, _WALL_CELL, _PANE_CELL, _EDGE_CELL = 0, 1, 2, 3
 
 
+def _outside(grid: OccupancyGrid) -> np.ndarray:
+    """The unknown cells joined to the grid's edge: outside the building (not the unknown slivers
+    the importer leaves between two rooms' polygons)."""
+    unknown = np.pad(grid.unknown, 1, constant_values=True).astype(np.uint8)
+    _n, comp = cv2.connectedComponents(unknown, connectivity=4, ltype=cv2.CV_32S)
+    comp = np.asarray(comp, np.int32)
+    return (comp == comp[0, 0])[1:-1, 1:-1]
+
+
 @dataclass(frozen=True, eq=False)
 class World:
     """What the laser sees: ``obstacle`` and ``pane`` cells (``(row, col)`` bool; panes are
@@ -186,8 +196,7 @@ class World:
         pane = np.zeros(grid.shape, bool)
         panes = panes or PaneModel(0.0, 0.0)
         if panes.window_share > 0 or panes.glass_share > 0:
-            k = np.ones((5, 5), np.uint8)  # outer walls: wall cells within 2 cells of the outside
-            outer = walls & (cv2.dilate(grid.unknown.astype(np.uint8), k) > 0)
+            outer = walls & (cv2.dilate(_outside(grid).astype(np.uint8), np.ones((5, 5), np.uint8)) > 0)
             block = max(1, round(panes.length / grid.resolution))
             rows, cols = np.indices(grid.shape)
             bid = (rows // block) * (-(-grid.shape[1] // block)) + cols // block
@@ -354,7 +363,8 @@ def simulate_tour(smap: SemanticMap, *, objects: list[ObjectInstance] | tuple[Ob
     if planner is None:
         planner = SemanticPlanner(tour_map(smap, objects))
     world = World.from_grid(smap.grid, objects=objects, panes=panes or PaneModel(), seed=seed)
-    poses, visited, skipped = plan_route(planner, route)
+    poses, visited, _ = plan_route(planner, route)
+    skipped = sorted(set(smap.rooms) - set(visited))  # unreachable, or in another part of the floor
     times = np.array([p.time for p in poses])
     truth = np.array([(p.x, p.y, p.yaw) for p in poses])
     odo = noisy_odometry(truth, noise, seed)

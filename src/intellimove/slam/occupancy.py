@@ -52,6 +52,8 @@ class OccupancyConfig:
     occupied_threshold: float = 0.65
     free_threshold: float = 0.4
     margin: float = 0.5
+    hit_margin: float = 0.0
+    line_gap: float = 0.0
 
     def __post_init__(self) -> None:
         if not (self.resolution > 0 and math.isfinite(self.resolution)):
@@ -91,11 +93,25 @@ class LogOddsGrid:
         return OccupancyGrid(data, self.resolution, self.origin)
 
 
-def _beam_ends(scan: LaserScan, pose: np.ndarray, max_range: float,
-               clear: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(sensor position, ray ends, whether each ray ends on a hit)`` of ``scan`` taken with
-    the base at ``pose`` (map frame, m, rad): a ray of no return is ``min(clear, max_range)``
-    metres long, or left out when ``clear`` is 0; readings below ``range_min`` are left out."""
+@dataclass(frozen=True, eq=False)
+class _Rays:
+    """One scan's rays in the map frame: the laser's position, the ends of the free-space
+    updates (``free_ends``), the returns (``hits``, in beam order) and the pairs of consecutive
+    returns to join by a line of hits (``joins``, ``(J, 2, 2)``)."""
+
+    origin: np.ndarray
+    free_ends: np.ndarray
+    hits: np.ndarray
+    joins: np.ndarray
+
+
+def _beam_ends(scan: LaserScan, pose: np.ndarray, max_range: float, clear: float, margin: float = 0.0,
+               line_gap: float = 0.0) -> _Rays:
+    """The rays of ``scan`` taken with the base at ``pose`` (map frame, m, rad): a ray of no
+    return is ``min(clear, max_range)`` metres long, or left out when ``clear`` is 0; readings
+    below ``range_min`` are left out. A ray with a return updates free space up to ``margin``
+    metres before it (:class:`OccupancyConfig`); consecutive returns (neighbouring beams, the
+    last and first of a full circle) at most ``line_gap`` metres apart are joined."""
     sensor = compose(pose, np.asarray(scan.sensor_offset, dtype=np.float64))
     r = scan.ranges
     a = scan.angles + sensor[2]
@@ -105,12 +121,27 @@ def _beam_ends(scan: LaserScan, pose: np.ndarray, max_range: float,
     if clear > 0:
         too_close = np.isfinite(r) & (r < scan.range_min)
         ray = ~too_close  # NaN/inf is "no return" in ROS; it still clears
-        length = np.where(hit, r, min(clear, max_range))
+        length = np.where(hit, r - margin, min(clear, max_range))
     else:
         ray = hit
-        length = np.where(hit, r, 0.0)
-    ends = sensor[:2] + np.column_stack([length * np.cos(a), length * np.sin(a)])
-    return sensor[:2], ends[ray], hit[ray]
+        length = np.where(hit, r - margin, 0.0)
+    ray &= length > 0
+    direction = np.column_stack([np.cos(a), np.sin(a)])
+    free_ends = sensor[:2] + length[:, None] * direction
+    points = sensor[:2] + np.where(hit, r, 0.0)[:, None] * direction
+    joins = np.zeros((0, 2, 2))
+    if line_gap > 0 and hit.sum() > 1:
+        nxt = np.arange(1, len(r) + 1)
+        if abs(scan.angle_increment * len(r)) >= 2 * math.pi - 1e-6:
+            nxt[-1] = 0  # a full circle: the last beam neighbours the first
+        else:
+            nxt = nxt[:-1]
+        i = np.arange(len(nxt))
+        pair = hit[i] & hit[nxt]
+        gap = np.hypot(*(points[nxt] - points[i]).T)
+        keep = pair & (gap <= line_gap)
+        joins = np.stack([points[i[keep]], points[nxt[keep]]], axis=1)
+    return _Rays(sensor[:2], free_ends[ray], points[hit], joins)
 
 
 def integrate_scans(scans: Sequence[LaserScan], poses: np.ndarray,
@@ -124,8 +155,10 @@ def integrate_scans(scans: Sequence[LaserScan], poses: np.ndarray,
     if len(scans) != len(poses):
         raise ValueError(f"{len(scans)} scans but {len(poses)} poses")
     res = config.resolution
-    rays = [_beam_ends(s, p, config.max_range, config.no_return_range) for s, p in zip(scans, poses, strict=True)]
-    allpts = np.vstack([np.vstack([o[None, :], e]) for o, e, _ in rays]) if rays else np.zeros((1, 2))
+    rays = [_beam_ends(s, p, config.max_range, config.no_return_range, config.hit_margin, config.line_gap)
+            for s, p in zip(scans, poses, strict=True)]
+    allpts = np.vstack([np.vstack([o.origin[None, :], o.free_ends, o.hits]) for o in rays]) if rays \
+        else np.zeros((1, 2))
     lo = np.round(np.floor((allpts.min(axis=0) - config.margin) / res) * res, 9)
     hi = allpts.max(axis=0) + config.margin
     W = math.ceil((hi[0] - lo[0]) / res)
@@ -138,23 +171,31 @@ def integrate_scans(scans: Sequence[LaserScan], poses: np.ndarray,
     def to_px(xy: np.ndarray) -> np.ndarray:  # (col, row) in cells, pixel centres at integers
         return np.column_stack([(xy[:, 0] - lo[0]) / res - 0.5, H - (xy[:, 1] - lo[1]) / res - 0.5])
 
-    for origin, ends, hit in rays:
-        if len(ends) == 0:
+    for rs in rays:
+        if len(rs.free_ends) == 0 and len(rs.hits) == 0:
             continue
-        pix = to_px(np.vstack([origin[None, :], ends]))
+        pix = to_px(np.vstack([rs.origin[None, :], rs.free_ends, rs.hits]))
         c0, r0 = np.floor(pix.min(axis=0)).astype(int) - 1
         c1, r1 = np.ceil(pix.max(axis=0)).astype(int) + 2
         c0, r0 = max(c0, 0), max(r0, 0)
         c1, r1 = min(c1, W), min(r1, H)
         local = pix - (c0, r0)
+        n_free = len(rs.free_ends)
         fixed = np.rint(local * scale).astype(np.int32)
-        lines = np.stack([np.repeat(fixed[:1], len(ends), axis=0), fixed[1:]], axis=1)   # (B, 2, 2)
         mask = np.zeros((r1 - r0, c1 - c0), np.uint8)
-        cv2.polylines(mask, list(lines), False, 1, lineType=cv2.LINE_8, shift=_SHIFT)
+        if n_free:
+            lines = np.stack([np.repeat(fixed[:1], n_free, axis=0), fixed[1:1 + n_free]], axis=1)   # (B, 2, 2)
+            cv2.polylines(mask, list(lines), False, 1, lineType=cv2.LINE_8, shift=_SHIFT)
         hits = np.zeros_like(mask, dtype=bool)
-        hc = np.floor(local[1:][hit] + 0.5).astype(np.int64)
+        hc = np.floor(local[1 + n_free:] + 0.5).astype(np.int64)
         inside = (hc[:, 0] >= 0) & (hc[:, 0] < mask.shape[1]) & (hc[:, 1] >= 0) & (hc[:, 1] < mask.shape[0])
         hits[hc[inside, 1], hc[inside, 0]] = True
+        if len(rs.joins):
+            jp = to_px(rs.joins.reshape(-1, 2)) - (c0, r0)
+            joined = np.zeros_like(mask)
+            cv2.polylines(joined, list(np.rint(jp * scale).astype(np.int32).reshape(-1, 2, 2)), False, 1,
+                          lineType=cv2.LINE_8, shift=_SHIFT)
+            hits |= joined > 0
         free = (mask > 0) & ~hits
         roi = L[r0:r1, c0:c1]
         roi[free] += l_miss
