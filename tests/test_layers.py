@@ -12,7 +12,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "src" / "intellimove"
 
 #: Lowest first. A module of layer k may import layers 0..k.
 LAYERS = ("core", "io", "slam", "rooms", "importers", "graph", "objects", "places", "planning", "exporters",
-          "evaluation", "pipeline", "cli")
+          "evaluation", "pipeline", "live", "service", "cli")
 #: The front door (``intellimove/__init__.py``) and ``python -m intellimove`` sit on top.
 TOP = ("__init__", "__main__")
 

@@ -38,6 +38,7 @@ VERBS = {
     "simulate-detections": "objects:simulate_detections",
     "map-objects": "objects:map_objects",
     "demo": "demo:demo",
+    "serve": "serve:serve",
 }
 
 

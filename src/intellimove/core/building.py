@@ -21,7 +21,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal
 
-from .errors import MapValueError, brief
+from .errors import MapValueError, UnknownIdError, brief
 from .semantic_map import SemanticMap, room_node
 
 if TYPE_CHECKING:
@@ -158,8 +158,8 @@ class Building:
         spellings: ``"2"`` finds ``L2`` and ``"l2"`` finds ``2``)."""
         found = self.find_floor(name)
         if found is None:
-            raise MapValueError(f"building {self.name!r} has no floor {brief(name)} "
-                                f"(floors: {', '.join(f.name for f in self.floors)})")
+            raise UnknownIdError(f"building {self.name!r} has no floor {brief(name)} "
+                               f"(floors: {', '.join(f.name for f in self.floors)})")
         return found
 
     def find_floor(self, name: str) -> Floor | None:
@@ -178,8 +178,8 @@ class Building:
         for c in self.connectors:
             if c.name.casefold() == name.strip().casefold():
                 return c
-        raise MapValueError(f"building {self.name!r} has no lift or stairway {brief(name)} (connectors: "
-                            f"{', '.join(c.name for c in self.connectors) or 'none'})")
+        raise UnknownIdError(f"building {self.name!r} has no lift or stairway {brief(name)} (connectors: "
+                           f"{', '.join(c.name for c in self.connectors) or 'none'})")
 
     def connectors_on(self, floor: str) -> list[Connector]:
         return [c for c in self.connectors if c.stop_on(floor) is not None]

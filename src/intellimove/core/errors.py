@@ -20,6 +20,10 @@ class MapValueError(IntelliMoveError, ValueError):
     """A value passed to the library breaks a documented invariant (shape, range, id)."""
 
 
+class UnknownIdError(MapValueError):
+    """An id (room, door, object, floor, connector) that the map does not hold."""
+
+
 class GoalNotFound(IntelliMoveError):
     """A goal names nothing the map holds."""
 

@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .errors import MapValueError
+from .errors import MapValueError, UnknownIdError
 from .grid import OccupancyGrid
 
 if TYPE_CHECKING:
@@ -304,19 +304,19 @@ class SemanticMap:
         try:
             return self.rooms[room_id]
         except KeyError:
-            raise MapValueError(f"no room {room_id}") from None
+            raise UnknownIdError(f"no room {room_id}") from None
 
     def door(self, door_id: int) -> Door:
         try:
             return self.doors[door_id]
         except KeyError:
-            raise MapValueError(f"no door {door_id}") from None
+            raise UnknownIdError(f"no door {door_id}") from None
 
     def object(self, object_id: str) -> ObjectInstance:
         try:
             return self.objects[object_id]
         except KeyError:
-            raise MapValueError(f"no object {object_id!r}") from None
+            raise UnknownIdError(f"no object {object_id!r}") from None
 
     def room_at(self, x: float, y: float) -> int | None:
         """Id of the room whose cell holds map-frame point ``(x, y)``, or ``None``."""

@@ -1,7 +1,7 @@
 """The one owner of changes to a semantic map.
 
-Objects are added, moved and removed, and doors closed and opened, through a
-:class:`MapEditor`, which keeps the layers, the semantic graph's edges and the navigation
+Objects are added, moved and removed, doors closed and opened, and rooms renamed or
+recategorised through a :class:`MapEditor`, which keeps the layers, the semantic graph's edges and the navigation
 graph (:class:`~.navgraph.NavGraph`) consistent with each other, and tells its listeners (a
 planner, say) what changed. The planner and the object mapper both edit through it; after any
 sequence of edits the map saves as a valid bundle whose edges are those a fresh
@@ -19,7 +19,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from enum import StrEnum
 
-from ..core.semantic_map import Door, ObjectInstance, SemanticMap, assign_room, door_node, object_node
+from ..core.semantic_map import Door, ObjectInstance, Room, SemanticMap, assign_room, door_node, object_node, room_node
 from .edges import object_edges
 from .navgraph import NavGraph, Target, navgraph, remember
 
@@ -28,6 +28,7 @@ class ChangeKind(StrEnum):
     OBJECT_ADDED = "object added"  # added, or replaced by a moved copy
     OBJECT_REMOVED = "object removed"
     DOOR = "door"  # opened or closed
+    ROOM = "room"  # renamed or given another category
 
 
 @dataclass(frozen=True)
@@ -120,6 +121,18 @@ class MapEditor:
 
     def open_door(self, door_id: int) -> None:
         self._set_door(self.smap.door(door_id), True)
+
+    def update_room(self, room_id: int, *, name: str | None = None, category: str | None = None) -> Room:
+        """Rename a room and/or give it another category (any string; the vocabulary's
+        categories are what rankers and cost models know). Its cells, doors and edges stay.
+        Returns the room as stored."""
+        room = self.smap.room(room_id)
+        new = replace(room, name=room.name if name is None else name,
+                      category=room.category if category is None else category)
+        if new != room:
+            self.smap.rooms[room_id] = new
+            self._changed(MapChange(ChangeKind.ROOM, room_node(room_id)))
+        return new
 
     # --- internals -------------------------------------------------------------------------
     def _set_door(self, door: Door, is_open: bool) -> None:

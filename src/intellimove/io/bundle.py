@@ -26,6 +26,7 @@ import numpy as np
 from PIL import Image
 
 from ..core.errors import MapFormatError, MapValueError
+from ..core.grid import OccupancyGrid
 from ..core.semantic_map import Door, Edge, ObjectInstance, Room, SemanticMap
 from ..core.vocabulary import VOCABULARY
 from .atomic import (
@@ -47,19 +48,22 @@ MAP_YAML, ROOMS_PNG, SEMANTIC_JSON = "map.yaml", "rooms.png", "semantic.json"
 
 
 # --- writing ---------------------------------------------------------------------------
-def _room_json(r: Room) -> dict:
+def room_json(r: Room) -> dict[str, Any]:
+    """A room as ``semantic.json`` holds it."""
     return {"id": r.id, "name": r.name, "category": r.category, "label": r.label,
             "anchor": list(r.anchor), "area": r.area,
             "polygon": None if r.polygon is None else [list(p) for p in r.polygon],
             "source_id": r.source_id}
 
 
-def _door_json(d: Door) -> dict:
+def door_json(d: Door) -> dict[str, Any]:
+    """A door as ``semantic.json`` holds it."""
     return {"id": d.id, "rooms": list(d.rooms), "center": list(d.center), "width": d.width,
             "yaw": d.yaw, "kind": d.kind.value, "open": d.is_open, "source_id": d.source_id}
 
 
-def _object_json(o: ObjectInstance) -> dict:
+def object_json(o: ObjectInstance) -> dict[str, Any]:
+    """An object as ``semantic.json`` holds it."""
     out = {"id": o.id, "label": o.label, "x": o.x, "y": o.y, "yaw": o.yaw, "size": list(o.size),
            "confidence": o.confidence, "room": o.room, "source": o.source}
     if o.covariance is not None:
@@ -67,6 +71,11 @@ def _object_json(o: ObjectInstance) -> dict:
     if o.label_counts:
         out["labels"] = dict(o.label_counts)
     return out
+
+
+def edge_json(e: Edge) -> dict[str, Any]:
+    """An edge as ``semantic.json`` holds it."""
+    return {"u": e.u, "v": e.v, "kind": e.kind.value, "weight": e.weight}
 
 
 def semantic_document(smap: SemanticMap) -> dict[str, Any]:
@@ -80,10 +89,10 @@ def semantic_document(smap: SemanticMap) -> dict[str, Any]:
                  "origin": list(g.origin), "map": MAP_YAML, "rooms": ROOMS_PNG},
         "robot_radius": smap.robot_radius,
         "categories": [c for c in VOCABULARY if c in used] + sorted(used - set(VOCABULARY)),
-        "rooms": [_room_json(r) for r in smap.rooms.values()],
-        "doors": [_door_json(d) for d in smap.doors.values()],
-        "objects": [_object_json(o) for o in smap.objects.values()],
-        "edges": [{"u": e.u, "v": e.v, "kind": e.kind.value, "weight": e.weight} for e in smap.edges],
+        "rooms": [room_json(r) for r in smap.rooms.values()],
+        "doors": [door_json(d) for d in smap.doors.values()],
+        "objects": [object_json(o) for o in smap.objects.values()],
+        "edges": [edge_json(e) for e in smap.edges],
         "provenance": smap.provenance,
         "warnings": list(smap.warnings),
     }
@@ -119,16 +128,35 @@ def save_bundle(smap: SemanticMap, path: str | os.PathLike) -> Path:
     files = {image_name: image, ROOMS_PNG: rooms.getvalue(),
              SEMANTIC_JSON: _dumps(semantic_document(smap)).encode("utf-8")}
     if path.is_dir():
-        old_image = committed_image(path / MAP_YAML)
-        drop = [old_image] if old_image is not None and os.path.basename(old_image) == old_image else []
-        replace_files(path, MAP_YAML, files, lambda names: map_yaml_text(meta, names[image_name]), drop=drop)
-        clean_leftovers(path.parent, [path.name])  # of killed runs that wrote a new directory
+        _replace(path, files, meta, image_name)
     else:
         with atomic_directory(path) as tmp:
             for name, data in files.items():
                 write_file(tmp / name, data)
             write_file(tmp / MAP_YAML, map_yaml_text(meta, image_name))
     return path
+
+
+def update_semantic(path: str | os.PathLike, grid: OccupancyGrid, document: dict[str, Any]) -> Path:
+    """Replace the ``semantic.json`` of the existing bundle at ``path`` by ``document`` (a
+    :func:`semantic_document`), its grid and room ids unchanged (``rooms.png`` is kept as it is
+    on disk), by :func:`save_bundle`'s commit protocol: what a service saving its edits writes."""
+    path = Path(path)
+    _, rooms_name = committed_files(path)
+    image_name = default_image_name(MAP_YAML, grid)
+    image, meta = encode_map(grid, image_name=image_name)
+    files = {image_name: image, ROOMS_PNG: (path / rooms_name).read_bytes(),
+             SEMANTIC_JSON: _dumps(document).encode("utf-8")}
+    _replace(path, files, meta, image_name)
+    return path
+
+
+def _replace(path: Path, files: dict[str, bytes], meta: dict, image_name: str) -> None:
+    """Replace an existing bundle's files, ``map.yaml`` the one commit point."""
+    old_image = committed_image(path / MAP_YAML)
+    drop = [old_image] if old_image is not None and os.path.basename(old_image) == old_image else []
+    replace_files(path, MAP_YAML, files, lambda names: map_yaml_text(meta, names[image_name]), drop=drop)
+    clean_leftovers(path.parent, [path.name])  # of killed runs that wrote a new directory
 
 
 def _dumps(doc: dict[str, Any]) -> str:
@@ -144,7 +172,7 @@ def _dumps(doc: dict[str, Any]) -> str:
 
 
 # --- reading ---------------------------------------------------------------------------
-class _Reader:
+class FieldReader:
     """Typed access to a JSON document with error messages that name the field."""
 
     def __init__(self, where: str) -> None:
@@ -251,7 +279,7 @@ def load_bundle(path: str | os.PathLike) -> SemanticMap:
         doc = parse_json(text)
     except JsonProblem as err:
         raise MapFormatError(f"{sem}: not valid JSON ({err.message})") from None
-    rd = _Reader(str(sem))
+    rd = FieldReader(str(sem))
     if not isinstance(doc, dict):
         raise rd.fail("(top level)", "a JSON object", doc)
     version = rd.get(doc, "schema_version")
@@ -308,32 +336,8 @@ def load_bundle(path: str | os.PathLike) -> SemanticMap:
                             center=rd.point(d, "center", f), width=rd.number(d, "width", f),
                             yaw=rd.number(d, "yaw", f), kind=kind, is_open=is_open,
                             source_id=rd.string(d, "source_id", f, default="")))
-    objects = []
-    for i, o in enumerate(rd.items(doc, "objects")):
-        f = f"objects[{i}]"
-        room = rd.get(o, "room")
-        if room is not None and (isinstance(room, bool) or not isinstance(room, int)):
-            raise rd.fail(f"{f}.room", "a room id or null", room)
-        cov = None if isinstance(rd.get(o, "covariance"), _Missing) else rd.point(o, "covariance", f, 3)
-        counts = rd.get(o, "labels")
-        if isinstance(counts, _Missing):
-            counts = {}
-        if not (isinstance(counts, dict) and all(isinstance(n, int) and not isinstance(n, bool) and n >= 0
-                                                 for n in counts.values())):
-            raise rd.fail(f"{f}.labels", "an object of label: detection count (integers >= 0)", counts)
-        objects.append(_build(sem, f, ObjectInstance, id=rd.string(o, "id", f), label=rd.string(o, "label", f),
-                              x=rd.number(o, "x", f), y=rd.number(o, "y", f), yaw=rd.number(o, "yaw", f),
-                              size=rd.point(o, "size", f, 3), confidence=rd.number(o, "confidence", f),
-                              room=room, source=rd.string(o, "source", f, default="annotated"),
-                              covariance=cov, label_counts=tuple(counts.items())))
-    edges = []
-    for i, e in enumerate(rd.items(doc, "edges")):
-        f = f"edges[{i}]"
-        kind = rd.string(e, "kind", f)
-        if kind not in ("connects", "contains", "traverse"):
-            raise rd.fail(f"{f}.kind", "'connects', 'contains' or 'traverse'", kind)
-        edges.append(_build(sem, f, Edge, u=rd.string(e, "u", f), v=rd.string(e, "v", f), kind=kind,
-                            weight=rd.number(e, "weight", f, minimum=0)))
+    objects = [parse_object(rd, o, f"objects[{i}]") for i, o in enumerate(rd.items(doc, "objects"))]
+    edges = [parse_edge(rd, e, f"edges[{i}]") for i, e in enumerate(rd.items(doc, "edges"))]
     provenance = rd.get(doc, "provenance")
     if not isinstance(provenance, dict):
         raise rd.fail("provenance", "an object", provenance)
@@ -342,13 +346,45 @@ def load_bundle(path: str | os.PathLike) -> SemanticMap:
         raise rd.fail("warnings", "a list of strings", warnings)
     robot_radius = rd.number(doc, "robot_radius", "(top level)", minimum=0)
     try:
-        return SemanticMap(grid, labels, rooms, doors, objects, edges, robot_radius, provenance, warnings)
+        smap = SemanticMap(grid, labels, rooms, doors, objects, edges, robot_radius, provenance, warnings)
     except MapValueError as err:
         raise MapFormatError(f"{path}: semantic.json disagrees with its grid or itself: {err}") from err
+    from .journal import replay_journal
+
+    replay_journal(smap, path)
+    return smap
 
 
-def _build(sem: Path, field: str, cls: type, **kwargs: Any) -> Any:
+def parse_object(rd: FieldReader, o: dict, f: str) -> ObjectInstance:
+    """An object of ``semantic.json`` (or of a journal record) at field ``f``, validated."""
+    room = rd.get(o, "room")
+    if room is not None and (isinstance(room, bool) or not isinstance(room, int)):
+        raise rd.fail(f"{f}.room", "a room id or null", room)
+    cov = None if isinstance(rd.get(o, "covariance"), _Missing) else rd.point(o, "covariance", f, 3)
+    counts = rd.get(o, "labels")
+    if isinstance(counts, _Missing):
+        counts = {}
+    if not (isinstance(counts, dict) and all(isinstance(n, int) and not isinstance(n, bool) and n >= 0
+                                             for n in counts.values())):
+        raise rd.fail(f"{f}.labels", "an object of label: detection count (integers >= 0)", counts)
+    return _build(rd.where, f, ObjectInstance, id=rd.string(o, "id", f), label=rd.string(o, "label", f),
+                  x=rd.number(o, "x", f), y=rd.number(o, "y", f), yaw=rd.number(o, "yaw", f),
+                  size=rd.point(o, "size", f, 3), confidence=rd.number(o, "confidence", f),
+                  room=room, source=rd.string(o, "source", f, default="annotated"),
+                  covariance=cov, label_counts=tuple(counts.items()))
+
+
+def parse_edge(rd: FieldReader, e: dict, f: str) -> Edge:
+    """An edge of ``semantic.json`` (or of a journal record) at field ``f``, validated."""
+    kind = rd.string(e, "kind", f)
+    if kind not in ("connects", "contains", "traverse"):
+        raise rd.fail(f"{f}.kind", "'connects', 'contains' or 'traverse'", kind)
+    return _build(rd.where, f, Edge, u=rd.string(e, "u", f), v=rd.string(e, "v", f), kind=kind,
+                  weight=rd.number(e, "weight", f, minimum=0))
+
+
+def _build(where: str | Path, field: str, cls: type, **kwargs: Any) -> Any:
     try:
         return cls(**kwargs)
     except MapValueError as err:
-        raise MapFormatError(f"{sem}: {field}: {err}") from err
+        raise MapFormatError(f"{where}: {field}: {err}") from err

@@ -210,102 +210,119 @@ def iter_detections(path: str | os.PathLike, *, skip_invalid: bool = False,
     path = Path(path)
     if not path.is_file():
         raise DetectionFormatError(f"{path}: detections file does not exist")
+    try:
+        handle = path.open("rb")
+    except OSError as err:
+        raise DetectionFormatError(f"{path}: cannot read ({err.strerror})") from err
+    with handle:
+        yield from iter_detection_lines(handle, str(path), skip_invalid=skip_invalid, skipped=skipped, header=header,
+                                        progress=progress, counts=counts)
+
+
+def parse_detections(text: str | bytes, where: str) -> list[Frame]:
+    """The frames of detections given as JSON Lines text (a request body, say); errors name
+    ``where`` and the line: ``"request body:3: label: expected ..."``."""
+    data = text.encode("utf-8") if isinstance(text, str) else text
+    return list(iter_detection_lines(data.splitlines(keepends=True), where))
+
+
+def iter_detection_lines(lines: Iterable[bytes], where: str, *, skip_invalid: bool = False,
+                         skipped: list[LineError] | None = None, header: dict | None = None,
+                         progress: Callable[[int], None] | None = None,
+                         counts: dict[str, int] | None = None) -> Iterator[Frame]:
+    """Frames of detections read from ``lines`` (bytes, one record each), as
+    :func:`iter_detections` reads a file; errors name ``where`` and the line number."""
     mode: str | None = None  # "frame" (records carry frame numbers) or "time"
     current: _Open | None = None
     last_key: Any = None
     last_time = -math.inf
     seen_record = False
     done = 0
-    try:
-        handle = path.open("rb")
-    except OSError as err:
-        raise DetectionFormatError(f"{path}: cannot read ({err.strerror})") from err
-    with handle:
-        for lineno, raw in enumerate(handle, start=1):
-            done += len(raw)
-            if counts is not None:
-                counts["lines"] = lineno
-            if progress is not None and lineno % 1000 == 0:
-                progress(done)
+    for lineno, raw in enumerate(lines, start=1):
+        done += len(raw)
+        if counts is not None:
+            counts["lines"] = lineno
+        if progress is not None and lineno % 1000 == 0:
+            progress(done)
+        try:
+            text = raw.decode("utf-8").strip()
+        except UnicodeDecodeError as err:
+            problem = f"not UTF-8 text ({err.reason} at byte {err.start})"
+            if not skip_invalid:
+                raise DetectionFormatError(f"{where}:{lineno}: {problem}") from None
+            if skipped is not None:
+                skipped.append(LineError(lineno, problem))
+            continue
+        if not text:
+            continue
+        try:
             try:
-                text = raw.decode("utf-8").strip()
-            except UnicodeDecodeError as err:
-                problem = f"not UTF-8 text ({err.reason} at byte {err.start})"
-                if not skip_invalid:
-                    raise DetectionFormatError(f"{path}:{lineno}: {problem}") from None
-                if skipped is not None:
-                    skipped.append(LineError(lineno, problem))
-                continue
-            if not text:
-                continue
-            try:
-                try:
-                    rec = json.loads(text)
-                except json.JSONDecodeError as err:
-                    raise _Bad("(line)", "one JSON object", shown=f"invalid JSON ({err.msg} at column {err.colno})")\
-                        from None
-                except (ValueError, RecursionError) as err:
-                    raise _Bad("(line)", "one JSON object",
-                               shown=f"invalid JSON ({json_problem(err, text).message})") from None
-                if not isinstance(rec, dict):
-                    raise _Bad("(line)", "one JSON object", rec)
-                if "format" in rec:
-                    if seen_record:
-                        raise _Bad("format", "the header to be the first line", shown=f"it on line {lineno}")
-                    if rec["format"] != FORMAT:
-                        raise _Bad("format", f'"{FORMAT}"', rec["format"])
-                    if rec.get("version") != VERSION:
-                        raise _Bad("version", f"{VERSION} (this IntelliMove reads version {VERSION})",
-                                   rec.get("version", _MISSING))
-                    seen_record = True
-                    if header is not None:
-                        header.update(rec)
-                    continue
+                rec = json.loads(text)
+            except json.JSONDecodeError as err:
+                raise _Bad("(line)", "one JSON object", shown=f"invalid JSON ({err.msg} at column {err.colno})")\
+                    from None
+            except (ValueError, RecursionError) as err:
+                raise _Bad("(line)", "one JSON object",
+                           shown=f"invalid JSON ({json_problem(err, text).message})") from None
+            if not isinstance(rec, dict):
+                raise _Bad("(line)", "one JSON object", rec)
+            if "format" in rec:
+                if seen_record:
+                    raise _Bad("format", "the header to be the first line", shown=f"it on line {lineno}")
+                if rec["format"] != FORMAT:
+                    raise _Bad("format", f'"{FORMAT}"', rec["format"])
+                if rec.get("version") != VERSION:
+                    raise _Bad("version", f"{VERSION} (this IntelliMove reads version {VERSION})",
+                               rec.get("version", _MISSING))
                 seen_record = True
-                _unknown_keys(rec, _RECORD_KEYS, "")
-                time = _number(rec, "time", "")
-                if mode is None:
-                    mode = "frame" if "frame" in rec else "time"
-                if mode == "frame":
-                    number = rec.get("frame", _MISSING)
-                    if isinstance(number, bool) or not isinstance(number, int):
-                        raise _Bad("frame", "an integer frame number (the file's first record has one)", number)
-                    frame: int | None = number
-                    key: float = number  # frames are told apart by frame number, else by time (s)
-                else:
-                    if "frame" in rec:
-                        raise _Bad("frame", "no frame number (the file's first record has none: frames are "
-                                   "told apart by time)", rec["frame"])
-                    frame, key = None, time
-                sensor = _sensor(rec)
-                if current is not None and key == current.key:
-                    if time != current.time:
-                        raise _Bad("time", f"{current.time} like line {current.line} of the same frame", time)
-                    if sensor != current.sensor:
-                        raise _Bad("sensor", f"the sensor of line {current.line}, which starts the same frame",
-                                   rec.get("sensor"))
-                    det = _detection(rec, sensor, lineno)
-                    if det is not None:
-                        current.detections.append(det)
-                    continue
-                if last_key is not None and key <= last_key:
-                    what = "frame numbers" if mode == "frame" else "times"
-                    raise _Bad(mode, f"{what} that increase from frame to frame (last was {last_key})", key)
-                if time < last_time:
-                    raise _Bad("time", f"times that never decrease (last frame was at {last_time})", time)
-                det = _detection(rec, sensor, lineno)
-            except (_Bad, MapValueError) as err:
-                problem = str(err)
-                if not skip_invalid:
-                    raise DetectionFormatError(f"{path}:{lineno}: {problem}") from None
-                if skipped is not None:
-                    skipped.append(LineError(lineno, problem))
+                if header is not None:
+                    header.update(rec)
                 continue
-            if current is not None:
-                yield current.close()
-            index = frame if frame is not None else (0 if current is None else current.index + 1)
-            current = _Open(key, index, time, sensor, lineno, [] if det is None else [det])
-            last_key, last_time = key, time
+            seen_record = True
+            _unknown_keys(rec, _RECORD_KEYS, "")
+            time = _number(rec, "time", "")
+            if mode is None:
+                mode = "frame" if "frame" in rec else "time"
+            if mode == "frame":
+                number = rec.get("frame", _MISSING)
+                if isinstance(number, bool) or not isinstance(number, int):
+                    raise _Bad("frame", "an integer frame number (the file's first record has one)", number)
+                frame: int | None = number
+                key: float = number  # frames are told apart by frame number, else by time (s)
+            else:
+                if "frame" in rec:
+                    raise _Bad("frame", "no frame number (the file's first record has none: frames are "
+                               "told apart by time)", rec["frame"])
+                frame, key = None, time
+            sensor = _sensor(rec)
+            if current is not None and key == current.key:
+                if time != current.time:
+                    raise _Bad("time", f"{current.time} like line {current.line} of the same frame", time)
+                if sensor != current.sensor:
+                    raise _Bad("sensor", f"the sensor of line {current.line}, which starts the same frame",
+                               rec.get("sensor"))
+                det = _detection(rec, sensor, lineno)
+                if det is not None:
+                    current.detections.append(det)
+                continue
+            if last_key is not None and key <= last_key:
+                what = "frame numbers" if mode == "frame" else "times"
+                raise _Bad(mode, f"{what} that increase from frame to frame (last was {last_key})", key)
+            if time < last_time:
+                raise _Bad("time", f"times that never decrease (last frame was at {last_time})", time)
+            det = _detection(rec, sensor, lineno)
+        except (_Bad, MapValueError) as err:
+            problem = str(err)
+            if not skip_invalid:
+                raise DetectionFormatError(f"{where}:{lineno}: {problem}") from None
+            if skipped is not None:
+                skipped.append(LineError(lineno, problem))
+            continue
+        if current is not None:
+            yield current.close()
+        index = frame if frame is not None else (0 if current is None else current.index + 1)
+        current = _Open(key, index, time, sensor, lineno, [] if det is None else [det])
+        last_key, last_time = key, time
     if progress is not None:
         progress(done)
     if current is not None:

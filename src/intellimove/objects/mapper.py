@@ -152,6 +152,12 @@ class ObjectMapper:
         for obj in list(smap.objects.values()):
             self._tracks.add_instance(obj, obj.covariance or (sigma2, 0.0, sigma2), self.existence.maximum)
 
+    @property
+    def last_time(self) -> float:
+        """Time (s) of the last frame processed (``-inf`` before the first): the next frame's
+        time may not be earlier."""
+        return self._time
+
     # --- one frame --------------------------------------------------------------------------
     def process(self, frame: Frame) -> list[MapEvent]:
         """Fuse one frame; returns the events it caused (also appended to :attr:`events`)."""

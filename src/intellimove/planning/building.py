@@ -41,6 +41,7 @@ from ..core.building import LIFT_PER_FLOOR, LIFT_WAIT, STAIRS_PER_FLOOR, Buildin
 from ..core.errors import GoalNotFound, IntelliMoveError, MapValueError, NoPathError, brief
 from ..core.semantic_map import Room
 from ..graph.costs import CostModel
+from ..graph.editor import ChangeKind, MapChange
 from ..places.rankers import RoomRanker
 from .goals import Goal
 from .planner import Plan, SemanticPlanner
@@ -201,8 +202,18 @@ class BuildingPlanner:
         self._walk_cache: dict[tuple, np.ndarray] = {}
         self._apsp_cache: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
         self._goal_cache: dict[tuple, float] = {}
+        for p in self.planners.values():
+            p.editor.subscribe(self._follow)
         self._apsp(self.costs, CostModel())  # the default model's walks, computed at build
         self.total_build_seconds = time.perf_counter() - t0
+
+    def _follow(self, change: MapChange) -> None:
+        """After an edit of a floor: a door opened or closed changes the walks between connector
+        ends; any edit may change what a goal costs from them."""
+        if change.kind is ChangeKind.DOOR:
+            self._walk_cache.clear()
+            self._apsp_cache.clear()
+        self._goal_cache.clear()
 
     # --- the connector graph --------------------------------------------------------------
     def _check_closed(self, costs: BuildingCosts) -> None:

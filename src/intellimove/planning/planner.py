@@ -32,7 +32,7 @@ from typing import Any, Literal, TypeVar
 import numpy as np
 
 from ..core.errors import GoalNotFound, MapValueError, NoPathError
-from ..core.semantic_map import NodeKind, ObjectInstance, SemanticMap, door_node, parse_node, room_node
+from ..core.semantic_map import NodeKind, ObjectInstance, Room, SemanticMap, door_node, parse_node, room_node
 from ..graph.costs import CostModel
 from ..graph.editor import ChangeKind, MapChange, MapEditor
 from ..graph.metric import first_in_sight, grid_point, line_of_sight, polyline_length, simplify, traced_cells
@@ -426,11 +426,20 @@ class SemanticPlanner:
     def remove_object(self, object_id: str) -> None:
         self.editor.remove_object(object_id)
 
+    def update_room(self, room_id: int, *, name: str | None = None, category: str | None = None) -> Room:
+        """Rename a room and/or set its category; the next plan resolves goals by the new ones."""
+        return self.editor.update_room(room_id, name=name, category=category)
+
     def _follow(self, change: MapChange) -> None:
         """Bring the planner's tables up to date after an edit of the map."""
         if change.kind is ChangeKind.DOOR:
             door = self.smap.door(int(change.node.removeprefix("door:")))
             (self.closed.discard if door.is_open else self.closed.add)(door.id)
+            return
+        if change.kind is ChangeKind.ROOM:  # names and categories: goals, speeds per category
+            self.resolver.refresh()
+            self.forget_goals()
+            self._anchor_cache.clear()
             return
         self._drop_column(change.node)
         if change.target is not None and self._all is not None:
