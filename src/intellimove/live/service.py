@@ -482,6 +482,7 @@ class MapService:
         with self._lock:
             if pose.floor is not None or self.kind == "building":
                 pose = replace(pose, floor=self.floor(pose.floor).name)
+            self._inside(self.floor(pose.floor), pose.x, pose.y)
             robot = self.robots.get(robot_id)
             fresh = robot is None or robot.goal != goal or robot.options != options or (
                 robot.pose.floor != pose.floor)

@@ -24,6 +24,7 @@ from fastapi import FastAPI, Request, WebSocket, WebSocketDisconnect
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, Response
 from starlette.concurrency import run_in_threadpool
+from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from ..core.errors import (
@@ -147,7 +148,8 @@ def create_app(services: Mapping[str, MapService], *, token: str | None = None,
     ``/healthz`` and the page needs ``Authorization: Bearer TOKEN``. ``page`` is the folder of
     the browser page's static files (served at ``/`` and ``/static/``), if any."""
     app = FastAPI(title="IntelliMove", version="1", summary="Semantic maps and plans, live",
-                  docs_url="/api/v1/docs", openapi_url="/api/v1/openapi.json", redoc_url=None)
+                  docs_url="/api/v1/docs", openapi_url="/api/v1/openapi.json", redoc_url=None,
+                  redirect_slashes=False)
 
     def get(name: str) -> MapService:
         service = services.get(name)
@@ -159,6 +161,11 @@ def create_app(services: Mapping[str, MapService], *, token: str | None = None,
     @app.exception_handler(RequestValidationError)
     async def _invalid(_: Request, exc: RequestValidationError) -> JSONResponse:
         return _error(422, _field_error(exc))
+
+    @app.exception_handler(StarletteHTTPException)
+    async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
+        what = {404: "no such route", 405: "method not allowed"}.get(exc.status_code, str(exc.detail))
+        return _error(exc.status_code, f"{request.method} {request.url.path}: {what} (the routes: /api/v1/docs)")
 
     @app.exception_handler(IntelliMoveError)
     async def _refused(_: Request, exc: IntelliMoveError) -> JSONResponse:
