@@ -15,7 +15,8 @@ import asyncio
 import hmac
 import json
 import logging
-from collections.abc import Mapping
+from collections import deque
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 from urllib.parse import parse_qs
@@ -142,6 +143,33 @@ class _Guard:
         await self.app(scope, replay, send)
 
 
+class _PlanLane:
+    """Plans (and other reads) one at a time on the event loop, yielding between two of them, so
+    that a change (a detection frame, an edit) waits for at most the plan under way rather than
+    for every plan already asked for: changes are acknowledged in milliseconds under load."""
+
+    def __init__(self) -> None:
+        self._queue: deque[tuple[Callable[[], Any], asyncio.Future[Any]]] = deque()
+        self._worker: asyncio.Task[None] | None = None
+
+    async def run(self, call: Callable[[], Any]) -> Any:
+        future: asyncio.Future[Any] = asyncio.get_running_loop().create_future()
+        self._queue.append((call, future))
+        if self._worker is None or self._worker.done():
+            self._worker = asyncio.ensure_future(self._work())
+        return await future
+
+    async def _work(self) -> None:
+        while self._queue:
+            call, future = self._queue.popleft()
+            if not future.cancelled():
+                try:
+                    future.set_result(call())
+                except Exception as exc:  # handed to the request that asked, which answers it
+                    future.set_exception(exc)
+            await asyncio.sleep(0)  # let the loop read new requests: changes run before the next plan
+
+
 def create_app(services: Mapping[str, MapService], *, token: str | None = None,
                page: Path | None = None) -> ASGIApp:
     """The ASGI application serving ``services`` (by name); with ``token`` every route but
@@ -150,6 +178,8 @@ def create_app(services: Mapping[str, MapService], *, token: str | None = None,
     app = FastAPI(title="IntelliMove", version="1", summary="Semantic maps and plans, live",
                   docs_url="/api/v1/docs", openapi_url="/api/v1/openapi.json", redoc_url=None,
                   redirect_slashes=False)
+
+    lane = _PlanLane()
 
     def get(name: str) -> MapService:
         service = services.get(name)
@@ -213,11 +243,13 @@ def create_app(services: Mapping[str, MapService], *, token: str | None = None,
     @app.post("/api/v1/maps/{name}/plan")
     async def plan(name: str, body: PlanBody) -> Response:
         start = (body.start.xy[0], body.start.xy[1]) if body.start.xy is not None else str(body.start.name)
-        return _json(get(name).plan(body.goal, start, floor=body.floor, options=_options(body)))
+        service, options = get(name), _options(body)
+        return _json(await lane.run(lambda: service.plan(body.goal, start, floor=body.floor, options=options)))
 
     @app.post("/api/v1/maps/{name}/rank-rooms")
     async def rank_rooms(name: str, body: RankBody) -> Response:
-        return _json(get(name).rank_rooms(body.object, floor=body.floor, rooms=body.rooms))
+        service = get(name)
+        return _json(await lane.run(lambda: service.rank_rooms(body.object, floor=body.floor, rooms=body.rooms)))
 
     # --- changes --------------------------------------------------------------------------------
     @app.post("/api/v1/maps/{name}/detections")
