@@ -119,6 +119,7 @@ class MapService:
         self._listeners: list[Callable[[Event], None]] = []
         self._pending: list[tuple[_Floor, dict[str, Any]]] = []
         self._pictures: dict[tuple[str | None, int], bytes] = {}
+        self._images: dict[tuple[str, int], bytes] = {}
         self.robots: dict[str, Robot] = {}
         self.failed: str | None = None
         self.building_planner: BuildingPlanner | None = None
@@ -210,6 +211,62 @@ class MapService:
             self._pictures = {k: v for k, v in self._pictures.items() if k[0] != f.name}
             self._pictures[key] = data
         return data
+
+    def layout(self, floor: str | None = None) -> dict[str, Any]:
+        """Everything a web map draws of a floor, with the version: the grid's geometry (cells,
+        metres, the images' ``step`` in cells per pixel), the layers, the lifts and stairs stopping
+        on it, category colours and the names a goal box completes from."""
+        from ..exporters.web import category_hex, image_step
+
+        with self._lock:
+            f = self.floor(floor)
+            smap, g = f.smap, f.smap.grid
+            x0, x1, y0, y1 = g.extent
+            connectors = []
+            if self.building_planner is not None:
+                for c in self.building_planner.building.connectors_on(f.name or ""):
+                    stop = next(s for s in c.stops if s.floor == f.name)
+                    connectors.append({"name": c.name, "type": c.kind, "room": stop.room, "x": stop.x, "y": stop.y,
+                                       "floors": [s.floor for s in c.stops]})
+            return {
+                "map": self.name, "kind": self.kind, "version": self.version, "floor": f.name,
+                "floors": [n for n in self.floors if n is not None],
+                "grid": {"width": g.width, "height": g.height, "resolution": g.resolution, "origin": list(g.origin),
+                         "extent": [x0, x1, y0, y1], "step": image_step(g)},
+                "rooms": [room_json(r) for r in smap.rooms.values()],
+                "doors": [door_json(d) for d in smap.doors.values()],
+                "objects": [object_json(o) for o in smap.objects.values()],
+                "connectors": connectors, "colors": category_hex(), "categories": list(VOCABULARY),
+                "names": self._names(f),
+            }
+
+    @staticmethod
+    def _names(f: _Floor, limit: int = 2000) -> list[str]:
+        """Goal phrases of a floor: room names, categories, object labels and ``label in room``."""
+        smap = f.smap
+        names = dict.fromkeys(sorted(r.name for r in smap.rooms.values()))
+        names.update(dict.fromkeys(sorted({r.category for r in smap.rooms.values()})))
+        names.update(dict.fromkeys(sorted({o.label for o in smap.objects.values()})))
+        names.update(dict.fromkeys(sorted({f"{o.label} in {smap.rooms[o.room].name}" for o in smap.objects.values()
+                                           if o.room in smap.rooms})))
+        return list(names)[:limit]
+
+    def image(self, which: Literal["grid", "rooms"], floor: str | None = None) -> bytes:
+        """The floor's grid or its rooms (filled by category) as a PNG for a web map
+        (:mod:`intellimove.exporters.web`): the grid once, the rooms once per version."""
+        from ..exporters.web import grid_png, image_step, rooms_png
+
+        with self._lock:
+            f = self.floor(floor)
+            key = (f"{which}:{f.name}", 0 if which == "grid" else self.version)
+            hit = self._images.get(key)
+            if hit is not None:
+                return hit
+            step = image_step(f.smap.grid)
+            data = grid_png(f.smap.grid, step) if which == "grid" else rooms_png(f.smap, step)
+            self._images = {k: v for k, v in self._images.items() if k[0] != key[0]}
+            self._images[key] = data
+            return data
 
     # --- plans -------------------------------------------------------------------------------
     def plan(self, goal: str, start: Start, *, floor: str | None = None,

@@ -239,6 +239,19 @@ def create_app(services: Mapping[str, MapService], *, token: str | None = None,
         data = await run_in_threadpool(get(name).picture, floor)
         return Response(data, media_type="image/png")
 
+    @app.get("/api/v1/maps/{name}/layout")
+    async def layout(name: str, floor: str | None = None) -> Response:
+        return _json(get(name).layout(floor))
+
+    @app.get("/api/v1/maps/{name}/grid.png", response_class=Response)
+    async def grid_image(name: str, floor: str | None = None) -> Response:
+        data = await run_in_threadpool(get(name).image, "grid", floor)
+        return Response(data, media_type="image/png", headers={"Cache-Control": "max-age=3600"})
+
+    @app.get("/api/v1/maps/{name}/rooms.png", response_class=Response)
+    async def rooms_image(name: str, floor: str | None = None) -> Response:
+        return Response(await run_in_threadpool(get(name).image, "rooms", floor), media_type="image/png")
+
     # --- plans --------------------------------------------------------------------------------
     @app.post("/api/v1/maps/{name}/plan")
     async def plan(name: str, body: PlanBody) -> Response:
