@@ -12,12 +12,12 @@ import pytest
 pytest.importorskip("fastapi", reason="the service needs the 'serve' extra (pip install '.[serve]')")
 pytest.importorskip("httpx", reason="the service tests need httpx (pip install '.[test]')")
 
-import uvicorn  # noqa: E402
+import uvicorn
 
-from intellimove.core.semantic_map import ObjectInstance  # noqa: E402
-from intellimove.graph import build_graph  # noqa: E402
-from intellimove.io.bundle import save_bundle  # noqa: E402
-from tinymaps import two_rooms  # noqa: E402
+from intellimove.core.semantic_map import ObjectInstance
+from intellimove.graph import build_graph
+from intellimove.io.bundle import save_bundle
+from tinymaps import two_rooms
 
 
 def tiny_bundle(folder: Path) -> Path:

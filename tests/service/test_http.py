@@ -159,9 +159,8 @@ def test_the_token_guards_every_route_but_health(tmp_path, serve):
                     headers={"Authorization": f"Bearer {TOKEN}"})
     assert ok.status_code == 200 and service.version == 1
     ws = server.url.replace("http", "ws") + "/api/v1/maps/two/events"
-    with pytest.raises(Exception):  # noqa: B017 (the library's handshake/close error)
-        with websockets_sync.connect(ws, open_timeout=5) as conn:
-            conn.recv(timeout=5)
+    with pytest.raises(Exception), websockets_sync.connect(ws, open_timeout=5) as conn:  # noqa: B017
+        conn.recv(timeout=5)  # (closed with 1008 before the hello)
     with websockets_sync.connect(ws + f"?token={TOKEN}", open_timeout=5) as conn:
         assert json.loads(conn.recv(timeout=5))["kind"] == "hello"
     with websockets_sync.connect(ws, additional_headers={"Authorization": f"Bearer {TOKEN}"}, open_timeout=5) as conn:

@@ -108,7 +108,7 @@ def test_kill_minus_nine_loses_no_acknowledged_change(tmp_path, seed):
     assert len(acknowledged) > 5, "the server was killed before it acknowledged anything"
     # the folder holds every acknowledged change (and at most the one in flight), whole
     got = observed(folder)
-    assert got == state or got == in_flight, (len(acknowledged), got, state)
+    assert got in (state, in_flight), (len(acknowledged), got, state)
     n = len(acknowledged) - 1
     assert map_version(load_bundle(folder)) in (n, n + 1)
     assert load_map(folder / "map.yaml").shape == load_bundle(folder).grid.shape  # map_server still loads it

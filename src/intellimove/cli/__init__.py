@@ -39,6 +39,7 @@ VERBS = {
     "map-objects": "objects:map_objects",
     "demo": "demo:demo",
     "serve": "serve:serve",
+    "export-mcap": "foxglove:export_mcap",
 }
 
 

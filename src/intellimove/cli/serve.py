@@ -50,7 +50,12 @@ def read_token(token_file: Path | None) -> str | None:
 @click.option("--port", type=click.IntRange(1, 65535), default=8000, show_default=True)
 @click.option("--token-file", type=PATH, help=f"File whose first line is the bearer token (else ${TOKEN_ENV}).")
 @click.option("--robot-radius", type=float, default=None, help="Robot radius in metres (default: each map's).")
-def serve(paths: tuple[Path, ...], host: str, port: int, token_file: Path | None, robot_radius: float | None) -> None:
+@click.option("--foxglove", "foxglove_port", type=click.IntRange(1, 65535), is_flag=False, flag_value=8765,
+              default=None, help="Also serve the maps to Foxglove on this WebSocket port of 127.0.0.1 "
+              "(default 8765; needs the 'foxglove' extra).")
+@click.option("--record", type=PATH, default=None, help="Record everything published to Foxglove in this MCAP file.")
+def serve(paths: tuple[Path, ...], host: str, port: int, token_file: Path | None, robot_radius: float | None,
+          foxglove_port: int | None, record: Path | None) -> None:
     """Serve each PATH (a bundle or a building folder, under its folder name): plans, layers,
     detections, edits and robots under /api/v1, events on a WebSocket, the page at /.
     Every change is on disk before it is acknowledged (docs/service.md)."""
@@ -65,7 +70,22 @@ def serve(paths: tuple[Path, ...], host: str, port: int, token_file: Path | None
     from ..live import open_services
     from ..service import create_app, page_folder
 
+    if record is not None:
+        from ..io.atomic import check_output_path
+
+        check_output_path(record, "--record")
+        if record.exists():
+            raise IntelliMoveError(f"{record}: exists; --record writes a new MCAP file")
     services = open_services(paths, robot_radius=robot_radius)
+    bridge = None
+    if foxglove_port is not None or record is not None:
+        from ..service.foxglove import FoxgloveBridge
+
+        bridge = FoxgloveBridge(services, host="127.0.0.1", port=foxglove_port, record=record)
+        if foxglove_port is not None:
+            out.print(f"  Foxglove: ws://127.0.0.1:{bridge.port} (plan service, /goal topic)")
+        if record is not None:
+            out.print(f"  recording: {record}")
     for s in services.values():
         floors = f": {', '.join(str(f) for f in s.floors)}" if s.kind == "building" else ""
         out.print(f"  {s.name:<20} {s.kind}{floors}, version {s.version}")
@@ -78,5 +98,7 @@ def serve(paths: tuple[Path, ...], host: str, port: int, token_file: Path | None
     try:
         uvicorn.Server(config).run()
     finally:
+        if bridge is not None:
+            bridge.close()
         for s in services.values():
             s.close()

@@ -38,7 +38,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from ..core.errors import GoalNotFound, IntelliMoveError, MapValueError, NoPathError, UnknownIdError, brief
-from ..core.semantic_map import ObjectInstance, SemanticMap, object_node
+from ..core.semantic_map import Door, ObjectInstance, Room, SemanticMap, object_node
 from ..core.vocabulary import VOCABULARY, name_key
 from ..graph.costs import CostModel
 from ..graph.editor import ChangeKind, MapChange
@@ -117,6 +117,7 @@ class MapService:
         self._lock = threading.RLock()
         self._compacting = threading.Lock()
         self._listeners: list[Callable[[Event], None]] = []
+        self._plan_listeners: list[Callable[[dict[str, Any]], None]] = []
         self._pending: list[tuple[_Floor, dict[str, Any]]] = []
         self._pictures: dict[tuple[str | None, int], bytes] = {}
         self._images: dict[tuple[str, int], bytes] = {}
@@ -188,6 +189,14 @@ class MapService:
             else:
                 items = [object_json(o) for o in smap.objects.values()]
             return {"version": self.version, "floor": f.name, which: items}
+
+    def copy_layers(self, floor: str | None = None
+                    ) -> tuple[dict[int, Room], dict[int, Door], dict[str, ObjectInstance]]:
+        """Copies of a floor's rooms, doors and objects (by id) at one version, for a client that
+        draws them outside the lock."""
+        with self._lock:
+            smap = self.floor(floor).smap
+            return dict(smap.rooms), dict(smap.doors), dict(smap.objects)
 
     def picture(self, floor: str | None = None) -> bytes:
         """The floor drawn as ``intellimove render`` draws it (PNG bytes; one render per version)."""
@@ -277,7 +286,16 @@ class MapService:
         goal = _text(goal, "goal")
         options = options or PlanOptions()
         with self._lock:
-            return {**self._plan(goal, start, floor, options), "version": self.version}
+            plan = {**self._plan(goal, start, floor, options), "version": self.version}
+            for listener in self._plan_listeners:
+                listener(plan)
+            return plan
+
+    def on_plan(self, listener: Callable[[dict[str, Any]], None]) -> None:
+        """Call ``listener(plan)`` with every plan :meth:`plan` makes (under the lock: be quick).
+        Plans are not events: they change no map and are not sent on the event stream."""
+        with self._lock:
+            self._plan_listeners.append(listener)
 
     def _plan(self, goal: str, start: Start, floor: str | None, options: PlanOptions) -> dict[str, Any]:
         if isinstance(start, str):
