@@ -130,3 +130,22 @@ PORTAL = "P  0 0 1  -  2.85 1.0 0  3.15 1.9 2.1  0 0 0 0\n"
 def tiny_house(code: str = "b", portal: str = PORTAL) -> str:
     """The tiny house, its H line counting what it holds."""
     return TINY.format(code=code, portal=portal, n_portals=portal.count("\n"))
+
+
+@pytest.fixture
+def serve():
+    """``serve(services, token=None)`` -> a started ``servicekit.LiveServer`` on 127.0.0.1 (an
+    ephemeral port), stopped after the test."""
+    from intellimove.service import create_app
+    from servicekit import LiveServer
+
+    started = []
+
+    def start(services, *, token=None):
+        server = LiveServer(create_app(services, token=token)).__enter__()
+        started.append(server)
+        return server
+
+    yield start
+    for server in started:
+        server.__exit__()

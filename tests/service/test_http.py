@@ -8,9 +8,9 @@ from pathlib import Path
 import httpx
 import pytest
 
-from conftest import tiny_bundle
 from intellimove.io.bundle import load_bundle
 from intellimove.live import MapService
+from servicekit import tiny_bundle
 
 websockets_sync = pytest.importorskip("websockets.sync.client", reason="the event stream needs 'websockets'")
 

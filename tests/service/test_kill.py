@@ -15,11 +15,11 @@ from pathlib import Path
 import httpx
 import pytest
 
-from conftest import tiny_bundle
 from intellimove.io.bundle import load_bundle
 from intellimove.io.journal import map_version
 from intellimove.io.mapserver import load_map
 from intellimove.live import MapService
+from servicekit import tiny_bundle
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -1,10 +1,10 @@
-"""A real server on loopback for the service tests: uvicorn in a thread, stopped at the end."""
+"""A real server on loopback for the service tests (uvicorn in a thread, stopped at the end), and
+the tiny bundle they serve; the ``serve`` fixture (tests/conftest.py) starts them."""
 
 from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -49,20 +49,3 @@ class LiveServer:
     def __exit__(self, *exc) -> None:
         self.server.should_exit = True
         self.thread.join(timeout=20)
-
-
-@pytest.fixture
-def serve() -> Iterator:
-    """``serve(services, token=None)`` -> a started :class:`LiveServer` (stopped after the test)."""
-    from intellimove.service import create_app
-
-    started: list[LiveServer] = []
-
-    def start(services, *, token=None) -> LiveServer:
-        server = LiveServer(create_app(services, token=token)).__enter__()
-        started.append(server)
-        return server
-
-    yield start
-    for server in started:
-        server.__exit__()
