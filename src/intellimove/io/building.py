@@ -206,8 +206,11 @@ def _connector(where: str, i: int, c: Any, known: set[str]) -> ConnectorSpec:
     return ConnectorSpec(str(kind), name, tuple(stops))
 
 
-def _folder(name: str, taken: set[str]) -> str:
-    base = "floor_" + (re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("._") or "x")
+def floor_file_name(name: str, taken: set[str], prefix: str = "floor_") -> str:
+    """A file-system-safe name for floor ``name`` (``prefix`` + its letters, digits, ``._-``;
+    other runs of characters become ``_``) that ``taken`` (casefolded names) does not hold yet;
+    it is added to ``taken``."""
+    base = prefix + (re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("._") or "x")
     out, k = base, 1
     while out.casefold() in taken:
         k += 1
@@ -245,7 +248,7 @@ def save_building(building: Building, path: str | os.PathLike) -> Path:
     empty): every floor's bundle and ``building.yaml`` in a hidden folder, renamed into place."""
     path = check_building_path(path)
     taken: set[str] = {BUILDING_YAML.casefold()}
-    folders = {f.name: _folder(f.name, taken) for f in building.floors}
+    folders = {f.name: floor_file_name(f.name, taken) for f in building.floors}
     with atomic_directory(path) as tmp:
         for f in building.floors:
             save_bundle(f.map, tmp / folders[f.name])

@@ -373,6 +373,14 @@ class SemanticPlanner:
             out[:] = [vals.get(n, np.inf) for n in nodes]
         return out
 
+    def exit_costs(self, start: Point) -> tuple[int, dict[int, float]]:
+        """The room map point ``start`` (m) stands in, and the metres a plan from it walks to
+        each crossing point of that room (index into ``navgraph.portals`` -> metres, closed
+        doors' included): the start's field pass that :meth:`plan` reads."""
+        st = self._start_at((float(start[0]), float(start[1])))
+        rows = self.nav.fields[st.room].portal_rows
+        return st.room, {p: float(st.dist[row]) for p, row in rows.items()}
+
     def goal_cost(self, start: Point, goal: str | Goal | Sequence[str], *, costs: CostModel | None = None) -> float:
         """The cost :meth:`plan` would minimise from map point ``start`` to ``goal`` (a goal, or
         a list of node ids), without the metric path; ``inf`` when it cannot be reached.
