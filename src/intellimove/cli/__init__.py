@@ -27,6 +27,7 @@ VERBS = {
     "import-building": "building:import_building_cmd",
     "export-dsg": "exports:export_dsg_cmd",
     "export-ros": "exports:export_ros",
+    "export-route-graph": "exports:export_route_graph_cmd",
     "slam": "build:slam",
     "build": "build:build",
     "segment": "rooms:segment",
