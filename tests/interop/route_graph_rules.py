@@ -189,3 +189,24 @@ def agreement(planner, doc: dict[str, Any], pairs: list[tuple[int, int]]) -> lis
         got, graph_rooms = dijkstra(doc, ids[a], ids[b])
         rows.append({"pair": (a, b), "planner": want, "graph": got, "rooms": rooms, "graph_rooms": graph_rooms})
     return rows
+
+
+def room_pairs(doc: dict[str, Any], n: int = 50, seed: int = 0) -> list[tuple[int, int]]:
+    """``n`` random ordered pairs of two different rooms with anchors in ``doc`` (all of them
+    when there are fewer), fixed by ``seed``."""
+    import itertools
+    import random
+
+    every = list(itertools.permutations(sorted(anchors(doc)), 2))
+    return every if len(every) <= n else random.Random(seed).sample(every, n)
+
+
+def disagreements(rows: list[dict[str, Any]], tolerance: float = 0.01) -> list[dict[str, Any]]:
+    """The rows of :func:`agreement` whose room sequences differ or whose costs differ by more
+    than ``tolerance`` of the planner's (one reachable and the other not included)."""
+    def off(r: dict[str, Any]) -> bool:
+        if math.isinf(r["planner"]) or math.isinf(r["graph"]):
+            return math.isinf(r["planner"]) != math.isinf(r["graph"])
+        return r["rooms"] != r["graph_rooms"] or abs(r["graph"] - r["planner"]) > tolerance * r["planner"]
+
+    return [r for r in rows if off(r)]

@@ -100,8 +100,9 @@ def route_graph(planner: SemanticPlanner, *, name: str = "", floor: str | None =
     # crossing points: one node each; edges between two of one room (the cheapest room per pair)
     for p in portals:
         door = smap.doors[p.door]
-        nodes.append((f"portal:{p.index}", p.point, {
-            "door": door.id, "kind": str(door.kind), "width": float(door.width), "rooms": list(door.rooms), **here}))
+        nodes.append((f"portal:{p.index}", p.point, {"door": door.id, "kind": str(door.kind),
+                                                     "width": round(float(door.width), 4), "rooms": list(door.rooms),
+                                                     **here}))
     keep = {p.index for p in portals}
     best: dict[tuple[int, int], tuple[float, int]] = {}
     for (i, j, room), (d, _) in nav.hops.items():
