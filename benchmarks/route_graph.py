@@ -8,10 +8,12 @@ For every shared office/school floor (``floorplans/offices/*.xml``, imported wit
 graph loader (``tests/interop/route_graph_rules.py``), then plan ``--queries`` random
 room-to-room goals (ordered pairs of two rooms, fixed seed) with the planner and with a plain
 Dijkstra on the exported graph. A goal agrees when both find no route, or both find one through
-the same rooms with costs within 1 % (the planner's cost: what it minimised, its objective).
+the same rooms with costs within 1 % (the planner's cost: what it minimised, its objective); it
+is a tie when the graph's route names other rooms at the planner's cost (within 1 mm: along a
+wide opening, whose crossing points lie on one line, the rooms named on a hop may differ).
 
 Prints one row per floor (rooms, nodes, directed edges, problems the checker found, goals,
-goals the planner reaches, goals that agree, the largest relative cost difference, the export's
+goals the planner reaches, goals that agree, ties, the largest relative cost difference, the export's
 milliseconds) and a summary.
 """
 
@@ -25,7 +27,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests" / "interop"))
-from route_graph_rules import agreement, check_route_graph, disagreements, room_pairs  # noqa: E402
+from route_graph_rules import agreement, check_route_graph, disagreements, room_pairs, ties  # noqa: E402
 
 from intellimove.exporters.route_graph import route_graph  # noqa: E402
 from intellimove.pipeline import import_building, import_floorplan  # noqa: E402
@@ -44,7 +46,8 @@ def row(name: str, smap, queries: int, seed: int, frame: str = "map") -> dict:
     points = sum(f["geometry"]["type"] == "Point" for f in doc["features"])
     return {"name": name, "rooms": len(smap.rooms), "nodes": points, "edges": len(doc["features"]) - points,
             "problems": len(check_route_graph(doc)), "goals": len(rows), "reached": len(reach),
-            "agree": len(rows) - len(disagreements(rows)), "err": err, "ms": ms}
+            "ties": len(ties(rows)), "agree": len(rows) - len(disagreements(rows)) - len(ties(rows)), "err": err,
+            "ms": ms}
 
 
 def main() -> None:
@@ -55,7 +58,7 @@ def main() -> None:
     args = ap.parse_args()
     out = []
     header = f"{'floor':<58} {'rooms':>5} {'nodes':>5} {'edges':>6} {'bad':>3} {'goals':>5} {'reach':>5} " \
-             f"{'agree':>5} {'max err %':>9} {'export ms':>9}"
+             f"{'agree':>5} {'ties':>4} {'max err %':>9} {'export ms':>9}"
     print(header)
     sources = [(p.stem, lambda p=p: import_floorplan(p)[0])
                for p in sorted((args.data / "floorplans" / "offices").glob("*.xml"))]
@@ -67,11 +70,14 @@ def main() -> None:
         r = row(name, load(), args.queries, args.seed)
         out.append(r)
         print(f"{r['name'][:58]:<58} {r['rooms']:>5} {r['nodes']:>5} {r['edges']:>6} {r['problems']:>3} "
-              f"{r['goals']:>5} {r['reached']:>5} {r['agree']:>5} {100 * r['err']:>9.5f} {r['ms']:>9.1f}", flush=True)
+              f"{r['goals']:>5} {r['reached']:>5} {r['agree']:>5} {r['ties']:>4} {100 * r['err']:>9.5f} "
+              f"{r['ms']:>9.1f}", flush=True)
     goals = sum(r["goals"] for r in out)
     print(f"\n{len(out)} floors, {goals} room-to-room goals ({sum(r['reached'] for r in out)} reachable): "
-          f"{sum(r['agree'] for r in out)} agree (same rooms, cost within 1 %), max cost difference "
-          f"{100 * max(r['err'] for r in out):.5f} %; loader-rule problems {sum(r['problems'] for r in out)}; "
+          f"{sum(r['agree'] for r in out)} agree (same rooms, cost within 1 %), {sum(r['ties'] for r in out)} ties "
+          f"(other rooms at the same cost), {goals - sum(r['agree'] + r['ties'] for r in out)} disagree; "
+          f"max cost difference {100 * max(r['err'] for r in out):.5f} %; "
+          f"loader-rule problems {sum(r['problems'] for r in out)}; "
           f"export median {sorted(r['ms'] for r in out)[len(out) // 2]:.1f} ms")
 
 

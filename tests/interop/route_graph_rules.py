@@ -201,12 +201,29 @@ def room_pairs(doc: dict[str, Any], n: int = 50, seed: int = 0) -> list[tuple[in
     return every if len(every) <= n else random.Random(seed).sample(every, n)
 
 
-def disagreements(rows: list[dict[str, Any]], tolerance: float = 0.01) -> list[dict[str, Any]]:
-    """The rows of :func:`agreement` whose room sequences differ or whose costs differ by more
-    than ``tolerance`` of the planner's (one reachable and the other not included)."""
-    def off(r: dict[str, Any]) -> bool:
-        if math.isinf(r["planner"]) or math.isinf(r["graph"]):
-            return math.isinf(r["planner"]) != math.isinf(r["graph"])
-        return r["rooms"] != r["graph_rooms"] or abs(r["graph"] - r["planner"]) > tolerance * r["planner"]
+def _kind(r: dict[str, Any], tolerance: float) -> str:
+    if math.isinf(r["planner"]) or math.isinf(r["graph"]):
+        return "agree" if math.isinf(r["planner"]) and math.isinf(r["graph"]) else "off"
+    if abs(r["graph"] - r["planner"]) > tolerance * r["planner"]:
+        return "off"
+    if r["rooms"] == r["graph_rooms"]:
+        return "agree"
+    return "tie" if abs(r["graph"] - r["planner"]) <= TIE else "off"
 
-    return [r for r in rows if off(r)]
+
+#: Metres within which two routes through different rooms are one optimum (costs are written
+#: to 0.1 mm): a route along a wide opening passes its crossing points, which lie on one line,
+#: so p -> q and p -> r -> q cost the same, and the room named on the short hop may differ.
+TIE = 1e-3
+
+
+def disagreements(rows: list[dict[str, Any]], tolerance: float = 0.01) -> list[dict[str, Any]]:
+    """The rows of :func:`agreement` where the graph is not the planner's: one finds a route and
+    the other none, or the costs differ by more than ``tolerance`` of the planner's, or the room
+    sequences differ and the costs by more than :data:`TIE` (then both routes are optimal)."""
+    return [r for r in rows if _kind(r, tolerance) == "off"]
+
+
+def ties(rows: list[dict[str, Any]], tolerance: float = 0.01) -> list[dict[str, Any]]:
+    """The rows where the graph's route runs through other rooms at the planner's cost (within :data:`TIE`)."""
+    return [r for r in rows if _kind(r, tolerance) == "tie"]

@@ -26,10 +26,10 @@ from intellimove.planning import SemanticPlanner
 
 HOTEL = SHARED_DATA / "buildings" / "rmf" / "hotel" / "hotel.building.yaml"
 needs_hotel = pytest.mark.skipif(not HOTEL.is_file(), reason=f"shared Open-RMF hotel not found at {HOTEL}")
-#: Three shared floors for the default run (benchmarks/route_graph.py sweeps all of them); the
-#: second has a door too narrow for the robot.
-FLOORS = ("office__130604_Floor_Plan_with_Furniture_small.xml", "office__324-Elm-Furn-Plan.xml",
-          "office__AtlanticSuites.xml")
+#: Three quick shared floors for the default run (benchmarks/route_graph.py sweeps all of them):
+#: the first has a door too narrow for the robot, the third a tie (a route along an opening that
+#: names another room at the planner's cost) among its 50 goals.
+FLOORS = ("office__324-Elm-Furn-Plan.xml", "office__chewlane.xml", "office__floorplanLOWER.xml")
 
 
 def _node(i, x=0.0, **props):
@@ -142,7 +142,7 @@ def test_shared_floors(floors):
         doors = {f["properties"]["metadata"].get("door") for f in doc["features"] if f["geometry"]["type"] == "Point"}
         assert not doors & set(planner.closed_by_radius)
         _assert_agrees(planner, doc)
-    assert any(SemanticPlanner(smap).closed_by_radius for smap in floors)
+    assert SemanticPlanner(floors[0]).closed_by_radius
 
 
 @pytest.fixture(scope="module")

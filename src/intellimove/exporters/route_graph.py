@@ -86,12 +86,12 @@ def route_graph(planner: SemanticPlanner, *, name: str = "", floor: str | None =
         edges.extend((u, v, c, room) for u, v, c in ((a, b, ab), (b, a, ba)) if math.isfinite(c))
 
     # room anchors <-> crossing points
-    for r, room in sorted(smap.rooms.items()):
+    for r, rm in sorted(smap.rooms.items()):
         target = nav.targets.get(room_node(r))
         if target is None:
             continue
         key = room_node(r)
-        nodes.append((key, room.anchor, {"room": r, "name": room.name, "category": room.category, **here}))
+        nodes.append((key, rm.anchor, {"room": r, "name": rm.name, "category": rm.category, **here}))
         _, leave = planner.exit_costs(planner.start_point(key))
         rows = nav.fields[r].portal_rows
         for p in portals:
@@ -99,18 +99,17 @@ def route_graph(planner: SemanticPlanner, *, name: str = "", floor: str | None =
                 link(key, f"portal:{p.index}", leave[p.index], float(target.via[rows[p.index]]), r)
     # crossing points: one node each; edges between two of one room (the cheapest room per pair)
     for p in portals:
-        door = smap.doors[p.door]
-        nodes.append((f"portal:{p.index}", p.point, {"door": door.id, "kind": str(door.kind),
-                                                     "width": round(float(door.width), 4), "rooms": list(door.rooms),
-                                                     **here}))
+        d = smap.doors[p.door]
+        meta = {"door": d.id, "kind": str(d.kind), "width": round(float(d.width), 4), "rooms": list(d.rooms), **here}
+        nodes.append((f"portal:{p.index}", p.point, meta))
     keep = {p.index for p in portals}
     best: dict[tuple[int, int], tuple[float, int]] = {}
-    for (i, j, room), (d, _) in nav.hops.items():
+    for (i, j, r), (metres, _) in nav.hops.items():
         pair = (min(i, j), max(i, j))
-        if i in keep and j in keep and (pair not in best or d < best[pair][0]):
-            best[pair] = (d, room)
-    for (i, j), (d, room) in best.items():
-        link(f"portal:{i}", f"portal:{j}", d, d, room)
+        if i in keep and j in keep and (pair not in best or metres < best[pair][0]):
+            best[pair] = (metres, r)
+    for (i, j), (metres, r) in best.items():
+        link(f"portal:{i}", f"portal:{j}", metres, metres, r)
     # lift and stairs stops of this floor
     for k, c in enumerate(connectors):
         stop = c.stop_on(floor) if floor is not None else None
