@@ -123,7 +123,7 @@ def route_graph(planner: SemanticPlanner, *, name: str = "", floor: str | None =
             continue
         key = f"stop:{k}"
         nodes.append((key, stop.point, {"connector": {"name": c.name, "kind": c.kind, "floors": list(c.floors)},
-                                        "room": room_id, "yaw": float(stop.yaw), **here}))
+                                        "room": room_id, "yaw": round(float(stop.yaw), 6), **here}))
         for p in portals:
             if p.index in leave:
                 link(key, f"portal:{p.index}", leave[p.index], leave[p.index], room_id)
