@@ -184,6 +184,8 @@ def test_cli_bundle(tiny_floor, tmp_path):
     assert "4 room anchors, 8 crossings of 2 doors, 0 lift/stairs stops" in r.output
     doc = load_strict(tmp_path / "tiny.geojson")
     assert check_route_graph(doc) == [] and doc["name"] == "tiny" and len(anchors(doc)) == 4
+    r = invoke("export-route-graph", tmp_path / "tiny", "-o", tmp_path / "odom.geojson", "--frame", "odom")
+    assert r.exit_code == 0 and check_route_graph(load_strict(tmp_path / "odom.geojson"), frame="odom") == []
     r = invoke("export-route-graph", tmp_path / "tiny", "-o", tmp_path / "tiny.txt")
     assert isinstance(r.exception, IntelliMoveError) and "must be a .geojson file" in str(r.exception)
 

@@ -83,7 +83,8 @@ def route_graph(planner: SemanticPlanner, *, name: str = "", floor: str | None =
     warnings: list[str] = []
 
     def link(a: str, b: str, ab: float, ba: float, room: int) -> None:
-        edges.extend((u, v, c, room) for u, v, c in ((a, b, ab), (b, a, ba)) if math.isfinite(c))
+        if math.isfinite(ab) and math.isfinite(ba):  # a passage is written both ways or not at all
+            edges.extend([(a, b, ab, room), (b, a, ba, room)])
 
     # room anchors <-> crossing points
     for r, rm in sorted(smap.rooms.items()):
@@ -96,7 +97,7 @@ def route_graph(planner: SemanticPlanner, *, name: str = "", floor: str | None =
         rows = nav.fields[r].portal_rows
         for p in portals:
             if p.index in rows:
-                link(key, f"portal:{p.index}", leave[p.index], float(target.via[rows[p.index]]), r)
+                link(key, f"portal:{p.index}", leave.get(p.index, math.inf), float(target.via[rows[p.index]]), r)
     # crossing points: one node each; edges between two of one room (the cheapest room per pair)
     for p in portals:
         d = smap.doors[p.door]
