@@ -215,9 +215,3 @@ def test_cli_bad_input_is_one_line(tmp_path, what, message):
                            str(tmp_path / "out.geojson")], capture_output=True, text=True, timeout=120)
     assert (proc.returncode, proc.stderr.strip()) == (2, "intellimove: error: " + message.format(tmp=tmp_path))
     assert not (tmp_path / "out.geojson").exists()
-
-
-def test_the_output_is_checked_before_any_work(tmp_path):
-    r = invoke("export-route-graph", tmp_path / "missing", "-o", tmp_path / "no" / "such" / "g.geojson")
-    assert isinstance(r.exception, IntelliMoveError) and "folder" in str(r.exception) and "does not exist" in str(
-        r.exception) and "no/such" in str(r.exception)

@@ -314,6 +314,8 @@ BAD_OUTPUTS = [
     (["map-objects", "none", "none.jsonl", "-o", "afile/b"], "afile/b"),
     (["export-dsg", "none", "-o", "adir.json"], "adir.json"),
     (["export-ros", "none", "-o", "nodir/bag"], "nodir/bag"),
+    (["export-route-graph", "none", "-o", "nodir/g.geojson"], "nodir/g.geojson"),
+    (["export-route-graph", "none", "-o", "adir.json"], "adir.json"),
     (["demo", "-o", "afile"], "afile"),
 ]
 
