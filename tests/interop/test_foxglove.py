@@ -116,9 +116,8 @@ class FoxgloveClient:
     """The client side of the Foxglove WebSocket protocol as its spec (foxglove/ws-protocol, docs/spec.md)
     says; foxglove-sdk 0.30 names it foxglove.sdk.v1, with the same messages."""
 
-    def __init__(self, port: int) -> None:
-        self.ws = ws_client.connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1", "foxglove.websocket.v1"],
-                                    open_timeout=10)
+    def __init__(self, ws) -> None:
+        self.ws = ws
         self.channels: dict[str, dict] = {}
         self.services: dict[str, dict] = {}
         self.info: dict = {}
@@ -184,36 +183,41 @@ def test_the_live_server_speaks_foxglove(bundle, tmp_path):
     record = tmp_path / "live.mcap"
     bridge = FoxgloveBridge({"two": service}, port=0, record=record)
     try:
-        client = FoxgloveClient(bridge.port)
-        client.until(lambda m: client.info and "/two/grid" in client.channels and "plan" in client.services)
-        assert "services" in client.info["capabilities"] and "clientPublish" in client.info["capabilities"]
-        assert client.channels["/two/grid"]["schemaName"] == "foxglove.Grid"
-        client.subscribe(1, "/two/grid")
-        grid = client.message(1)
-        assert np.array_equal(grid_cells(grid), service.floor(None).smap.grid.data)
-        client.subscribe(2, "/two/objects")
-        assert len(client.message(2).entities) == 2
-        # a change the service makes is published as it happens
-        service.move_object("chair#1", 4.5, 3.0)
-        moved = client.message(2)
-        chair = next(e for e in moved.entities if e.id == "object:chair#1")
-        assert (chair.cubes[0].pose.position.x, chair.cubes[0].pose.position.y) == pytest.approx((4.5, 3.0))
-        # the plan service, and the plan it made on the plan channel
-        answer = client.call("plan", {"goal": "chair", "start": {"xy": [1.0, 2.0]}})
-        assert answer["target"] == "object:chair#1" and answer["version"] == 1
-        client.until(lambda m: "/two/plan" in client.channels)
-        client.subscribe(3, "/two/plan")
-        line = client.message(3).entities[0].lines[0]
-        assert np.allclose([(p.x, p.y) for p in line.points], answer["waypoints"])
-        assert "error" in client.call("plan", {"goal": "chiar", "start": {"xy": [1.0, 2.0]}}, call_id=8)
-        # a goal published on /goal by the client makes a plan
-        client.ws.send(json.dumps({"op": "advertise", "channels": [
-            {"id": 5, "topic": "/goal", "encoding": "json", "schemaName": "intellimove/goal"}]}))
-        time.sleep(0.2)
-        client.ws.send(struct.pack("<BI", 1, 5) + json.dumps({"goal": "desk", "start": {"xy": [5.0, 1.0]}}).encode())
-        plan = client.message(3)
-        assert plan.entities[0].lines[0].points[-1].x < 3.0  # to the desk, left of the wall
-        client.ws.close()
+        with ws_client.connect(f"ws://127.0.0.1:{bridge.port}", open_timeout=10,
+                               subprotocols=["foxglove.sdk.v1", "foxglove.websocket.v1"]) as ws:
+            foxglove_session(FoxgloveClient(ws), service)
     finally:
         bridge.close()
     assert "/two/objects" in read_mcap(record)  # the recording holds what was published
+
+
+def foxglove_session(client: FoxgloveClient, service) -> None:
+    """Advertisement, subscriptions, a change arriving, the plan service and /goal."""
+    client.until(lambda m: client.info and "/two/grid" in client.channels and "plan" in client.services)
+    assert "services" in client.info["capabilities"] and "clientPublish" in client.info["capabilities"]
+    assert client.channels["/two/grid"]["schemaName"] == "foxglove.Grid"
+    client.subscribe(1, "/two/grid")
+    grid = client.message(1)
+    assert np.array_equal(grid_cells(grid), service.floor(None).smap.grid.data)
+    client.subscribe(2, "/two/objects")
+    assert len(client.message(2).entities) == 2
+    # a change the service makes is published as it happens
+    service.move_object("chair#1", 4.5, 3.0)
+    moved = client.message(2)
+    chair = next(e for e in moved.entities if e.id == "object:chair#1")
+    assert (chair.cubes[0].pose.position.x, chair.cubes[0].pose.position.y) == pytest.approx((4.5, 3.0))
+    # the plan service, and the plan it made on the plan channel
+    answer = client.call("plan", {"goal": "chair", "start": {"xy": [1.0, 2.0]}})
+    assert answer["target"] == "object:chair#1" and answer["version"] == 1
+    client.until(lambda m: "/two/plan" in client.channels)
+    client.subscribe(3, "/two/plan")
+    line = client.message(3).entities[0].lines[0]
+    assert np.allclose([(p.x, p.y) for p in line.points], answer["waypoints"])
+    assert "error" in client.call("plan", {"goal": "chiar", "start": {"xy": [1.0, 2.0]}}, call_id=8)
+    # a goal published on /goal by the client makes a plan
+    client.ws.send(json.dumps({"op": "advertise", "channels": [
+        {"id": 5, "topic": "/goal", "encoding": "json", "schemaName": "intellimove/goal"}]}))
+    time.sleep(0.2)
+    client.ws.send(struct.pack("<BI", 1, 5) + json.dumps({"goal": "desk", "start": {"xy": [5.0, 1.0]}}).encode())
+    plan = client.message(3)
+    assert plan.entities[0].lines[0].points[-1].x < 3.0  # to the desk, left of the wall
