@@ -29,3 +29,16 @@ def test_matterport_region_codes_are_documented():
     for code, (_, category) in REGION_CODES.items():
         row = next((r for r in rows if f"`{code}`" in r), "")
         assert row.endswith(f"| {category} |") or row.endswith(f"| {category} (then the categorizer) |"), code
+
+
+def test_the_changelog_names_the_package_version():
+    import re
+    import tomllib
+    from importlib import metadata
+
+    root = DOCS.parent
+    version = tomllib.loads((root / "pyproject.toml").read_text())["project"]["version"]
+    newest = re.search(r"^## \[([^\]]+)\]", (root / "CHANGELOG.md").read_text(), re.M)
+    assert newest is not None and newest.group(1) == version
+    assert metadata.version("intellimove") == version  # what `intellimove --version` prints
+
