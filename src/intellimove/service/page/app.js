@@ -178,7 +178,6 @@
       const box = document.createElement("input");
       box.type = "checkbox";
       box.value = c.name;
-      box.dataset.connector = c.name;
       box.addEventListener("change", () => refreshConnectors());
       label.append(box, ` ${c.name} (${c.type})`);
       return label;
