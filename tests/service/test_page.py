@@ -46,6 +46,7 @@ WAIT = 15_000  # ms: the longest any one step may take
 
 def shot(page, name: str) -> None:
     if SHOTS:
+        page.wait_for_timeout(500)  # the zoom to the route has ended
         Path(SHOTS).mkdir(parents=True, exist_ok=True)
         page.screenshot(path=str(Path(SHOTS) / name))
 
@@ -164,7 +165,6 @@ def test_plan_from_a_clicked_start(page, served):
     assert box["width"] >= 380 and box["height"] >= 300
     assert page.locator("#goal").is_visible()
     assert page.evaluate("document.documentElement.scrollWidth") <= 390
-    page.evaluate("window.intellimove.map.invalidateSize()")
     page.fill("#goal", "desk in office 3")
     page.press("#goal", "Enter")
     page.wait_for_function("window.intellimove.state.plan.goal.text === 'desk in office 3'")
@@ -225,11 +225,11 @@ def test_edits_through_the_page(page, served):
 
     # rename a room and set its category
     office = room(layout, "office 19")
-    page.locator(f'[data-room="{office["id"]}"]').click()
+    page.locator(f'.im-room[data-room="{office["id"]}"]').click()
     page.fill("#room-name", "lab 7")
     page.select_option("#room-category", "lab")
     page.click("#room-form button[type=submit]")
-    label = f"""document.querySelector('[data-room="{office["id"]}"]').textContent"""
+    label = f"""document.querySelector('.im-room[data-room="{office["id"]}"]').textContent"""
     page.wait_for_function(label + ".includes('lab 7')")
     got = next(r for r in c.get("/rooms").json()["rooms"] if r["id"] == office["id"])
     assert (got["name"], got["category"]) == ("lab 7", "lab")

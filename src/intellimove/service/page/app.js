@@ -145,6 +145,7 @@
       const asked = new URLSearchParams(location.search).get("floor");
       await showFloor(state.kind === "building" ? (floors.includes(asked) ? asked : floors[0]) : null, true);
       connect();
+      if (window.innerWidth > 760 && !$("goal").value) $("goal").focus();
       readyResolve(true);
     } catch (err) {
       if (!(err instanceof Denied)) fatal("Cannot load the map: " + err.message);
@@ -291,12 +292,20 @@
     if (!lmap || !layers) return;
     const pxPerMetre = Math.pow(2, lmap.getZoom());
     const el = lmap.getContainer();
-    el.classList.toggle("labels-off", pxPerMetre < 4);
+    el.classList.toggle("labels-off", pxPerMetre < 2);
+    el.classList.toggle("small-marks", pxPerMetre < 10);
+    // a room's name where it fits in the room (roughly: its width against the room's)
+    for (const [id, m] of markers.rooms) {
+      const r = roomById(id);
+      const e = m.getElement();
+      if (r && e) e.classList.toggle("cramped", r.name.length * 7 > 1.1 * roomWidth(r) * pxPerMetre);
+    }
     // object labels where they do not crowd: few objects in view, or close enough to read them
     const view = lmap.getBounds();
     let inView = 0;
     for (const m of markers.objects.values()) if (view.contains(m.getLatLng())) inView += 1;
     el.classList.toggle("objlabels-off", inView > 80 && pxPerMetre < 28);
+    el.classList.toggle("objects-faint", inView > 150 && pxPerMetre < 8);
   }
 
   function roomMarker(r) {
@@ -309,6 +318,14 @@
     markers.rooms.set(r.id, m);
   }
 
+  function roomWidth(r) {
+    if (r._width === undefined) {
+      const xs = (r.polygon || []).map((p) => p[0]);
+      r._width = xs.length ? Math.max(...xs) - Math.min(...xs) : Math.sqrt(r.area || 0);
+    }
+    return r._width;
+  }
+
   function roomIcon(r) {
     const order = orderOf(r.id);
     const html = `<span>${order ? `<b class="order">${order}</b>` : ""}${escapeHtml(r.name)}</span>`;
@@ -317,7 +334,7 @@
 
   function doorMarker(d) {
     const m = L.marker([d.center[1], d.center[0]], {
-      icon: L.divIcon({ className: "im-door" + (d.open ? "" : " closed"), iconSize: [14, 14] }), keyboard: true,
+      icon: doorIcon(d), keyboard: true,
       title: doorTitle(d), zIndexOffset: 200,
     }).addTo(layers.marks);
     m.on("click", () => toggleDoor(d.id));
@@ -327,6 +344,10 @@
     el.setAttribute("role", "button");
     el.setAttribute("aria-label", doorTitle(d));
     markers.doors.set(d.id, m);
+  }
+
+  function doorIcon(d) {
+    return L.divIcon({ className: "im-door" + (d.open ? "" : " closed"), html: "<span></span>", iconSize: [16, 16] });
   }
 
   function doorTitle(d) {
@@ -493,10 +514,13 @@
   }
 
   function fitPlan() {
+    // the route in view: on a small screen always, else when it is not in view already
     const pts = state.drawn[key(state.floor)];
     if (pts && pts.length > 1 && lmap) {
       const b = L.latLngBounds(pts);
-      if (!lmap.getBounds().contains(b)) lmap.fitBounds(b.pad(0.2));
+      if (window.innerWidth <= 760 || !lmap.getBounds().contains(b)) {
+        lmap.fitBounds(b.pad(0.15), { maxZoom: Math.max(lmap.getZoom(), lmap.getBoundsZoom(b) - 0.5) });
+      }
     }
   }
 
@@ -659,7 +683,7 @@
     const m = markers.rooms.get(id);
     if (m) m.getElement().classList.add("selected");
     $("room-form").hidden = false;
-    $("room-form").dataset.room = id;
+    $("room-form").dataset.editing = id;
     $("room-id").textContent = `${id}${state.floor ? ` on ${state.floor}` : ""}`;
     $("room-name").value = r.name;
     if (![...$("room-category").options].some((o) => o.value === r.category)) $("room-category").append(new Option(r.category, r.category));
@@ -675,7 +699,7 @@
 
   $("room-form").addEventListener("submit", async (e) => {
     e.preventDefault();
-    const id = Number($("room-form").dataset.room);
+    const id = Number($("room-form").dataset.editing);
     const r = roomById(id);
     const body = {};
     if ($("room-name").value.trim() !== r.name) body.name = $("room-name").value.trim();
@@ -756,7 +780,7 @@
       d.open = ev.open;
       if (shown && markers.doors.has(d.id)) {
         const m = markers.doors.get(d.id);
-        m.setIcon(L.divIcon({ className: "im-door" + (d.open ? "" : " closed"), iconSize: [14, 14] }));
+        m.setIcon(doorIcon(d));
         const e = m.getElement();
         e.dataset.door = d.id;
         e.dataset.open = d.open;
@@ -802,6 +826,7 @@
       }
       if (recolour) image("rooms", ev.floor || null, true).then((url) => { if (shown && layers) layers.rooms.setUrl(url); });
       if (fresh) log(`v${ev.version}: room ${r.id}${where} is “${r.name}” (${r.category})`);
+      if (shown) declutter();
       refreshNames();
     } else {
       return;
