@@ -233,7 +233,7 @@ def test_edits_through_the_page(page, served):
     page.wait_for_function(label + ".includes('lab 7')")
     got = next(r for r in c.get("/rooms").json()["rooms"] if r["id"] == office["id"])
     assert (got["name"], got["category"]) == ("lab 7", "lab")
-    assert page.locator("#goal-names option[value='lab 7']").count() == 1  # the goal box knows it now
+    page.wait_for_selector("#goal-names option[value='lab 7']", state="attached")  # the goal box knows it now
     c.patch(f"/rooms/{office['id']}", json={"name": "office 19", "category": "office"})
     page.wait_for_function(label + ".includes('office 19')")
 

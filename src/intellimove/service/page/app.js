@@ -197,6 +197,11 @@
     return [...out];
   }
 
+  let namesTimer = null;
+  function namesSoon() {  // a detection stream changes many objects: rebuild the lists once for them
+    if (namesTimer === null) namesTimer = setTimeout(() => { namesTimer = null; refreshNames(); }, 250);
+  }
+
   function refreshNames() {
     const goal = new Set();
     const rooms = new Set();
@@ -802,7 +807,7 @@
         if (e) e.classList.add("moved");
       }
       if (fresh) log(`v${ev.version}: ${o.id}${where} ${ev.kind === "object_added" ? "appeared" : "moved"} at (${fmt(o.x, 2)}, ${fmt(o.y, 2)})`);
-      refreshNames();
+      namesSoon();
     } else if (ev.kind === "object_removed") {
       doc._edited = true;
       doc.objects = doc.objects.filter((q) => q.id !== ev.id);
@@ -811,7 +816,7 @@
         markers.objects.delete(ev.id);
       }
       if (fresh) log(`v${ev.version}: ${ev.id}${where} removed`);
-      refreshNames();
+      namesSoon();
     } else if (ev.kind === "room") {
       const r = doc.rooms.find((q) => q.id === ev.id);
       if (!r) return;
@@ -827,7 +832,7 @@
       if (recolour) image("rooms", ev.floor || null, true).then((url) => { if (shown && layers) layers.rooms.setUrl(url); });
       if (fresh) log(`v${ev.version}: room ${r.id}${where} is “${r.name}” (${r.category})`);
       if (shown) declutter();
-      refreshNames();
+      namesSoon();
     } else {
       return;
     }
