@@ -18,7 +18,7 @@ from urllib.parse import quote
 import httpx
 import pytest
 
-from conftest import LiveServer, tiny_bundle
+from servicekit import LiveServer, tiny_bundle
 
 sync_api = pytest.importorskip("playwright.sync_api", reason="the page tests need playwright (pip install '.[test]')")
 
