@@ -43,7 +43,7 @@ from ..core.semantic_map import Room
 from ..graph.costs import CostModel
 from ..graph.editor import ChangeKind, MapChange
 from ..places.rankers import RoomRanker
-from .goals import Goal
+from .goals import Goal, ResolvedGoal
 from .planner import Plan, SemanticPlanner
 
 Point = tuple[float, float]
@@ -292,20 +292,9 @@ class BuildingPlanner:
         (one for a goal the building holds; for a discovery, the rooms of each score level of
         the whole building's ranking, best first), and the mode."""
         names = [floor] if floor is not None else [f.name for f in self.building.floors]
-        found: dict[str, str | tuple[str, ...]] = {}
-        discovery: dict[str, Any] = {}
-        errors: list[str] = []
-        for name in names:
-            p = self.planners[name]
-            try:
-                r = p.resolve(text)
-            except GoalNotFound as e:
-                errors.append(str(e))
-                continue
-            if r.is_discovery:
-                discovery[name] = r
-            elif r.nodes:
-                found[name] = text
+        resolved, errors = self._resolve_on(names, text)
+        found: dict[str, str | tuple[str, ...]] = {n: text for n, r in resolved.items() if r.nodes}
+        discovery = {n: r for n, r in resolved.items() if r.is_discovery}
         if found:
             return [found], "targeted"
         if discovery:
@@ -344,20 +333,24 @@ class BuildingPlanner:
             self._goal_cache[key] = v
         return v
 
+    def _resolve_on(self, floors: list[str], goal: str | Goal) -> tuple[dict[str, ResolvedGoal], list[str]]:
+        """What ``goal`` names on each of ``floors`` (those where it names something), and the
+        messages of the floors where it names nothing."""
+        resolved: dict[str, ResolvedGoal] = {}
+        errors: list[str] = []
+        for name in floors:
+            try:
+                resolved[name] = self.planners[name].resolve(goal)
+            except GoalNotFound as e:
+                errors.append(str(e))
+        return resolved, errors
+
     def start_floor(self, start: str | Goal) -> str:
         """The one floor a start given by name (``lobby``, ``desk#2``) is on, or
         :class:`GoalNotFound` when it names nothing on any floor or something on several (the
         message lists them: give the floor)."""
-        floors: list[str] = []
-        errors: list[str] = []
-        for name, p in self.planners.items():
-            try:
-                r = p.resolve(start)
-            except GoalNotFound as e:
-                errors.append(str(e))
-                continue
-            if r.nodes:
-                floors.append(name)
+        resolved, errors = self._resolve_on(list(self.planners), start)
+        floors = [n for n, r in resolved.items() if r.nodes]
         text = start if isinstance(start, str) else start.text()
         if not floors:
             raise GoalNotFound(f"start {text!r} names nothing on any floor of building {self.building.name!r}"
