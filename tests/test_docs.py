@@ -42,3 +42,18 @@ def test_the_changelog_names_the_package_version():
     assert newest is not None and newest.group(1) == version
     assert metadata.version("intellimove") == version  # what `intellimove --version` prints
 
+
+
+def test_the_docs_index_lists_every_page():
+    import re
+
+    index = (DOCS / "README.md").read_text()
+    listed = set(re.findall(r"\]\(([a-z_]+\.md)\)", index))
+    pages = {p.name for p in DOCS.glob("*.md")} - {"README.md"}
+    assert pages <= listed, f"docs/README.md does not list {sorted(pages - listed)}"
+    assert listed <= pages, f"docs/README.md lists pages that do not exist: {sorted(listed - pages)}"
+
+
+def test_the_readme_is_a_front_page():
+    lines = (DOCS.parent / "README.md").read_text().splitlines()
+    assert len(lines) <= 200, f"README.md has {len(lines)} lines; the front page keeps to 200"
