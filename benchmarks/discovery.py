@@ -190,20 +190,6 @@ def lvis_coverage(ranker: PriorsRanker, path: Path) -> tuple[int, int, list[str]
 NON_OBJECTS = ("in", "a", "the", "an", "of the", "find a", "xqzv", "qwrtp", "zzkx", "blorf", "asdfgh", "")
 
 
-def _hide(planner, label: str) -> list:
-    """Remove every instance the label names (then compounds it names), as benchmarks/planning.py does."""
-    from intellimove.core.semantic_map import parse_node
-
-    hidden = []
-    resolved = planner.resolve(label)
-    while resolved.nodes:
-        for n in resolved.nodes:
-            hidden.append(planner.smap.objects[parse_node(n)[1]])
-            planner.remove_object(hidden[-1].id)
-        resolved = planner.resolve(label)
-    return hidden
-
-
 def loop_map(name: str, path: Path, queries: int, seed: int, furnished: bool, budget: int,
              held_out: bool = False) -> dict:
     """Closed-loop discovery queries on one map: a random label the ranker knows, all its
@@ -213,7 +199,7 @@ def loop_map(name: str, path: Path, queries: int, seed: int, furnished: bool, bu
     import random
 
     from intellimove.core.errors import GoalNotFound, NoPathError
-    from intellimove.evaluation.discovery import search, shortest_to
+    from intellimove.evaluation.discovery import discovery_labels, hide_label, search, shortest_to
     from intellimove.pipeline import import_floorplan
     from intellimove.planning import SemanticPlanner
 
@@ -223,7 +209,7 @@ def loop_map(name: str, path: Path, queries: int, seed: int, furnished: bool, bu
     rng = random.Random(seed)
     free = np.argwhere(planner.navgraph.costmap.traversable & (smap.room_labels > 0))
     default = planner.ranker
-    labels = sorted({o.label for o in smap.objects.values() if default.knows(o.label)})
+    labels = discovery_labels(planner)
     tables = shipped_tables()
     rows = []
     for _ in range(queries):
@@ -234,7 +220,7 @@ def loop_map(name: str, path: Path, queries: int, seed: int, furnished: bool, bu
         targets = [smap.objects[i] for i in sorted(smap.objects) if i in
                    {n.partition(":")[2] for n in planner.resolve(label).nodes}]
         shortest = shortest_to(planner, start, targets)
-        hidden = _hide(planner, label)
+        hidden = hide_label(planner, label)
         if held_out:
             planner.ranker = PriorsRanker(tables.without(near_duplicates([label], tables.labels())))
         try:

@@ -54,6 +54,7 @@ from _baseline import GridBaseline
 from intellimove.core.errors import GoalNotFound, NoPathError
 from intellimove.core.grid import COST_INSCRIBED
 from intellimove.core.semantic_map import parse_node
+from intellimove.evaluation.discovery import discovery_labels, hide_label
 from intellimove.graph import object_reach
 from intellimove.pipeline import example_office_path, import_floorplan
 from intellimove.places.rankers import FurnishingRanker
@@ -175,17 +176,10 @@ def run_map(name: str, path: Path, queries: int, seed: int, furnished: bool = Tr
     disc_ms = []
     rankers = {"priors": planner.ranker, "furnishing": FurnishingRanker()}
     # labels the default ranker knows (all furnishing labels; most of a real house's annotations)
-    labels = sorted({o.label for o in smap.objects.values() if planner.ranker.knows(o.label)})
+    labels = discovery_labels(planner)
     for _ in range(queries):
         label = rng.choice(labels)
-        # hide everything the label names (then also compounds: "chair" names office chairs next)
-        hidden = []
-        resolved = planner.resolve(label)
-        while resolved.nodes:
-            for n in resolved.nodes:
-                hidden.append(smap.objects[parse_node(n)[1]])
-                planner.remove_object(hidden[-1].id)
-            resolved = planner.resolve(label)
+        hidden = hide_label(planner, label)  # every object the label names (then the compounds it names)
         start = start_point()
         n_disc += 1
         for name, ranker in rankers.items():

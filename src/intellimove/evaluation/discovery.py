@@ -189,3 +189,29 @@ def shortest_to(planner: SemanticPlanner, start: Point, targets: list[ObjectInst
         except (NoPathError, GoalNotFound):
             continue
     return best
+
+
+def discovery_labels(planner: SemanticPlanner) -> list[str]:
+    """The object labels of the planner's map a discovery query can ask for: those its ranker
+    knows and that no room of the map is called by (its name or its source's label: a
+    Matterport region labelled ``toilet`` is a goal of its own once the toilets are hidden)."""
+    from ..core.vocabulary import name_key
+
+    rooms = {name_key(n) for r in planner.smap.rooms.values() for n in (r.name, r.label) if n}
+    return sorted({o.label for o in planner.smap.objects.values()
+                   if planner.ranker.knows(o.label) and name_key(o.label) not in rooms})
+
+
+def hide_label(planner: SemanticPlanner, label: str) -> list[ObjectInstance]:
+    """Remove from the planner's map every object ``label`` names (then the compounds it names
+    next: ``chair`` names office chairs once the chairs are gone); the objects removed."""
+    from ..core.semantic_map import NodeKind, parse_node
+
+    hidden: list[ObjectInstance] = []
+    while True:
+        nodes = [n for n in planner.resolve(label).nodes if parse_node(n)[0] is NodeKind.OBJECT]
+        if not nodes:
+            return hidden
+        for n in nodes:
+            hidden.append(planner.smap.objects[parse_node(n)[1]])
+            planner.remove_object(hidden[-1].id)
