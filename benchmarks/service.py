@@ -104,11 +104,16 @@ def plan_bodies(path: Path, n: int, seed: int) -> list[bytes]:
 
 
 def detection_bodies(path: Path, seconds: float) -> list[bytes]:
-    """One request per frame of a simulated detector touring the map (10 frames/s)."""
+    """One request per frame of a simulated detector touring the map, enough for ``seconds`` at
+    10 frames/s: the tour again and again, each lap later in time (frames must not go back)."""
+    from dataclasses import replace
+
     from intellimove.evaluation.detections import simulate
 
-    sim = simulate(load_bundle(path), seed=0)
-    frames = sim.frames[: int(seconds * 10) + 10]
+    tour = simulate(load_bundle(path), seed=0).frames
+    span = tour[-1].time - tour[0].time + 1.0
+    frames = [replace(fr, index=fr.index + lap * len(tour), time=fr.time + lap * span)
+              for lap in range(int(seconds * 10) // len(tour) + 1) for fr in tour][: int(seconds * 10) + 10]
     return [("\n".join(json.dumps(r) for r in frame_records(fr)) + "\n").encode() for fr in frames]
 
 
@@ -164,7 +169,7 @@ async def bench(port: int, maps: dict[str, Path], clients: list[int], duration: 
     office = maps["office"]
     bodies = plan_bodies(office, 400, seed=0)
     route = "/api/v1/maps/office/plan"
-    frames = detection_bodies(office, duration)
+    frames = detection_bodies(office, 2 * duration)
     edits = edit_bodies(office, int(duration) + 2)
     acked_edits: list[tuple[str, str, dict, dict]] = []
     det_events: list[dict] = []
