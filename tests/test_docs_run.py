@@ -3,7 +3,7 @@
 Each page's ```bash blocks run in order as one script (``set -e``: a command that fails fails
 the test) in a scratch folder of their own, next to a link to the shared data, so that
 ``../shared/data/...`` and the files earlier blocks wrote resolve as they do for a user at the
-repository root. Lines that install or activate (``pip install``, ``python3 -m venv``, ``.
+repository root. Lines that install or activate (``pip install``, ``.venv/bin/pip install``, ``python3 -m venv``, ``.
 .venv/bin/activate``) are left out: the test runs the ``intellimove`` of the environment it
 runs in. A block preceded by ``<!-- docs-run: skip REASON -->`` does not run (a server that
 runs until stopped, a hardware port, a file the page does not make); a block of any language
@@ -29,7 +29,7 @@ SHARED = (ROOT / ".." / "shared").resolve()
 PAGES = [ROOT / "README.md", ROOT / "CONTRIBUTING.md", *sorted((ROOT / "docs").glob("*.md"))]
 _BLOCK = re.compile(r"(?P<marks>(?:<!--[^\n]*-->\n)*)```bash\n(?P<body>.*?)```", re.S)
 _FILE = re.compile(r"<!-- docs-run: file (?P<name>[^ >]+) -->\n```[a-z]*\n(?P<body>.*?)```", re.S)
-_SETUP = re.compile(r"^\s*(pip install|python3 -m venv|\.\s+\.venv/bin/activate|source \.venv)")
+_SETUP = re.compile(r"^\s*((\S*/)?pip install|python3 -m venv|\.\s+\.venv/bin/activate|source \.venv)")
 
 
 def blocks(page: Path) -> list[tuple[str, str | None]]:
