@@ -91,6 +91,7 @@ def test_a_map_keeps_its_navigation_graph_and_not_the_reverse(tmp_path):
     import weakref
 
     smap = two_routes_map(tmp_path)  # not the fixture's: pytest keeps that one alive
+    navgraph(smap)
     copy = build_graph(smap)  # the copy's graph is the map's (same layers)
     nav = weakref.ref(navgraph(copy))
     del copy

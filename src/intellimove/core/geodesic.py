@@ -9,7 +9,7 @@ cells of a boolean mask through :mod:`scipy.sparse.csgraph`.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,20 +27,34 @@ _EPS = 1e-9
 class RegionGraph:
     """The 8-connected move graph over the ``True`` cells of a mask.
 
-    ``index[row, col]`` is the node number of a cell, -1 off the mask; ``cells`` is the
-    ``(N, 2)`` array of ``(row, col)`` per node; ``matrix`` holds one extra row/column per
-    virtual source (see :func:`distance_fields`).
+    ``index[row, col]`` is the node number of a cell (int32), -1 off the mask; ``cells`` is the
+    ``(N, 2)`` int32 array of ``(row, col)`` per node. The mask and the move edges are read off
+    ``index`` when asked for (:attr:`mask`, :attr:`edges`): they are needed while fields are
+    computed, not kept beside them.
     """
 
-    mask: np.ndarray
     index: np.ndarray
     cells: np.ndarray
-    edges: tuple[np.ndarray, np.ndarray, np.ndarray]
     resolution: float
 
     @property
     def n(self) -> int:
         return len(self.cells)
+
+    @property
+    def mask(self) -> np.ndarray:
+        """The walkable cells, ``(H, W)`` bool (made on each call)."""
+        return self.index >= 0
+
+    @property
+    def edges(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(u, v, w)``: each undirected move once, node numbers (int32) and metres (float64)
+        (made on each call)."""
+        return _edges(self.mask, self.index, self.resolution)
+
+    @property
+    def nbytes(self) -> int:
+        return int(self.index.nbytes + self.cells.nbytes)
 
 
 def region_graph(mask: np.ndarray, resolution: float) -> RegionGraph:
@@ -51,6 +65,11 @@ def region_graph(mask: np.ndarray, resolution: float) -> RegionGraph:
     rows, cols = np.nonzero(mask)
     index = np.full(mask.shape, -1, np.int32)
     index[rows, cols] = np.arange(len(rows), dtype=np.int32)
+    cells = np.stack([rows.astype(np.int32), cols.astype(np.int32)], axis=1)
+    return RegionGraph(index, cells, float(resolution))
+
+
+def _edges(mask: np.ndarray, index: np.ndarray, resolution: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     h, w = mask.shape
     us, vs, ws = [], [], []
     for dr, dc, cost in ((0, 1, 1.0), (1, 0, 1.0), (1, 1, _SQRT2), (1, -1, _SQRT2)):
@@ -66,8 +85,55 @@ def region_graph(mask: np.ndarray, resolution: float) -> RegionGraph:
         us.append(index[rr, cc])
         vs.append(index[rr + dr, cc + dc])
         ws.append(np.full(len(rr), cost * resolution))
-    edges = (np.concatenate(us), np.concatenate(vs), np.concatenate(ws))
-    return RegionGraph(mask, index, np.stack([rows, cols], axis=1), edges, float(resolution))
+    return np.concatenate(us), np.concatenate(vs), np.concatenate(ws)
+
+
+def _matrix(graph: RegionGraph, seeds: Sequence[tuple[np.ndarray, np.ndarray]]) -> csr_matrix:
+    """The graph's moves both ways plus one virtual source per seed set (rows ``n + i``), each
+    only *into* its seeds, so that no search can pass through another source's virtual node (a
+    wormhole between its seeds)."""
+    n, k = graph.n, len(seeds)
+    u, v, w = graph.edges
+    su, sv, sw = [u, v], [v, u], [w, w]
+    for i, (nodes, offsets) in enumerate(seeds):
+        nodes = np.asarray(nodes, dtype=np.int64)
+        su.append(np.full(len(nodes), n + i))
+        sv.append(nodes)
+        sw.append(np.asarray(offsets, dtype=float) + _EPS)
+    size = n + k
+    return csr_matrix((np.concatenate(sw), (np.concatenate(su), np.concatenate(sv))), shape=(size, size))
+
+
+#: Bytes of search output (float64 distances and int32 predecessors) one block of
+#: :func:`field_blocks` may hold: a room of 10 M cells is searched a few sources at a time.
+BLOCK_BYTES = 64 << 20
+
+
+def field_blocks(
+    graph: RegionGraph,
+    seeds: Sequence[tuple[np.ndarray, np.ndarray]],
+    *,
+    limit: float = np.inf,
+    return_predecessors: bool = False,
+    block_bytes: int = BLOCK_BYTES,
+) -> Iterator[tuple[int, np.ndarray, np.ndarray | None]]:
+    """:func:`distance_fields` a few seed sets at a time: ``(first, dist, pred)`` per block,
+    ``dist`` the float64 rows ``first, first + 1, ...`` and ``pred`` their int32 predecessors
+    (``None`` unless asked for); each block's output holds at most ``block_bytes`` bytes."""
+    n, k = graph.n, len(seeds)
+    if k == 0:
+        return
+    matrix = _matrix(graph, seeds)
+    per = max(1, int(block_bytes // max(1, n * (12 if return_predecessors else 8))))
+    for first in range(0, k, per):
+        idx = np.arange(n + first, n + min(k, first + per))
+        if not return_predecessors:
+            yield first, dijkstra(matrix, directed=True, indices=idx, limit=limit)[:, :n], None
+            continue
+        dist, pred = dijkstra(matrix, directed=True, indices=idx, limit=limit, return_predecessors=True)
+        pred = pred[:, :n].astype(np.int32)
+        pred[pred >= n] = -1  # seeds hang off the virtual source
+        yield first, dist[:, :n], pred
 
 
 def distance_fields(
@@ -98,29 +164,88 @@ def distance_fields(
     ``(len(seeds), N)`` int32 predecessors when asked for).
     """
     n, k = graph.n, len(seeds)
-    if k == 0:
-        empty = np.zeros((0, n))
-        return (empty, np.zeros((0, n), np.int32)) if return_predecessors else empty
-    u, v, w = graph.edges
-    # grid moves both ways; each virtual source only *into* its seeds, so that no search
-    # can pass through another source's virtual node (a wormhole between its seeds)
-    su, sv, sw = [u, v], [v, u], [w, w]
-    for i, (nodes, offsets) in enumerate(seeds):
-        nodes = np.asarray(nodes, dtype=np.int64)
-        su.append(np.full(len(nodes), n + i))
-        sv.append(nodes)
-        sw.append(np.asarray(offsets, dtype=float) + _EPS)
-    size = n + k
-    matrix = csr_matrix(
-        (np.concatenate(sw), (np.concatenate(su), np.concatenate(sv))), shape=(size, size)
-    )
-    if not return_predecessors:
-        return dijkstra(matrix, directed=True, indices=np.arange(n, n + k), limit=limit)[:, :n]
-    dist, pred = dijkstra(matrix, directed=True, indices=np.arange(n, n + k), limit=limit,
-                          return_predecessors=True)
-    pred = pred[:, :n].astype(np.int32)
-    pred[pred >= n] = -1  # seeds hang off the virtual source
-    return dist[:, :n], pred
+    dist = np.zeros((k, n))
+    pred = np.zeros((k, n), np.int32)
+    for first, d, p in field_blocks(graph, seeds, limit=limit, return_predecessors=return_predecessors):
+        dist[first:first + len(d)] = d
+        if p is not None:
+            pred[first:first + len(p)] = p
+    return (dist, pred) if return_predecessors else dist
+
+
+def steps_of(pred: np.ndarray) -> np.ndarray:
+    """Predecessors (``(k, N)`` as :func:`distance_fields` returns them) as *steps*: the
+    predecessor's node number minus the node's, 0 where there is none (a seed, an unreached
+    node). int16 when every step fits (a room's window less than 32767 cells wide: a move
+    reaches at most a row of cells away in node numbers), else int32; :func:`trace_steps`
+    walks them."""
+    nodes = np.arange(pred.shape[-1], dtype=np.int64)
+    step = np.where(pred >= 0, pred.astype(np.int64) - nodes, 0)
+    wide = step.size and max(-int(step.min()), int(step.max())) > np.iinfo(np.int16).max
+    return step.astype(np.int32 if wide else np.int16)
+
+
+def preds_of(step: np.ndarray) -> np.ndarray:
+    """The predecessors (-1 for none) of :func:`steps_of`'s steps, int32."""
+    nodes = np.arange(step.shape[-1], dtype=np.int32)
+    return np.where(step != 0, step.astype(np.int32) + nodes, -1).astype(np.int32)
+
+
+def trace_steps(step: np.ndarray, node: int, *, open_: np.ndarray | None = None,
+                stop: Callable[[int], bool] | None = None, first: int = 32) -> list[int]:
+    """:func:`trace` on one field's :func:`steps_of` (a 1D row), with the skip links made on
+    the way instead of read from a table: where ``open_[node]`` (uint8 per node) is 2 the path
+    moves 16 steps at once when the seeds are at least 16 moves away, where it is at least 1
+    four steps when they are at least 4 away, else one -- the nodes :func:`trace` keeps with
+    ``jump = skip table`` (:func:`skip_links` of 4 and 16 moves where the node's class allows).
+    ``stop`` and ``first`` as for :func:`trace`."""
+    s = step.data
+    path = [int(node)]
+    ask = first
+    cur = int(node)
+    if open_ is None:
+        d = s[cur]
+        while d:
+            cur += d
+            path.append(cur)
+            if stop is not None and len(path) == ask:
+                if stop(cur):
+                    return path
+                ask *= 2
+            d = s[cur]
+        return path
+    o = open_.data
+    while True:
+        c = o[cur]
+        d = s[cur]
+        if not d:
+            return path
+        nxt = cur + d
+        if c:
+            p, moves = nxt, 1
+            while moves < 4:
+                d = s[p]
+                if not d:
+                    break
+                p += d
+                moves += 1
+            if moves == 4:
+                nxt = p
+                if c == 2:
+                    while moves < 16:
+                        d = s[p]
+                        if not d:
+                            break
+                        p += d
+                        moves += 1
+                    if moves == 16:
+                        nxt = p
+        cur = nxt
+        path.append(cur)
+        if stop is not None and len(path) == ask:
+            if stop(cur):
+                return path
+            ask *= 2
 
 
 def skip_links(pred: np.ndarray, steps: int) -> np.ndarray:
@@ -160,6 +285,6 @@ def trace(pred: np.ndarray, node: int, *, jump: np.ndarray | None = None, stop: 
 
 def distance_field_image(graph: RegionGraph, field: np.ndarray) -> np.ndarray:
     """A node-indexed field as an image of the mask's shape (``inf`` off the mask), float32."""
-    out = np.full(graph.mask.shape, np.inf, np.float32)
+    out = np.full(graph.index.shape, np.inf, np.float32)
     out[graph.cells[:, 0], graph.cells[:, 1]] = field
     return out

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 import cv2
 import numpy as np
 
-from ..core.geodesic import trace
+from ..core.geodesic import trace_steps
 from ..core.grid import COST_INSCRIBED, Costmap
 
 if TYPE_CHECKING:
@@ -121,7 +121,7 @@ def octile(p: tuple[float, float], q: tuple[float, float]) -> float:
 def traced_cells(rf: RoomField, row: int, node: int, *, costmap: Costmap | None = None,
                  sees: tuple[float, float] | None = None) -> np.ndarray:
     """Global ``(row, col)`` cells from ``node`` back to the seeds of source ``row`` (in open
-    space only every few: the field's ``jump`` links, :func:`~.precompute.skip_table`); with
+    space only every few: the skips of :func:`~intellimove.core.geodesic.trace_steps`); with
     ``costmap`` and ``sees`` it stops early at a cell with a line of sight to that map point
     (the rest of the way is then a straight step)."""
     r0, c0 = rf.space.window[0].start, rf.space.window[1].start
@@ -133,7 +133,7 @@ def traced_cells(rf: RoomField, row: int, node: int, *, costmap: Costmap | None 
         def stop(n: int) -> bool:
             r, c = cells[n].tolist()
             return _sight(costmap, (r + r0, c + c0), target)
-    return cells[trace(rf.pred[row], node, jump=rf.jump[row], stop=stop, first=8)] + [r0, c0]
+    return cells[trace_steps(rf.step[row], node, open_=rf.open, stop=stop, first=8)] + [r0, c0]
 
 
 def simplify(costmap: Costmap, points: np.ndarray) -> np.ndarray:

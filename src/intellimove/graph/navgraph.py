@@ -38,9 +38,10 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import shortest_path
 
 from ..core.errors import MapValueError
-from ..core.geodesic import distance_fields, skip_links, trace
+from ..core.geodesic import distance_fields, field_blocks, preds_of, skip_links, steps_of, trace_steps
 from ..core.grid import COST_INSCRIBED, Costmap, distance_to_zero, inflate
 from ..core.semantic_map import DoorKind, ObjectInstance, SemanticMap, object_node, room_node
+from .cache import ByteCache, nbytes_of
 from .costs import CostModel
 from .metric import grid_point, segments_clear, simplify
 from .spaces import RoomSpace, door_passable, door_reach, object_reach, room_spaces
@@ -63,53 +64,122 @@ class Portal:
 
 
 @dataclass(eq=False)
+class EdgeSources:
+    """The semantic graph's sources of one room: node ids (the room's anchor, then its doors
+    that the robot fits through) and their seeds (empty: unreachable). Their fields
+    (:meth:`dist`) are made when asked for and kept in ``cache`` (bounded in bytes): the
+    map's edges are read off them once, and again only for an object added to the room."""
+
+    room: int
+    space: RoomSpace
+    nodes: list[str]
+    seeds: list[tuple[np.ndarray, np.ndarray]]
+    cache: ByteCache[np.ndarray] | None = None
+
+    def live(self) -> list[tuple[str, tuple[np.ndarray, np.ndarray]]]:
+        """The sources that have seeds, ``(node, seeds)``; the k-th is row k of :meth:`dist`."""
+        return [(n, s) for n, s in zip(self.nodes, self.seeds, strict=True) if len(s[0])]
+
+    def dist(self) -> np.ndarray:
+        """``(live sources, N)`` float64 metres from each live source to every node of the room."""
+        def make() -> np.ndarray:
+            out = distance_fields(self.space.graph, [s for _, s in self.live()])
+            assert isinstance(out, np.ndarray)
+            return out
+        return make() if self.cache is None else self.cache.get_or_make(self, make)
+
+
+@dataclass(eq=False)
 class RoomField:
-    """Distance fields of one room: ``dist[k, node]`` metres from source k, ``pred`` the
-    predecessor of each node on its path back to source k (-1 at the source's seeds) and
-    ``jump`` the node a trace moves back to in one step (:func:`skip_table`)."""
+    """Distance fields of one room: ``dist[k, node]`` metres (float32) from source k and
+    ``step[k, node]`` the move back towards source k (:func:`~intellimove.core.geodesic.steps_of`:
+    the predecessor's node number minus the node's, 0 at the source's seeds; int16 where the
+    room allows); ``open[node]`` how far a trace may skip there (0: one move, 1: four, 2:
+    sixteen: :func:`skip_table`'s classes). ``pred`` and ``jump`` give the predecessors and
+    skip links as whole tables (made on each call; plans walk ``step`` instead)."""
 
     room: int
     space: RoomSpace
     kinds: list[str]  # "anchor" | "portal" | "corner", per row
     points: np.ndarray  # (k, 2) source positions, map frame
     dist: np.ndarray  # (k, N) float32
-    pred: np.ndarray  # (k, N) int32
+    step: np.ndarray  # (k, N) int16 or int32
+    open: np.ndarray  # (N,) uint8
     portal_rows: dict[int, int]  # portal index -> row
     anchor_row: int | None
-    # the semantic graph's sources: node ids, their seeds (empty: unreachable) and, for those
-    # with seeds, one float64 field row each (``edge_dist``), in the same order
-    edge_nodes: list[str] = field(default_factory=list)
-    edge_seeds: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
-    edge_dist: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
-    _jump: np.ndarray | None = None
+    edges: EdgeSources | None = None
+
+    @property
+    def pred(self) -> np.ndarray:
+        """``(k, N)`` int32 predecessors (-1 at the seeds), made from ``step`` on each call."""
+        return preds_of(self.step)
 
     @property
     def jump(self) -> np.ndarray:
-        """``(k, N)`` int32 skip links for tracing paths (:func:`skip_table`, made on first use)."""
-        if self._jump is None:
-            self._jump = skip_table(self.space, self.pred)
-        return self._jump
+        """``(k, N)`` int32 skip links for tracing paths (:func:`skip_table`, made on each call)."""
+        return skip_table(self.space, self.pred)
+
+    @property
+    def edge_nodes(self) -> list[str]:
+        return self.edges.nodes if self.edges is not None else []
+
+    @property
+    def edge_seeds(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        return self.edges.seeds if self.edges is not None else []
+
+    @property
+    def edge_dist(self) -> np.ndarray:
+        """The semantic graph's fields of this room (:meth:`EdgeSources.dist`, made on demand)."""
+        return self.edges.dist() if self.edges is not None else np.zeros((0, self.space.graph.n))
+
+    @property
+    def nbytes(self) -> int:
+        return int(self.dist.nbytes + self.step.nbytes + self.open.nbytes + self.points.nbytes)
 
 
 @dataclass(eq=False)
 class Target:
     """A place to plan to: an object or a room anchor. ``via[k]`` is the distance (m) from
-    source row k of the target's room; ``seed_of[k]`` the node it is measured to."""
+    source row k of the target's room; ``seed_of[k]`` the node it is measured to. ``seeds``
+    (int32 node numbers) are the cells within its reach; their distances to ``point``
+    (``offsets``) and positions (``points``, map frame) are computed when asked for, except
+    for the ``sample`` (<= 64 spread-out seeds and the closest one, for straight approaches),
+    whose are kept."""
 
     node: str
     room: int
     point: tuple[float, float]
     seeds: np.ndarray
-    offsets: np.ndarray
     via: np.ndarray
     seed_of: np.ndarray
-    points: np.ndarray  # (len(seeds), 2) map-frame positions of the seeds
-    sample: np.ndarray  # <= 64 spread-out seed indices (and the closest one) for straight approaches
+    sample: np.ndarray
+    sample_points: np.ndarray  # (len(sample), 2) map frame
+    sample_offsets: np.ndarray
+    approach: int  # the seed closest to the point (where a straight approach ends)
+    space: RoomSpace
+    costmap: Costmap
 
     @property
-    def approach(self) -> int:
-        """The target's node closest to its point (where a straight approach ends)."""
-        return int(self.seeds[int(np.argmin(self.offsets))])
+    def offsets(self) -> np.ndarray:
+        """Octile metres from each seed to :attr:`point` (as :func:`~.spaces.reachable_cells` measures)."""
+        x, y = self._xy(self.seeds)
+        dx, dy = np.abs(x - self.point[0]), np.abs(y - self.point[1])
+        return np.maximum(dx, dy) + (math.sqrt(2.0) - 1.0) * np.minimum(dx, dy)
+
+    @property
+    def points(self) -> np.ndarray:
+        """``(len(seeds), 2)`` map-frame positions (m) of the seeds."""
+        return np.stack(self._xy(self.seeds), axis=1)
+
+    def _xy(self, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        cells = self.space.graph.cells[nodes]
+        return self.costmap.cell_to_world(cells[:, 0] + self.space.window[0].start,
+                                          cells[:, 1] + self.space.window[1].start)
+
+    @property
+    def nbytes(self) -> int:
+        return int(self.seeds.nbytes + self.via.nbytes + self.seed_of.nbytes + self.sample.nbytes
+                   + self.sample_points.nbytes + self.sample_offsets.nbytes)
 
 
 @dataclass(eq=False)
@@ -121,31 +191,60 @@ class Routing:
     hop_room: dict[tuple[int, int], int]
 
 
-@dataclass(eq=False)
-class NavGraph:
-    """Everything a query needs (see module docstring). Positions are map frame (m); ``hops``
-    are portal-to-portal metres inside one room; ``closed_by_radius`` the doors too narrow
-    for the robot."""
+#: Bytes the routing matrices of cost models other than the latest few may hold together
+#: (each is portals x portals float64 + int32); at least three of the current size are kept.
+ROUTING_BYTES = 64 << 20
+#: Bytes the semantic graph's fields made on demand (:meth:`EdgeSources.dist`) may hold together.
+EDGE_FIELD_BYTES = 64 << 20
 
-    map_ref: weakref.ReferenceType[SemanticMap]  # the map keeps its navigation graph, not the other way
+
+@dataclass(eq=False)
+class EdgeLayer:
+    """What the semantic graph's edges are read off (:func:`~.edges.semantic_edges`): the
+    costmap, the doors too narrow for the robot, each room's :class:`EdgeSources`, and the
+    seeds of each object; :func:`edge_layer` makes one without the planner's fields, and a
+    :class:`NavGraph` is one too."""
+
+    map_ref: weakref.ReferenceType[SemanticMap]
     costmap: Costmap
     robot_radius: float
-    portals: list[Portal]
-    fields: dict[int, RoomField]
-    targets: dict[str, Target]
-    hops: dict[tuple[int, int, int], tuple[float, int]]  # (i, j, room) -> (metres, seed node of i)
     closed_by_radius: list[int]
-    warnings: list[str] = field(default_factory=list)
-    _routing: dict[tuple, Routing] = field(default_factory=dict)
-    _hop_paths: dict[tuple[int, int, int], np.ndarray] = field(default_factory=dict)
+    edge_sources: dict[int, EdgeSources]
 
     @property
     def smap(self) -> SemanticMap:
-        """The map this navigation graph is of."""
+        """The map this graph is of."""
         smap = self.map_ref()
         if smap is None:
             raise MapValueError("the map of this navigation graph no longer exists")
         return smap
+
+    def object_seeds(self, obj: ObjectInstance) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(nodes, offsets)`` where ``obj`` enters its room's walkable cells (``None``: nowhere)."""
+        src = self.edge_sources.get(obj.room) if obj.room is not None else None
+        if src is None:
+            return None
+        seeds = src.space.seeds(self.costmap, self.smap.room_labels, obj.x, obj.y, object_reach(obj.size))
+        return seeds if len(seeds[0]) else None
+
+
+@dataclass(eq=False)
+class NavGraph(EdgeLayer):
+    """Everything a query needs (see module docstring). Positions are map frame (m); ``hops``
+    are portal-to-portal metres inside one room; ``closed_by_radius`` the doors too narrow
+    for the robot."""
+
+    portals: list[Portal] = field(default_factory=list)
+    fields: dict[int, RoomField] = field(default_factory=dict)
+    targets: dict[str, Target] = field(default_factory=dict)
+    hops: dict[tuple[int, int, int], tuple[float, int]] = field(default_factory=dict)  # (i, j, room) -> (m, seed of i)
+    warnings: list[str] = field(default_factory=list)
+    _routing: ByteCache[Routing] = field(default_factory=lambda: ByteCache(ROUTING_BYTES, "routing"))
+    _hop_paths: dict[tuple[int, int, int], np.ndarray] = field(default_factory=dict)
+
+    def object_seeds(self, obj: ObjectInstance) -> tuple[np.ndarray, np.ndarray] | None:
+        t = self.targets.get(obj.node_id)
+        return None if t is None else (t.seeds, t.offsets)
 
     # --- look-ups -----------------------------------------------------------------------
     def hop_path(self, i: int, j: int, room: int) -> np.ndarray:
@@ -157,14 +256,14 @@ class NavGraph:
         if path is None:
             rf = self.fields[room]
             row = rf.portal_rows[j]
-            nodes = trace(rf.pred[row], self.hops[(i, j, room)][1], jump=rf.jump[row])
+            nodes = trace_steps(rf.step[row], self.hops[(i, j, room)][1], open_=rf.open)
             cells = rf.space.graph.cells[nodes] + [rf.space.window[0].start, rf.space.window[1].start]
             ends = [grid_point(self.costmap, self.portals[k].point) for k in (i, j)]
             path = self._hop_paths[(i, j, room)] = simplify(self.costmap, np.vstack([[ends[0]], cells, [ends[1]]]))
         return path
 
     def trace_all(self) -> None:
-        """Make every skip table and portal-to-portal path now, so no plan pays for them."""
+        """Make every portal-to-portal path now, so no plan pays for them."""
         for i, j, room in self.hops:
             self.hop_path(i, j, room)
 
@@ -172,13 +271,35 @@ class NavGraph:
         return [p.index for p in self.portals if p.door == door_id]
 
     def routing(self, costs: CostModel) -> Routing:
-        """All-pairs shortest portal paths under ``costs`` (cached per cost model)."""
+        """All-pairs shortest portal paths under ``costs`` (cached per cost model, bounded in
+        bytes: :data:`ROUTING_BYTES`, and at least the latest three)."""
         key = costs.key()
-        if key not in self._routing:
-            if len(self._routing) > 32:
-                self._routing.clear()
-            self._routing[key] = self._solve(costs)
-        return self._routing[key]
+        hit = self._routing.get(key)
+        if hit is None:
+            hit = self._solve(costs)
+            size = nbytes_of(hit)
+            self._routing.max_bytes = max(self._routing.max_bytes, 3 * size)
+            self._routing.put(key, hit, size)
+        return hit
+
+    def memory(self) -> dict[str, int]:
+        """Bytes held, by part: fields (distances, steps, skip classes), the rooms' cell indices,
+        targets, portal-to-portal paths, routing matrices and semantic-graph fields (the two
+        caches: bounded) and the costmap."""
+        spaces = {id(rf.space): rf.space for rf in self.fields.values()}
+        spaces.update({id(s.space): s.space for s in self.edge_sources.values()})
+        edge_caches = {id(s.cache): s.cache for s in self.edge_sources.values() if s.cache is not None}
+        return {
+            "field distances": sum(int(rf.dist.nbytes) for rf in self.fields.values()),
+            "field steps": sum(int(rf.step.nbytes) for rf in self.fields.values()),
+            "field skip classes": sum(int(rf.open.nbytes) for rf in self.fields.values()),
+            "room cells": sum(s.graph.nbytes for s in spaces.values()),
+            "targets": sum(t.nbytes for t in self.targets.values()),
+            "portal paths": sum(int(p.nbytes) for p in self._hop_paths.values()),
+            "routing cache": self._routing.nbytes,
+            "edge field cache": sum(c.nbytes for c in edge_caches.values()),
+            "costmap": int(self.costmap.data.nbytes),
+        }
 
     def _solve(self, costs: CostModel) -> Routing:
         n = len(self.portals)
@@ -227,10 +348,11 @@ def _target(rf: RoomField, costmap: Costmap, labels: np.ndarray, node: str, room
     d = rf.dist[:, seeds] + offsets[None, :]
     k = np.argmin(d, axis=1)
     via = d[np.arange(len(d)), k].astype(np.float64)
-    cells = rf.space.graph.cells[seeds]
-    x, y = costmap.cell_to_world(cells[:, 0] + rf.space.window[0].start, cells[:, 1] + rf.space.window[1].start)
     sample = np.union1d(np.arange(0, len(seeds), max(1, len(seeds) // 64)), [int(np.argmin(offsets))])
-    return Target(node, room, point, seeds, offsets, via, seeds[k], np.stack([x, y], axis=1), sample)
+    cells = rf.space.graph.cells[seeds[sample]]
+    x, y = costmap.cell_to_world(cells[:, 0] + rf.space.window[0].start, cells[:, 1] + rf.space.window[1].start)
+    return Target(node, room, point, seeds.astype(np.int32), via, seeds[k].astype(np.int32), sample,
+                  np.stack([x, y], axis=1), offsets[sample], int(seeds[int(np.argmin(offsets))]), rf.space, costmap)
 
 
 def _in_sight(costmap: Costmap, space: RoomSpace, point: tuple[float, float],
@@ -331,6 +453,58 @@ def reflex_corners(mask: np.ndarray, resolution: float, *, window: float = 0.35,
     return np.array(out, dtype=np.int64).reshape(-1, 2)
 
 
+def _passable(smap: SemanticMap, costmap: Costmap) -> tuple[list, list[int]]:
+    """The doors the robot fits through, and the ids of those it does not."""
+    open_doors, closed = [], []
+    for door in smap.doors.values():
+        if door_passable(costmap, smap.room_labels, door.center, door.width, door.rooms):
+            open_doors.append(door)
+        else:
+            closed.append(door.id)
+    return open_doors, closed
+
+
+def _edge_sources(smap: SemanticMap, costmap: Costmap, space: RoomSpace, closed: list[int],
+                  anchor: tuple[np.ndarray, np.ndarray], cache: ByteCache[np.ndarray] | None) -> EdgeSources:
+    """The semantic graph's sources of ``space``'s room: its anchor (seeds ``anchor``: two
+    cells' reach, no fall-back) and the centres of its doors the robot fits through."""
+    res = costmap.resolution
+    doors = [d for d in smap.doors_of(space.room) if d.id not in closed]
+    return EdgeSources(space.room, space, [smap.rooms[space.room].node_id] + [d.node_id for d in doors],
+                       [anchor] + [space.seeds(costmap, smap.room_labels, *d.center, door_reach(d.width, res), d.rooms)
+                                   for d in doors], cache)
+
+
+def edge_layer(smap: SemanticMap, *, robot_radius: float | None = None) -> EdgeLayer:
+    """What the semantic graph's edges of ``smap`` are read off for a robot of ``robot_radius``
+    metres (default: the map's), without the planner's fields (:class:`EdgeLayer`): the
+    import's graph step."""
+    radius = smap.robot_radius if robot_radius is None else float(robot_radius)
+    costmap = inflate(smap.grid, radius)
+    res = costmap.resolution
+    spaces = room_spaces(smap, costmap)
+    _, closed = _passable(smap, costmap)
+    sources = {}
+    for rid, room in smap.rooms.items():
+        space = spaces.get(rid)
+        if space is None or space.graph.n == 0:
+            continue
+        anchor = space.seeds(costmap, smap.room_labels, room.anchor[0], room.anchor[1], 2 * res, None)
+        sources[rid] = _edge_sources(smap, costmap, space, closed, anchor, None)
+    return EdgeLayer(weakref.ref(smap), costmap, radius, closed, sources)
+
+
+def _skip_classes(space: RoomSpace) -> np.ndarray:
+    """Per node of ``space``: 2 where every cell within ``16 sqrt(2) + 1`` cells is walkable
+    room, 1 where that holds within ``4 sqrt(2) + 1``, else 0 (:func:`skip_table`)."""
+    graph = space.graph
+    clearance = distance_to_zero(graph.mask.astype(np.uint8), border_is_zero=True)[graph.cells[:, 0], graph.cells[:, 1]]
+    out = np.zeros(graph.n, np.uint8)
+    for k, stride in enumerate(TRACE_STRIDES, start=1):
+        out[clearance > stride * _SQRT2 + 1.0] = k
+    return out
+
+
 def build_navgraph(smap: SemanticMap, *, robot_radius: float | None = None, opening_spacing: float = 0.5,
                    corners: bool = True) -> NavGraph:
     """Portals, fields, targets and the portal graph for ``smap`` (see module docstring);
@@ -345,16 +519,15 @@ def build_navgraph(smap: SemanticMap, *, robot_radius: float | None = None, open
     spaces = room_spaces(smap, costmap)
     warnings: list[str] = []
     portals: list[Portal] = []
-    closed: list[int] = []
     drawn = smap.provenance.get(DOOR_CROSSING) == "centre"
-    for door in smap.doors.values():
-        if not door_passable(costmap, smap.room_labels, door.center, door.width, door.rooms):
-            closed.append(door.id)
-            continue
+    open_doors, closed = _passable(smap, costmap)
+    for door in open_doors:
         for point, reach in _portal_points(door, costmap, smap.room_labels, opening_spacing, drawn):
             portals.append(Portal(len(portals), door.id, point, door.rooms, reach))
 
+    edge_cache: ByteCache[np.ndarray] = ByteCache(EDGE_FIELD_BYTES, "edge fields")
     fields: dict[int, RoomField] = {}
+    sources: dict[int, EdgeSources] = {}
     for rid, room in smap.rooms.items():
         space = spaces.get(rid)
         if space is None or space.graph.n == 0:
@@ -391,16 +564,18 @@ def build_navgraph(smap: SemanticMap, *, robot_radius: float | None = None, open
             points.append(point)
             seeds.append(s)
         anchor_row = 0 if kinds and kinds[0] == "anchor" else None
-        dist, pred = distance_fields(space.graph, seeds, return_predecessors=True)
+        n = space.graph.n
+        dist = np.empty((len(seeds), n), np.float32)
+        # a move's step in node numbers is at most a window row (plus one) long
+        step = np.empty((len(seeds), n), np.int16 if space.graph.index.shape[1] + 1 < 2**15 else np.int32)
+        for first, block, pred in field_blocks(space.graph, seeds, return_predecessors=True):
+            assert pred is not None
+            dist[first:first + len(block)] = block
+            step[first:first + len(block)] = steps_of(pred)
         assert narrow_anchor is not None  # the first source wanted is the anchor
-        edge_nodes = [room.node_id] + [d.node_id for d in smap.doors_of(rid) if d.id not in closed]
-        edge_seeds = [narrow_anchor] + [space.seeds(costmap, smap.room_labels, *d.center, door_reach(d.width, res),
-                                                    d.rooms) for d in smap.doors_of(rid) if d.id not in closed]
-        anchor_rows = dist[:1] if len(narrow_anchor[0]) else np.zeros((0, space.graph.n))
-        door_rows = distance_fields(space.graph, [s for s in edge_seeds[1:] if len(s[0])])
-        fields[rid] = RoomField(rid, space, kinds, np.array(points).reshape(-1, 2), dist.astype(np.float32),
-                                pred, portal_rows, anchor_row, edge_nodes, edge_seeds,
-                                np.vstack([anchor_rows, door_rows]))
+        sources[rid] = _edge_sources(smap, costmap, space, closed, narrow_anchor, edge_cache)
+        fields[rid] = RoomField(rid, space, kinds, np.array(points).reshape(-1, 2), dist, step,
+                                _skip_classes(space), portal_rows, anchor_row, sources[rid])
 
     targets: dict[str, Target] = {}
     for rid, rf in fields.items():
@@ -430,7 +605,7 @@ def build_navgraph(smap: SemanticMap, *, robot_radius: float | None = None, open
                 d = float(t.via[row_j])
                 if math.isfinite(d):
                     hops[(i, j, rid)] = (d, int(t.seed_of[row_j]))
-    return NavGraph(weakref.ref(smap), costmap, radius, portals, fields, targets, hops, closed, warnings)
+    return NavGraph(weakref.ref(smap), costmap, radius, closed, sources, portals, fields, targets, hops, warnings)
 
 
 def skip_table(space: RoomSpace, pred: np.ndarray) -> np.ndarray:
@@ -495,6 +670,19 @@ def navgraph(smap: SemanticMap, *, robot_radius: float | None = None, opening_sp
         hit = (signature, build_navgraph(smap, robot_radius=radius, opening_spacing=opening_spacing))
         per_map[(radius, opening_spacing)] = hit
     elif hit[1].map_ref() is None:  # kept for a copy with the same layers that is gone
+        hit[1].map_ref = weakref.ref(smap)
+    return hit[1]
+
+
+def kept_navgraph(smap: SemanticMap, *, robot_radius: float | None = None,
+                  opening_spacing: float = 0.5) -> NavGraph | None:
+    """The :class:`NavGraph` ``smap`` keeps for ``robot_radius`` (default: the map's), if it
+    has one for its layers as they are now; none is built."""
+    radius = smap.robot_radius if robot_radius is None else float(robot_radius)
+    hit = _cache(smap).get((radius, opening_spacing))
+    if hit is None or hit[0] != layers_signature(smap):
+        return None
+    if hit[1].map_ref() is None:
         hit[1].map_ref = weakref.ref(smap)
     return hit[1]
 

@@ -146,7 +146,7 @@ def _room_table(targets: list[Target], cols: np.ndarray) -> _RoomTable:
     ts = [targets[i] for i in cols]
     return _RoomTable(
         cols, np.stack([t.via for t in ts], axis=1),
-        np.concatenate([t.points[t.sample] for t in ts]), np.concatenate([t.offsets[t.sample] for t in ts]),
+        np.concatenate([t.sample_points for t in ts]), np.concatenate([t.sample_offsets for t in ts]),
         np.repeat(np.arange(len(ts)), [len(t.sample) for t in ts]), np.concatenate([t.sample for t in ts]))
 
 
@@ -718,7 +718,7 @@ class SemanticPlanner:
         spec = route.spec
         if route.kind == "los":
             assert isinstance(spec, Target)
-            add(cell(spec.points[route.row]))
+            add(cell(spec.sample_points[int(np.flatnonzero(spec.sample == route.row)[0])]))
         elif route.kind == "direct":
             assert isinstance(spec, Target)
             there = traced_cells(rf_s, route.row, st.node)
