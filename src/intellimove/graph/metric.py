@@ -155,7 +155,10 @@ def _kept(run: np.ndarray, simplified: np.ndarray) -> np.ndarray:
     kept at both places."""
     keys = np.ascontiguousarray(run, dtype=np.float32).view(np.int64).ravel()
     wanted = np.ascontiguousarray(simplified, dtype=np.float32).view(np.int64).ravel()
-    out = np.flatnonzero((keys[:, None] == wanted[None, :]).any(axis=1))
+    if len(keys) * len(wanted) <= 1 << 16:
+        out = np.flatnonzero((keys[:, None] == wanted[None, :]).any(axis=1))
+    else:  # the same, without a len(run) x len(simplified) table
+        out = np.flatnonzero(np.isin(keys, wanted))
     if len(out) == 0 or out[0] != 0:
         out = np.r_[0, out]
     return out if out[-1] == len(run) - 1 else np.r_[out, len(run) - 1]
@@ -171,7 +174,11 @@ def _split_blocked(costmap: Costmap, points: np.ndarray, kept: np.ndarray) -> np
         # moves, skips in open space, straight steps to crossing points from seeds in sight,
         # pieces between doors simplified (and checked) at build time
         a, b = a[long], b[long]
-        bad = ~segments_clear(costmap.data, points[a], points[b])
+        if len(a) == 1:  # the common case: one segment, checked with scalar set-up (same answer)
+            pa, pb = points[a[0]].tolist(), points[b[0]].tolist()
+            bad = np.array([not _sight(costmap, (pa[0], pa[1]), (pb[0], pb[1]))])
+        else:
+            bad = ~segments_clear(costmap.data, points[a], points[b])
         if not bad.any():
             return kept
         a, b = a[bad], b[bad]

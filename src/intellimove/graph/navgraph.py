@@ -267,6 +267,19 @@ class NavGraph(EdgeLayer):
         for i, j, room in self.hops:
             self.hop_path(i, j, room)
 
+    def trace_routes(self, routing: Routing) -> int:
+        """Make now the portal-to-portal paths plans under ``routing``'s cost model can use
+        (consecutive portals of its shortest paths: ``(pred[s, j], j)`` in the room of that
+        hop), so that no plan under it pays for them; others are traced on first use. Returns
+        how many there are."""
+        pred = routing.pred
+        j = np.broadcast_to(np.arange(pred.shape[1]), pred.shape)
+        ok = pred >= 0
+        pairs = np.unique(np.stack([pred[ok], j[ok]], axis=1), axis=0)
+        for a, b in pairs.tolist():
+            self.hop_path(a, b, routing.hop_room[(a, b)])
+        return len(pairs)
+
     def door_portals(self, door_id: int) -> list[int]:
         return [p.index for p in self.portals if p.door == door_id]
 

@@ -230,7 +230,6 @@ class SemanticPlanner:
             self.editor = MapEditor(smap, robot_radius=robot_radius, opening_spacing=opening_spacing)
         self.smap = self.editor.smap
         self.nav: NavGraph = self.editor.navgraph
-        self.nav.trace_all()
         self.ranker: RoomRanker = ranker or PriorsRanker()
         self.resolver = GoalResolver(self.smap, self.ranker.knows)
         self.closed = {d.id for d in self.smap.doors.values() if not d.is_open}
@@ -243,6 +242,8 @@ class SemanticPlanner:
         default = CostModel(closed_doors=frozenset(self.closed))
         self._candidates([])
         self._anchor_costs(default, self.nav.routing(default))
+        # the portal-to-portal paths plans under it can use (others: traced on first use)
+        self.nav.trace_routes(self.nav.routing(default))
         self.build_seconds = time.perf_counter() - t0
 
     @property
