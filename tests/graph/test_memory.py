@@ -1,0 +1,136 @@
+"""What the navigation graph keeps per cell, and what it makes on demand (issue 28): compact
+steps walk the same paths as the predecessor and skip tables, targets and the semantic graph's
+fields made when asked for equal those computed whole, caches stay within their byte budgets."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from conftest import two_routes_map
+from intellimove.core.geodesic import (
+    distance_fields,
+    preds_of,
+    region_graph,
+    skip_links,
+    steps_of,
+    trace,
+    trace_steps,
+)
+from intellimove.graph import build_graph, navgraph
+from intellimove.graph.cache import ByteCache
+from intellimove.graph.edges import semantic_edges
+from intellimove.graph.navgraph import edge_layer, skip_table
+from intellimove.graph.spaces import reachable_cells
+from intellimove.places.rankers import FurnishingRanker
+from intellimove.planning import SemanticPlanner
+
+
+@pytest.fixture
+def smap(tmp_path):
+    return two_routes_map(tmp_path)
+
+
+def test_byte_cache_keeps_within_its_budget_and_evicts_the_least_recent():
+    cache: ByteCache[np.ndarray] = ByteCache(1000)
+    for k in range(5):
+        cache.put(k, np.zeros(300, np.uint8))
+    assert cache.nbytes <= 1000 and len(cache) == 3 and 0 not in cache and 4 in cache
+    assert cache.get(2) is not None  # now the most recent: 3 goes next
+    cache.put(9, np.zeros(300, np.uint8))
+    assert 3 not in cache and 2 in cache
+    big = np.zeros(2000, np.uint8)
+    assert cache.put("big", big) is big and "big" not in cache  # larger than the budget: not kept
+    made = []
+    cache.get_or_make("m", lambda: made.append(1) or np.zeros(10))
+    cache.get_or_make("m", lambda: made.append(1) or np.zeros(10))
+    assert made == [1]
+    report = cache.report()
+    assert report["bytes"] == cache.nbytes and report["entries"] == len(cache) and report["max_bytes"] == 1000
+
+
+def test_steps_round_trip_and_fall_back_to_int32_when_wide():
+    rng = np.random.default_rng(0)
+    mask = rng.random((40, 50)) > 0.3
+    graph = region_graph(mask, 0.05)
+    nodes = rng.choice(graph.n, 3, replace=False)
+    _, pred = distance_fields(graph, [(np.array([n]), np.zeros(1)) for n in nodes], return_predecessors=True)
+    step = steps_of(pred)
+    assert step.dtype == np.int16
+    assert (preds_of(step) == np.maximum(pred, -1)).all()
+    wide = np.array([[-1, 0, 40000]], np.int32)
+    assert steps_of(wide).dtype == np.int32 and (preds_of(steps_of(wide)) == wide).all()
+
+
+def test_traces_on_steps_keep_the_nodes_of_traces_on_skip_tables(smap):
+    """trace_steps with the skip classes keeps exactly the nodes trace keeps with the
+    skip_table links, with and without an early stop."""
+    nav = navgraph(smap)
+    checked = 0
+    for rf in nav.fields.values():
+        pred = rf.pred
+        jump = skip_table(rf.space, pred)
+        for row in range(len(rf.kinds)):
+            for node in range(0, rf.space.graph.n, 7):
+                want = trace(pred[row], node, jump=jump[row])
+                assert trace_steps(rf.step[row], node, open_=rf.open) == want
+                assert trace_steps(rf.step[row], node) == trace(pred[row], node)
+                stop = (lambda n, w=want: n == w[len(w) // 2])  # noqa: E731
+                assert (trace_steps(rf.step[row], node, open_=rf.open, stop=stop, first=2)
+                        == trace(pred[row], node, jump=jump[row], stop=stop, first=2))
+                checked += 1
+    assert checked > 1000
+    assert (skip_links(pred, 1) == pred).all()
+
+
+def test_targets_compute_offsets_and_points_as_the_seeds_were_measured(smap):
+    nav = navgraph(smap)
+    for t in nav.targets.values():
+        obj = smap.objects.get(t.node.removeprefix("object:"))
+        if obj is None:
+            continue
+        rf = nav.fields[t.room]
+        seeds, offsets = rf.space.seeds(nav.costmap, smap.room_labels, obj.x, obj.y,
+                                        max(obj.size[0], obj.size[1]) / 2.0 + 1.0)
+        assert t.seeds.dtype == np.int32 and (t.seeds == seeds).all()
+        assert np.array_equal(t.offsets, offsets)  # bit for bit: recomputed the same way
+        rows, cols, _ = reachable_cells(nav.costmap, smap.room_labels, (obj.x, obj.y),
+                                        max(obj.size[0], obj.size[1]) / 2.0 + 1.0, (t.room,))
+        x, y = nav.costmap.cell_to_world(rows, cols)
+        assert np.array_equal(np.sort(t.points, axis=0), np.sort(np.stack([x, y], axis=1), axis=0))
+        assert np.array_equal(t.sample_points, t.points[t.sample])
+        assert np.array_equal(t.sample_offsets, t.offsets[t.sample])
+        assert t.approach == int(t.seeds[int(np.argmin(t.offsets))])
+
+
+def test_semantic_graph_fields_are_made_on_demand_and_bounded(smap):
+    nav = navgraph(smap)
+    assert nav.memory()["edge field cache"] == 0  # none made with the planner's fields
+    for src in nav.edge_sources.values():
+        live = src.live()
+        want = distance_fields(src.space.graph, [s for _, s in live])
+        assert np.array_equal(src.dist(), want)
+        assert src.dist() is src.dist()  # kept in the cache
+    assert 0 < nav.memory()["edge field cache"] <= next(iter(nav.edge_sources.values())).cache.max_bytes
+
+
+def test_edges_without_the_planners_fields_equal_those_read_off_the_navigation_graph(smap):
+    layer_edges, layer_warnings = semantic_edges(edge_layer(smap))
+    copy = dataclasses.replace(smap)  # a map of its own: the navigation graph is built afresh
+    nav_edges, nav_warnings = semantic_edges(navgraph(copy))
+    key = lambda e: (e.u, e.v)  # noqa: E731
+    assert sorted(layer_edges, key=key) == sorted(nav_edges, key=key) and layer_warnings == nav_warnings
+    assert sorted(build_graph(smap).edges, key=key) == sorted(layer_edges, key=key)
+
+
+def test_the_planner_reports_what_it_holds_and_bounds_its_routing_cache(smap):
+    planner = SemanticPlanner(smap, ranker=FurnishingRanker())
+    held = planner.navgraph.memory()
+    assert held["field distances"] > 0 and held["field steps"] > 0 and held["routing cache"] > 0
+    cache = planner.navgraph._routing
+    for factor in range(2, 40):  # many cost models: the cache keeps within its budget
+        planner.plan((1.5, 3.0), "desk", costs=planner.cost_model("distance", avoid=[1]) if factor % 2 else
+                     planner.cost_model("time", speeds={"room": 0.1 * factor}))
+        assert cache.nbytes <= cache.max_bytes
+    rf = next(iter(planner.navgraph.fields.values()))
+    assert rf.dist.dtype == np.float32 and rf.step.dtype == np.int16 and rf.open.dtype == np.uint8
