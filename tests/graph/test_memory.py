@@ -134,3 +134,29 @@ def test_the_planner_reports_what_it_holds_and_bounds_its_routing_cache(smap):
         assert cache.nbytes <= cache.max_bytes
     rf = next(iter(planner.navgraph.fields.values()))
     assert rf.dist.dtype == np.float32 and rf.step.dtype == np.int16 and rf.open.dtype == np.uint8
+
+
+def test_a_build_in_worker_processes_gives_the_graph_of_a_build_in_the_process(smap, monkeypatch):
+    from intellimove.graph import parallel
+    from intellimove.graph.navgraph import build_navgraph, build_navgraphs
+
+    monkeypatch.setattr(parallel, "MIN_PARALLEL_WORK", 0)
+    serial = build_navgraph(smap, workers=1)
+    par = build_navgraph(smap, workers=2)
+    assert parallel.can_fork()  # the test runs no other thread: the workers really were forked
+    assert serial.fields.keys() == par.fields.keys() and serial.hops == par.hops
+    for rid, rf in serial.fields.items():
+        assert np.array_equal(rf.dist, par.fields[rid].dist) and np.array_equal(rf.step, par.fields[rid].step)
+        assert rf.kinds == par.fields[rid].kinds and rf.portal_rows == par.fields[rid].portal_rows
+    maps = [dataclasses.replace(smap) for _ in range(2)]
+    navs = build_navgraphs(maps, workers=2)
+    assert [n.smap for n in navs] == maps and all(navgraph(m) is n for m, n in zip(maps, navs, strict=True))
+    for nav in navs:
+        assert nav.hops == serial.hops and nav._hop_paths  # the default model's portal paths came back too
+        for rid, rf in serial.fields.items():
+            assert np.array_equal(rf.dist, nav.fields[rid].dist)
+    planner = SemanticPlanner(maps[0], ranker=FurnishingRanker())
+    assert planner.navgraph is navs[0]
+    fresh = SemanticPlanner(dataclasses.replace(smap), ranker=FurnishingRanker())
+    a, b = planner.plan((1.5, 3.0), "desk"), fresh.plan((1.5, 3.0), "desk")
+    assert a.semantic_path == b.semantic_path and np.array_equal(a.waypoints, b.waypoints)

@@ -30,7 +30,7 @@ from __future__ import annotations
 import math
 import weakref
 from collections.abc import Hashable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import cv2
 import numpy as np
@@ -38,9 +38,10 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import shortest_path
 
 from ..core.errors import MapValueError
-from ..core.geodesic import distance_fields, field_blocks, preds_of, skip_links, steps_of, trace_steps
+from ..core.geodesic import RegionGraph, distance_fields, field_blocks, preds_of, skip_links, steps_of, trace_steps
 from ..core.grid import COST_INSCRIBED, Costmap, distance_to_zero, inflate
 from ..core.semantic_map import DoorKind, ObjectInstance, SemanticMap, object_node, room_node
+from . import parallel
 from .cache import ByteCache, nbytes_of
 from .costs import CostModel
 from .metric import grid_point, segments_clear, simplify
@@ -211,10 +212,16 @@ class EdgeLayer:
     closed_by_radius: list[int]
     edge_sources: dict[int, EdgeSources]
 
+    def __getstate__(self) -> dict:
+        """Pickles without its map (a worker process hands it back: :func:`build_navgraphs`)."""
+        state = self.__dict__.copy()
+        state["map_ref"] = None
+        return state
+
     @property
     def smap(self) -> SemanticMap:
         """The map this graph is of."""
-        smap = self.map_ref()
+        smap = self.map_ref() if self.map_ref is not None else None
         if smap is None:
             raise MapValueError("the map of this navigation graph no longer exists")
         return smap
@@ -518,13 +525,59 @@ def _skip_classes(space: RoomSpace) -> np.ndarray:
     return out
 
 
+def _room_fields(graph: RegionGraph, seeds: list[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.ndarray]:
+    """``(dist, step)`` of ``seeds`` over ``graph``: float32 metres and the moves back
+    (:func:`~intellimove.core.geodesic.steps_of`), a few sources at a time."""
+    n = graph.n
+    dist = np.empty((len(seeds), n), np.float32)
+    # a move's step in node numbers is at most a window row (plus one) long
+    step = np.empty((len(seeds), n), np.int16 if graph.index.shape[1] + 1 < 2**15 else np.int32)
+    for first, block, pred in field_blocks(graph, seeds, return_predecessors=True):
+        assert pred is not None
+        dist[first:first + len(block)] = block
+        step[first:first + len(block)] = steps_of(pred)
+    return dist, step
+
+
+def _all_room_fields(rooms: list[tuple[RegionGraph, list]], workers: int | None) -> list[tuple[np.ndarray, np.ndarray]]:
+    """:func:`_room_fields` of every room, over worker processes (:mod:`.parallel`) when the
+    work is large enough and ``workers`` (default: the cores) allows: large rooms are split into
+    groups of sources so that the workers share them evenly."""
+    work = [g.n * len(s) for g, s in rooms]
+    total = sum(work)
+    w = parallel.default_workers() if workers is None else max(1, workers)
+    if w <= 1 or total < parallel.MIN_PARALLEL_WORK:
+        return [_room_fields(g, s) for g, s in rooms]
+    share = max(1, total // (4 * w))  # entries per task: about four tasks per worker
+    tasks, owner = [], []
+    for k, (g, s) in enumerate(rooms):
+        per = max(1, share // max(1, g.n))
+        for a in range(0, len(s), per):
+            tasks.append((_room_fields, (g, s[a:a + per])))
+            owner.append(k)
+    parts: list[list[tuple[np.ndarray, np.ndarray]]] = [[] for _ in rooms]
+    for k, part in zip(owner, parallel.run_many(tasks, workers=w), strict=True):
+        parts[k].append(part)
+    out = []
+    for (g, _), got in zip(rooms, parts, strict=True):
+        if not got:
+            out.append(_room_fields(g, []))
+        elif len(got) == 1:
+            out.append(got[0])
+        else:
+            out.append((np.concatenate([d for d, _ in got]), np.concatenate([st for _, st in got])))
+    return out
+
+
 def build_navgraph(smap: SemanticMap, *, robot_radius: float | None = None, opening_spacing: float = 0.5,
-                   corners: bool = True) -> NavGraph:
+                   corners: bool = True, workers: int | None = None) -> NavGraph:
     """Portals, fields, targets and the portal graph for ``smap`` (see module docstring);
     :func:`navgraph` is the same, kept while the map does not change.
 
     ``robot_radius`` (m) defaults to the map's; ``opening_spacing`` (m) is the distance between
     crossing points along doorways and openings; ``corners`` adds reflex corners as field sources.
+    ``workers``: processes the rooms' fields may be computed in (default: one per core, when
+    the floor is large enough: :mod:`.parallel`); the graph is the same either way.
     """
     radius = smap.robot_radius if robot_radius is None else float(robot_radius)
     costmap = inflate(smap.grid, radius)
@@ -541,6 +594,7 @@ def build_navgraph(smap: SemanticMap, *, robot_radius: float | None = None, open
     edge_cache: ByteCache[np.ndarray] = ByteCache(EDGE_FIELD_BYTES, "edge fields")
     fields: dict[int, RoomField] = {}
     sources: dict[int, EdgeSources] = {}
+    pending: list[tuple] = []  # per room: what its fields are made of
     for rid, room in smap.rooms.items():
         space = spaces.get(rid)
         if space is None or space.graph.n == 0:
@@ -577,15 +631,10 @@ def build_navgraph(smap: SemanticMap, *, robot_radius: float | None = None, open
             points.append(point)
             seeds.append(s)
         anchor_row = 0 if kinds and kinds[0] == "anchor" else None
-        n = space.graph.n
-        dist = np.empty((len(seeds), n), np.float32)
-        # a move's step in node numbers is at most a window row (plus one) long
-        step = np.empty((len(seeds), n), np.int16 if space.graph.index.shape[1] + 1 < 2**15 else np.int32)
-        for first, block, pred in field_blocks(space.graph, seeds, return_predecessors=True):
-            assert pred is not None
-            dist[first:first + len(block)] = block
-            step[first:first + len(block)] = steps_of(pred)
         assert narrow_anchor is not None  # the first source wanted is the anchor
+        pending.append((rid, space, kinds, points, seeds, portal_rows, anchor_row, narrow_anchor))
+    for (rid, space, kinds, points, _, portal_rows, anchor_row, narrow_anchor), (dist, step) in zip(
+            pending, _all_room_fields([(p[1].graph, p[4]) for p in pending], workers), strict=True):
         sources[rid] = _edge_sources(smap, costmap, space, closed, narrow_anchor, edge_cache)
         fields[rid] = RoomField(rid, space, kinds, np.array(points).reshape(-1, 2), dist, step,
                                 _skip_classes(space), portal_rows, anchor_row, sources[rid])
@@ -685,6 +734,32 @@ def navgraph(smap: SemanticMap, *, robot_radius: float | None = None, opening_sp
     elif hit[1].map_ref() is None:  # kept for a copy with the same layers that is gone
         hit[1].map_ref = weakref.ref(smap)
     return hit[1]
+
+
+def _planner_ready(smap: SemanticMap, radius: float | None, spacing: float) -> NavGraph:
+    """A worker's part of :func:`build_navgraphs`: the navigation graph of ``smap`` with the
+    routing and the portal-to-portal paths of its default cost model (its closed doors closed)."""
+    nav = build_navgraph(smap, robot_radius=radius, opening_spacing=spacing, workers=1)
+    nav.trace_routes(nav.routing(CostModel(closed_doors=frozenset(d.id for d in smap.doors.values()
+                                                                  if not d.is_open))))
+    return nav
+
+
+def build_navgraphs(maps: list[SemanticMap], *, robot_radius: float | None = None, opening_spacing: float = 0.5,
+                    workers: int | None = None) -> list[NavGraph]:
+    """The navigation graphs of several maps (a building's floors), one worker process per
+    map (up to ``workers``, default the cores: :mod:`.parallel`), each with its default cost
+    model's routing and portal paths made; each map keeps its own (:func:`navgraph` finds it).
+    The graphs are those :func:`navgraph` builds one by one."""
+    w = parallel.default_workers() if workers is None else max(1, workers)
+    todo = [m for m in maps if kept_navgraph(m, robot_radius=robot_radius, opening_spacing=opening_spacing) is None]
+    if w > 1 and len(todo) > 1:
+        # plain copies go to the workers: a map's own caches (graphs, rustworkx) stay here
+        built = parallel.run_many([(_planner_ready, (replace(m), robot_radius, opening_spacing)) for m in todo],
+                                  workers=min(w, len(todo)))
+        for m, nav in zip(todo, built, strict=True):
+            remember(nav, m, opening_spacing)
+    return [navgraph(m, robot_radius=robot_radius, opening_spacing=opening_spacing) for m in maps]
 
 
 def kept_navgraph(smap: SemanticMap, *, robot_radius: float | None = None,

@@ -42,6 +42,7 @@ from ..core.errors import GoalNotFound, IntelliMoveError, MapValueError, NoPathE
 from ..core.semantic_map import Room
 from ..graph.costs import CostModel
 from ..graph.editor import ChangeKind, MapChange
+from ..graph.navgraph import build_navgraphs
 from ..places.rankers import RoomRanker
 from .goals import Goal
 from .planner import Plan, SemanticPlanner
@@ -177,9 +178,16 @@ class _End:
     floor_idx: int
 
 
+#: Cells of all floors from which a building's floors are built in worker processes
+#: (:func:`~intellimove.graph.navgraph.build_navgraphs`); smaller buildings build in the process.
+PARALLEL_CELLS = 2_000_000
+
+
 class BuildingPlanner:
     """Plans across the floors of ``building`` for one robot radius (m; default each floor
-    map's). Builds one :class:`SemanticPlanner` per floor (``build_seconds`` per floor)."""
+    map's). Builds one :class:`SemanticPlanner` per floor (``build_seconds`` per floor); the
+    floors' navigation graphs are built side by side in worker processes when the building is
+    large (:data:`PARALLEL_CELLS`)."""
 
     def __init__(self, building: Building, *, robot_radius: float | None = None,
                  ranker: RoomRanker | None = None, costs: BuildingCosts | None = None) -> None:
@@ -189,6 +197,9 @@ class BuildingPlanner:
         self._check_closed(self.costs)  # before the (slow) per-floor planners
         self.planners: dict[str, SemanticPlanner] = {}
         self.build_seconds: dict[str, float] = {}
+        if sum(f.map.grid.data.size for f in building.floors) >= PARALLEL_CELLS:
+            # the floors' navigation graphs side by side, one worker process per floor
+            build_navgraphs([f.map for f in building.floors], robot_radius=robot_radius)
         for f in building.floors:
             t = time.perf_counter()
             self.planners[f.name] = SemanticPlanner(f.map, robot_radius=robot_radius, ranker=ranker)
