@@ -505,7 +505,21 @@ class SemanticPlanner:
         row, col = (int(v) for v in cm.world_to_cell(*point))
         if not cm.in_bounds(row, col):
             raise NoPathError(f"start ({point[0]:.2f}, {point[1]:.2f}) lies outside the map")
-        k = math.ceil(SNAP_RADIUS / cm.resolution)
+        # the 3 x 3 cells around it first: a cell farther in index is at least 1.5 cells away,
+        # so a walkable one nearer than that is the one the whole snapping window would give
+        found = self._snap(point, row, col, 1, 1.5 * cm.resolution)
+        if found is None:
+            found = self._snap(point, row, col, math.ceil(SNAP_RADIUS / cm.resolution), math.inf)
+        if found is not None:
+            return found
+        raise NoPathError(f"start ({point[0]:.2f}, {point[1]:.2f}) is not on free space: no cell a robot of "
+                          f"radius {self.robot_radius} m can stand on within {SNAP_RADIUS} m")
+
+    def _snap(self, point: Point, row: int, col: int, k: int, bound: float) -> _Start | None:
+        """The start on the walkable room cell nearest map ``point`` (m) among those within
+        ``k`` cells of ``(row, col)`` (ties: the first in row-major order) and ``SNAP_RADIUS``
+        of it, if nearer than ``bound`` metres; else ``None``."""
+        cm = self.nav.costmap
         r0, c0 = max(0, row - k), max(0, col - k)
         labels = self.smap.room_labels[r0:row + k + 1, c0:col + k + 1]
         walk = (cm.data[r0:row + k + 1, c0:col + k + 1] < 253) & (labels > 0)
@@ -514,7 +528,7 @@ class SemanticPlanner:
             x, y = cm.cell_to_world(rr + r0, cc + c0)
             d = np.hypot(x - point[0], y - point[1])
             for i in np.argsort(d, kind="stable"):
-                if d[i] > SNAP_RADIUS:
+                if d[i] > SNAP_RADIUS or d[i] >= bound:
                     break
                 room = int(labels[rr[i], cc[i]])
                 rf = self.nav.fields.get(room)
@@ -524,8 +538,7 @@ class SemanticPlanner:
                                                 cc[i] + c0 - rf.space.window[1].start])
                 if node >= 0:
                     return _Start(point, room, node, float(d[i]), rf.dist[:, node].astype(np.float64) + float(d[i]))
-        raise NoPathError(f"start ({point[0]:.2f}, {point[1]:.2f}) is not on free space: no cell a robot of "
-                          f"radius {self.robot_radius} m can stand on within {SNAP_RADIUS} m")
+        return None
 
     def _specs(self, resolved: ResolvedGoal) -> list[Spec]:
         targets = self.nav.targets
