@@ -159,21 +159,35 @@ def _cut_door(canvas: _Canvas, r0: int, c0: int, h: int, w: int, flip: bool, cor
     return False
 
 
-def wings(tiles: list[SemanticMap], per_wing: int, *, corridor_m: float = 3.0) -> SemanticMap:
-    """Floors ``tiles`` (one resolution) along double-loaded corridors, ``per_wing`` per wing
-    (module docstring)."""
-    res = tiles[0].grid.resolution
-    cw = round(corridor_m / res)
+def _wing_layout(tiles: list[SemanticMap], per_wing: int, cw: int) -> tuple[list, int, int]:
+    """Per wing ``(above, below, height of the row above, of the row below)``, and the canvas's
+    height and width in cells."""
     groups = [tiles[i:i + per_wing] for i in range(0, len(tiles), per_wing)]
-    layout = []  # per wing: (above, below, height of the row above, of the row below)
+    layout = []
     width = 0
     for g in groups:
         above, below = g[0::2], g[1::2]
         layout.append((above, below, max(t.grid.height for t in above), max((t.grid.height for t in below), default=0)))
         width = max(width, sum(t.grid.width + 4 for t in above), sum(t.grid.width + 4 for t in below))
+    height = sum(ha + hb + cw + 5 for _, _, ha, hb in layout)
+    return layout, height + 2, (cw + 2) + width + 2
+
+
+def wings_cells(tiles: list[SemanticMap], per_wing: int, *, corridor_m: float = 3.0) -> int:
+    """Cells of the floor :func:`wings` would lay out."""
+    _, h, w = _wing_layout(tiles, per_wing, round(corridor_m / tiles[0].grid.resolution))
+    return h * w
+
+
+def wings(tiles: list[SemanticMap], per_wing: int, *, corridor_m: float = 3.0) -> SemanticMap:
+    """Floors ``tiles`` (one resolution) along double-loaded corridors, ``per_wing`` per wing
+    (module docstring)."""
+    res = tiles[0].grid.resolution
+    cw = round(corridor_m / res)
+    layout, h, w = _wing_layout(tiles, per_wing, cw)
+    width = w - (cw + 2) - 2
     spine = cw + 2
-    height = sum(ha + hb + cw + 4 for _, _, ha, hb in layout)
-    canvas = _Canvas(height + 2, spine + width + 2, res)
+    canvas = _Canvas(h, w, res)
     top, k, spine_top = 1, 0, 1
     spine_rooms: list[int] = []
     for wing, (above, below, ha, hb) in enumerate(layout):

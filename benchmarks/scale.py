@@ -5,7 +5,8 @@
 Cases (each in its own process, so that its peak RSS is its own):
 
 * ``magenta N M``: the shared floor ``office__magenta.xml`` (furnished, seed 0) imported at the
-  resolution that gives about N M cells (0.046 m for 1 M ... 0.0065 m for 50 M);
+  resolution that gives about N M cells (0.046 m for 1 M ... 0.0103 m for 20 M; the floor-plan
+  importer refuses more than 25 M cells, so 50 M are the synthetic floors only);
 * ``wings N M``: shared floors at 0.05 m tiled along double-loaded corridors joined by a spine
   (``_synthetic.wings``: a hospital's or office park's wings);
 * ``warehouse N M``: aisles 3 m wide between racks, cross aisles, pallets and shelves
@@ -58,7 +59,7 @@ WING_TILES = ["office__magenta.xml", "school__Sicurezza_1_updated.xml", "school_
 STACK_FLOOR = "school__Valleceppi_P1_updated.xml"
 CASES = {
     "magenta 1 M": ("magenta", 1.0), "magenta 5 M": ("magenta", 5.0), "magenta 20 M": ("magenta", 20.0),
-    "magenta 50 M": ("magenta", 50.0), "wings 20 M": ("wings", 20.0), "wings 50 M": ("wings", 50.0),
+    "wings 20 M": ("wings", 20.0), "wings 50 M": ("wings", 50.0),
     "warehouse 20 M": ("warehouse", 20.0), "warehouse 50 M": ("warehouse", 50.0),
     "stack 10 x 5 M": ("stack", 5.0),
 }
@@ -91,19 +92,21 @@ def _floor(kind: str, mcells: float, data: Path):
         res = 0.05 * math.sqrt(MAGENTA_CELLS_AT_005 / (mcells * 1e6))
         smap, _ = import_floorplan(offices / "office__magenta.xml", furnished=True, seed=0, resolution=res)
         return smap, time.perf_counter() - t0
-    from _synthetic import warehouse, wings
+    from _synthetic import warehouse, wings, wings_cells
 
     if kind == "warehouse":
         side = math.sqrt(mcells * 1e6 * 0.05 ** 2 / 1.25)  # 5 : 4
         raw = warehouse(1.25 * side, side)
         return _compose(raw, categorize=False, robot_radius=0.2), time.perf_counter() - t0
-    tiles, cells, k = [], 0, 0
-    while cells < mcells * 1e6 * 0.93:
-        t = import_xml_file(offices / WING_TILES[k % len(WING_TILES)], resolution=0.05).map
-        tiles.append(t.with_objects(furnish(t, seed=k)))
-        cells += t.grid.data.size * 1.07  # the corridors add about 7 %
-        k += 1
-    raw = wings(tiles, 6)
+    tiles: list = []
+    per_wing = 6
+    while not tiles or wings_cells(tiles, per_wing) < mcells * 1e6:
+        t = import_xml_file(offices / WING_TILES[len(tiles) % len(WING_TILES)], resolution=0.05).map
+        trial = [*tiles, t]
+        if tiles and wings_cells(trial, per_wing) > 1.15 * mcells * 1e6:
+            break  # one more floor would overshoot
+        tiles.append(t.with_objects(furnish(t, seed=len(tiles))))
+    raw = wings(tiles, per_wing)
     return _compose(raw, categorize=True, robot_radius=0.2), time.perf_counter() - t0
 
 
@@ -295,6 +298,8 @@ def main() -> int:
     ap.add_argument("--queries", type=int, default=40)
     ap.add_argument("--quick", action="store_true", help="small cases only, 15 queries")
     ap.add_argument("--cases", nargs="*", help=f"case names (default: all of {', '.join(CASES)})")
+    ap.add_argument("--json", type=Path, help="also write the rows to this JSON file")
+    ap.add_argument("--plot", type=Path, help="also draw build seconds against M cells to this PNG")
     ap.add_argument("--case", help=argparse.SUPPRESS)  # run one case in this process, print JSON
     args = ap.parse_args()
     if args.case:
@@ -304,6 +309,7 @@ def main() -> int:
     queries = 15 if args.quick else args.queries
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores", flush=True)
     print(HEAD, flush=True)
+    rows = []
     for name in names:
         proc = subprocess.run([sys.executable, __file__, "--case", name, "--queries", str(queries),
                                "--data", str(args.data)], capture_output=True, text=True, check=False)
@@ -311,9 +317,38 @@ def main() -> int:
             print(f"| {name:16s} | failed: {proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else '?'} |",
                   flush=True)
             continue
-        print(row(json.loads(proc.stdout.strip().splitlines()[-1])), flush=True)
+        rows.append(json.loads(proc.stdout.strip().splitlines()[-1]))
+        print(row(rows[-1]), flush=True)
     print(f"load average {os.getloadavg()[0]:.1f}")
+    if args.json:
+        args.json.write_text(json.dumps(rows, indent=1) + "\n")
+    if args.plot:
+        plot(rows, args.plot)
     return 0
+
+
+def plot(rows: list[dict], path: Path) -> None:
+    """Build seconds (wall clock, and CPU of the process and its workers) against M cells."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for kind, marker in (("magenta", "o"), ("wings", "s"), ("warehouse", "^"), ("stack", "D")):
+        sel = sorted((r for r in rows if r["name"].startswith(kind)), key=lambda r: r["cells"])
+        if sel:
+            mc = [r["cells"] / 1e6 for r in sel]
+            ax.plot(mc, [r["build_cpu"] for r in sel], marker=marker, label=f"{kind}: CPU s")
+            ax.plot(mc, [r["build_s"] for r in sel], marker=marker, linestyle=":", label=f"{kind}: wall s")
+    top = max(r["cells"] for r in rows) / 1e6
+    ax.plot([0, top], [0, top], color="grey", linewidth=0.8, label="1 s per M cells")
+    ax.set_xlabel("M cells")
+    ax.set_ylabel("planner build (s)")
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
 
 
 if __name__ == "__main__":

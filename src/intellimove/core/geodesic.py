@@ -222,23 +222,30 @@ def trace_steps(step: np.ndarray, node: int, *, open_: np.ndarray | None = None,
             return path
         nxt = cur + d
         if c:
-            p, moves = nxt, 1
-            while moves < 4:
-                d = s[p]
-                if not d:
-                    break
-                p += d
-                moves += 1
-            if moves == 4:
+            # moves 2-4 unchecked: a seed's step is 0, so a walk that reaches it stays there, and
+            # the last move taken is 0 exactly when the seeds were fewer moves away
+            p = nxt
+            d = s[p]
+            p += d
+            d = s[p]
+            p += d
+            d = s[p]
+            p += d
+            if d:
                 nxt = p
-                if c == 2:
-                    while moves < 16:
+                if c == 2:  # 12 more, four at a time
+                    for _ in range(3):
                         d = s[p]
+                        p += d
+                        d = s[p]
+                        p += d
+                        d = s[p]
+                        p += d
+                        d = s[p]
+                        p += d
                         if not d:
                             break
-                        p += d
-                        moves += 1
-                    if moves == 16:
+                    else:
                         nxt = p
         cur = nxt
         path.append(cur)

@@ -233,6 +233,7 @@ class SemanticPlanner:
         self.ranker: RoomRanker = ranker or PriorsRanker()
         self.resolver = GoalResolver(self.smap, self.ranker.knows)
         self.closed = {d.id for d in self.smap.doors.values() if not d.is_open}
+        self._default_costs: CostModel | None = None
         self._all: _Tables | None = None
         self._anchor_cache: _Bounded[tuple, np.ndarray] = _Bounded(9)
         self._cand_cache: _Bounded[tuple, tuple[np.ndarray, list[int]]] = _Bounded(512)
@@ -302,8 +303,7 @@ class SemanticPlanner:
         """Plan from ``start`` (a map-frame ``(x, y)`` in metres, or anything a goal can
         name) to ``goal``. Raises :class:`GoalNotFound` or :class:`NoPathError`."""
         t0, c0 = time.perf_counter(), time.thread_time()
-        costs = costs or CostModel()
-        costs = replace(costs, closed_doors=frozenset(costs.closed_doors | self.closed))
+        costs = self._with_closed(costs)
         resolved = self.resolve(goal)
         starts = self._starts(start)
         ranked: list[RankedRoom] = []
@@ -353,6 +353,16 @@ class SemanticPlanner:
             timing_ms={"semantic": (t1 - t0) * 1e3, "total": (t2 - t0) * 1e3,
                        "semantic_cpu": (c1 - c0) * 1e3, "total_cpu": (c2 - c0) * 1e3}, notes=notes,
         )
+
+    def _with_closed(self, costs: CostModel | None) -> CostModel:
+        """``costs`` (default: distance) with the map's closed doors closed too; the default
+        one is made once per set of closed doors."""
+        if costs is None:
+            closed = frozenset(self.closed)
+            if self._default_costs is None or self._default_costs.closed_doors != closed:
+                self._default_costs = CostModel(closed_doors=closed)
+            return self._default_costs
+        return replace(costs, closed_doors=frozenset(costs.closed_doors | self.closed))
 
     # --- costs without a metric path (the building planner combines floors with these) ------
     def start_point(self, start: Point | str | Goal) -> Point:
