@@ -160,3 +160,26 @@ def test_a_build_in_worker_processes_gives_the_graph_of_a_build_in_the_process(s
     fresh = SemanticPlanner(dataclasses.replace(smap), ranker=FurnishingRanker())
     a, b = planner.plan((1.5, 3.0), "desk"), fresh.plan((1.5, 3.0), "desk")
     assert a.semantic_path == b.semantic_path and np.array_equal(a.waypoints, b.waypoints)
+
+
+def test_fields_within_a_budget_are_made_again_on_demand_and_plan_the_same(smap):
+    free = SemanticPlanner(dataclasses.replace(smap), ranker=FurnishingRanker())
+    sizes = [rf.dist.nbytes + rf.step.nbytes for rf in free.navgraph.fields.values()]
+    budget = max(sizes) + min(sizes)  # the largest room's fields and little more
+    tight = SemanticPlanner(dataclasses.replace(smap), ranker=FurnishingRanker(), field_bytes=budget)
+    store = next(iter(tight.navgraph.fields.values())).store
+    assert store is not None and store.cache.nbytes <= budget
+    assert tight.navgraph.memory()["field distances"] == 0  # all of them in the store
+    rng = np.random.default_rng(1)
+    cm = free.navgraph.costmap
+    cells = np.argwhere(cm.traversable & (smap.room_labels > 0))
+    for r, c in cells[rng.choice(len(cells), 25, replace=False)]:
+        start = tuple(float(v) for v in cm.cell_to_world(r, c))
+        for goal in ("desk", "room:2", "kitchen"):
+            a, b = free.plan(start, goal), tight.plan(start, goal)
+            assert (a.mode, a.target, a.semantic_path, a.cost) == (b.mode, b.target, b.semantic_path, b.cost)
+            assert np.array_equal(a.waypoints, b.waypoints)
+    assert store.remade > 0 and store.cache.nbytes <= budget
+    for rid, rf in free.navgraph.fields.items():
+        assert np.array_equal(rf.dist, tight.navgraph.fields[rid].dist)
+

@@ -49,14 +49,16 @@ class MapEditor:
     """Edits one :class:`~intellimove.core.semantic_map.SemanticMap` in place (module docstring).
 
     ``robot_radius`` (m, default the map's) and ``opening_spacing`` (m) are those of the
-    navigation graph it keeps.
+    navigation graph it keeps; ``field_bytes`` bounds its fields if it builds it
+    (:func:`~.navgraph.build_navgraph`).
     """
 
     def __init__(self, smap: SemanticMap, *, robot_radius: float | None = None,
-                 opening_spacing: float = 0.5) -> None:
+                 opening_spacing: float = 0.5, field_bytes: int | None = None) -> None:
         self.smap = smap
         self.robot_radius = smap.robot_radius if robot_radius is None else float(robot_radius)
         self.opening_spacing = opening_spacing
+        self.field_bytes = field_bytes
         self._nav: NavGraph | None = None
         self._pending: set[str] = set()  # objects whose edges wait for the navigation graph
         self._listeners: list[Listener] = []
@@ -66,7 +68,8 @@ class MapEditor:
     def navgraph(self) -> NavGraph:
         """The navigation graph of the map as it is now (built on first use)."""
         if self._nav is None:
-            self._nav = navgraph(self.smap, robot_radius=self.robot_radius, opening_spacing=self.opening_spacing)
+            self._nav = navgraph(self.smap, robot_radius=self.robot_radius, opening_spacing=self.opening_spacing,
+                                 field_bytes=self.field_bytes)
             self._add_pending_edges()
         return self._nav
 

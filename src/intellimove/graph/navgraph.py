@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 import weakref
-from collections.abc import Hashable
+from collections.abc import Hashable, Iterator
 from dataclasses import dataclass, field, replace
 
 import cv2
@@ -90,6 +90,24 @@ class EdgeSources:
         return make() if self.cache is None else self.cache.get_or_make(self, make)
 
 
+class FieldStore:
+    """Room fields kept within ``max_bytes`` (least recently used go first); a field asked for
+    after it went is made again (:attr:`remade` counts those). A :class:`NavGraph` built with a
+    ``field_bytes`` budget keeps its fields here: plans in the rooms kept are as fast as ever, a
+    plan that starts or ends in a room whose fields went first pays for one room's searches."""
+
+    def __init__(self, max_bytes: int) -> None:
+        self.cache: ByteCache[tuple[np.ndarray, np.ndarray]] = ByteCache(max_bytes, "fields")
+        self.remade = 0
+
+    def get(self, rf: RoomField) -> tuple[np.ndarray, np.ndarray]:
+        hit = self.cache.get(rf)
+        if hit is None:
+            self.remade += 1
+            hit = self.cache.put(rf, _room_fields(rf.space.graph, rf.seeds))
+        return hit
+
+
 @dataclass(eq=False)
 class RoomField:
     """Distance fields of one room: ``dist[k, node]`` metres (float32) from source k and
@@ -97,18 +115,38 @@ class RoomField:
     the predecessor's node number minus the node's, 0 at the source's seeds; int16 where the
     room allows); ``open[node]`` how far a trace may skip there (0: one move, 1: four, 2:
     sixteen: :func:`skip_table`'s classes). ``pred`` and ``jump`` give the predecessors and
-    skip links as whole tables (made on each call; plans walk ``step`` instead)."""
+    skip links as whole tables (made on each call; plans walk ``step`` instead). ``seeds`` are
+    the sources' seeds; with a ``store`` (a budget in bytes: :class:`FieldStore`) the fields
+    live there and are made again from them when asked for after they went."""
 
     room: int
     space: RoomSpace
     kinds: list[str]  # "anchor" | "portal" | "corner", per row
     points: np.ndarray  # (k, 2) source positions, map frame
-    dist: np.ndarray  # (k, N) float32
-    step: np.ndarray  # (k, N) int16 or int32
+    _dist: np.ndarray | None  # (k, N) float32, when kept here
+    _step: np.ndarray | None  # (k, N) int16 or int32, when kept here
     open: np.ndarray  # (N,) uint8
     portal_rows: dict[int, int]  # portal index -> row
     anchor_row: int | None
     edges: EdgeSources | None = None
+    seeds: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
+    store: FieldStore | None = None
+
+    @property
+    def dist(self) -> np.ndarray:
+        """``(k, N)`` float32 metres from each source."""
+        if self._dist is not None:
+            return self._dist
+        assert self.store is not None
+        return self.store.get(self)[0]
+
+    @property
+    def step(self) -> np.ndarray:
+        """``(k, N)`` int16 (or int32) moves back towards each source."""
+        if self._step is not None:
+            return self._step
+        assert self.store is not None
+        return self.store.get(self)[1]
 
     @property
     def pred(self) -> np.ndarray:
@@ -132,11 +170,6 @@ class RoomField:
     def edge_dist(self) -> np.ndarray:
         """The semantic graph's fields of this room (:meth:`EdgeSources.dist`, made on demand)."""
         return self.edges.dist() if self.edges is not None else np.zeros((0, self.space.graph.n))
-
-    @property
-    def nbytes(self) -> int:
-        return int(self.dist.nbytes + self.step.nbytes + self.open.nbytes + self.points.nbytes)
-
 
 @dataclass(eq=False)
 class Target:
@@ -282,8 +315,9 @@ class NavGraph(EdgeLayer):
         pred = routing.pred
         j = np.broadcast_to(np.arange(pred.shape[1]), pred.shape)
         ok = pred >= 0
-        pairs = np.unique(np.stack([pred[ok], j[ok]], axis=1), axis=0)
-        for a, b in pairs.tolist():
+        pairs = np.unique(np.stack([pred[ok], j[ok]], axis=1), axis=0).tolist()
+        # room by room: with a field budget each room's fields are made again at most once
+        for a, b in sorted(pairs, key=lambda ab: routing.hop_room[(ab[0], ab[1])]):
             self.hop_path(a, b, routing.hop_room[(a, b)])
         return len(pairs)
 
@@ -309,9 +343,12 @@ class NavGraph(EdgeLayer):
         spaces = {id(rf.space): rf.space for rf in self.fields.values()}
         spaces.update({id(s.space): s.space for s in self.edge_sources.values()})
         edge_caches = {id(s.cache): s.cache for s in self.edge_sources.values() if s.cache is not None}
+        kept = [rf for rf in self.fields.values() if rf._dist is not None and rf._step is not None]
+        stores = {id(rf.store): rf.store for rf in self.fields.values() if rf.store is not None}
         return {
-            "field distances": sum(int(rf.dist.nbytes) for rf in self.fields.values()),
-            "field steps": sum(int(rf.step.nbytes) for rf in self.fields.values()),
+            "field distances": sum(int(rf._dist.nbytes) for rf in kept if rf._dist is not None),
+            "field steps": sum(int(rf._step.nbytes) for rf in kept if rf._step is not None),
+            "field store (bounded)": sum(st.cache.nbytes for st in stores.values()),
             "field skip classes": sum(int(rf.open.nbytes) for rf in self.fields.values()),
             "room cells": sum(s.graph.nbytes for s in spaces.values()),
             "targets": sum(t.nbytes for t in self.targets.values()),
@@ -539,38 +576,41 @@ def _room_fields(graph: RegionGraph, seeds: list[tuple[np.ndarray, np.ndarray]])
     return dist, step
 
 
-def _all_room_fields(rooms: list[tuple[RegionGraph, list]], workers: int | None) -> list[tuple[np.ndarray, np.ndarray]]:
-    """:func:`_room_fields` of every room, over worker processes (:mod:`.parallel`) when the
-    work is large enough and ``workers`` (default: the cores) allows: large rooms are split into
-    groups of sources so that the workers share them evenly."""
-    work = [g.n * len(s) for g, s in rooms]
-    total = sum(work)
+def _all_room_fields(rooms: list[tuple[RegionGraph, list]],
+                     workers: int | None) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+    """:func:`_room_fields` of every room, in order, over worker processes (:mod:`.parallel`)
+    when the work is large enough and ``workers`` (default: the cores) allows: large rooms are
+    split into groups of sources so that the workers share them evenly."""
+    total = sum(g.n * len(s) for g, s in rooms)
     w = parallel.default_workers() if workers is None else max(1, workers)
     if w <= 1 or total < parallel.MIN_PARALLEL_WORK:
-        return [_room_fields(g, s) for g, s in rooms]
+        yield from (_room_fields(g, s) for g, s in rooms)
+        return
     share = max(1, total // (4 * w))  # entries per task: about four tasks per worker
     tasks, owner = [], []
     for k, (g, s) in enumerate(rooms):
         per = max(1, share // max(1, g.n))
-        for a in range(0, len(s), per):
-            tasks.append((_room_fields, (g, s[a:a + per])))
+        for a in range(0, max(1, len(s)), per):
+            tasks.append((g, s[a:a + per]))
             owner.append(k)
-    parts: list[list[tuple[np.ndarray, np.ndarray]]] = [[] for _ in rooms]
-    for k, part in zip(owner, parallel.run_many(tasks, workers=w), strict=True):
-        parts[k].append(part)
-    out = []
-    for (g, _), got in zip(rooms, parts, strict=True):
-        if not got:
-            out.append(_room_fields(g, []))
-        elif len(got) == 1:
-            out.append(got[0])
-        else:
-            out.append((np.concatenate([d for d, _ in got]), np.concatenate([st for _, st in got])))
-    return out
+    parts = [0] * len(rooms)
+    for k in owner:
+        parts[k] += 1
+    done: list[tuple[np.ndarray, np.ndarray]] = []
+    for k, part in zip(owner, parallel.pmap(_room_fields_task, tasks, workers=w), strict=True):
+        done.append(part)  # a room's tasks are consecutive: its parts arrive together, in order
+        if len(done) == parts[k]:
+            yield done[0] if len(done) == 1 else (np.concatenate([d for d, _ in done]),
+                                                  np.concatenate([st for _, st in done]))
+            done = []
+
+
+def _room_fields_task(task: tuple[RegionGraph, list]) -> tuple[np.ndarray, np.ndarray]:
+    return _room_fields(*task)
 
 
 def build_navgraph(smap: SemanticMap, *, robot_radius: float | None = None, opening_spacing: float = 0.5,
-                   corners: bool = True, workers: int | None = None) -> NavGraph:
+                   corners: bool = True, workers: int | None = None, field_bytes: int | None = None) -> NavGraph:
     """Portals, fields, targets and the portal graph for ``smap`` (see module docstring);
     :func:`navgraph` is the same, kept while the map does not change.
 
@@ -578,6 +618,8 @@ def build_navgraph(smap: SemanticMap, *, robot_radius: float | None = None, open
     crossing points along doorways and openings; ``corners`` adds reflex corners as field sources.
     ``workers``: processes the rooms' fields may be computed in (default: one per core, when
     the floor is large enough: :mod:`.parallel`); the graph is the same either way.
+    ``field_bytes``: keep the rooms' fields within this many bytes (:class:`FieldStore`: those
+    that go are made again when a plan needs them); default: keep them all.
     """
     radius = smap.robot_radius if robot_radius is None else float(robot_radius)
     costmap = inflate(smap.grid, radius)
@@ -633,40 +675,53 @@ def build_navgraph(smap: SemanticMap, *, robot_radius: float | None = None, open
         anchor_row = 0 if kinds and kinds[0] == "anchor" else None
         assert narrow_anchor is not None  # the first source wanted is the anchor
         pending.append((rid, space, kinds, points, seeds, portal_rows, anchor_row, narrow_anchor))
-    for (rid, space, kinds, points, _, portal_rows, anchor_row, narrow_anchor), (dist, step) in zip(
+    # per room: its fields, then what is read off them (its targets, its portal-to-portal hops),
+    # so that a field budget (``field_bytes``) holds at most the fields kept and one room's
+    store = FieldStore(field_bytes) if field_bytes is not None else None
+    in_room: dict[int | None, list[ObjectInstance]] = {}
+    for obj in smap.objects.values():
+        in_room.setdefault(obj.room, []).append(obj)
+    room_targets: dict[int, Target | None] = {}
+    object_targets: dict[str, Target | None] = {}
+    hops: dict[tuple[int, int, int], tuple[float, int]] = {}
+    labels = smap.room_labels
+    for (rid, space, kinds, points, seeds, portal_rows, anchor_row, narrow_anchor), (dist, step) in zip(
             pending, _all_room_fields([(p[1].graph, p[4]) for p in pending], workers), strict=True):
         sources[rid] = _edge_sources(smap, costmap, space, closed, narrow_anchor, edge_cache)
-        fields[rid] = RoomField(rid, space, kinds, np.array(points).reshape(-1, 2), dist, step,
-                                _skip_classes(space), portal_rows, anchor_row, sources[rid])
-
-    targets: dict[str, Target] = {}
-    for rid, rf in fields.items():
+        rf = fields[rid] = RoomField(rid, space, kinds, np.array(points).reshape(-1, 2), dist, step,
+                                     _skip_classes(space), portal_rows, anchor_row, sources[rid],
+                                     seeds if store is not None else [])
         room = smap.rooms[rid]
-        labels = smap.room_labels
-        t = _target(rf, costmap, labels, room_node(rid), rid, room.anchor, 2 * res) or \
+        room_targets[rid] = _target(rf, costmap, labels, room_node(rid), rid, room.anchor, 2 * res) or \
             _target(rf, costmap, labels, room_node(rid), rid, room.anchor, 1.5)
-        if t is not None:
-            targets[t.node] = t
-    for obj in smap.objects.values():
-        t = _target(fields[obj.room], costmap, smap.room_labels, object_node(obj.id), obj.room, (obj.x, obj.y),
-                    object_reach(obj.size)) if obj.room in fields else None
-        if t:
-            targets[t.node] = t
-        else:
-            warnings.append(f"object:{obj.id} cannot be reached by a robot of radius {radius} m")
-
-    hops: dict[tuple[int, int, int], tuple[float, int]] = {}
-    for rid, rf in fields.items():
+        for obj in in_room.get(rid, []):
+            object_targets[obj.id] = _target(rf, costmap, labels, object_node(obj.id), rid, (obj.x, obj.y),
+                                             object_reach(obj.size))
         idx = list(rf.portal_rows.items())
         for a, (i, _) in enumerate(idx):
-            t = _target(rf, costmap, smap.room_labels, "", rid, portals[i].point, portals[i].reach,
-                        portals[i].rooms, sight=True)
+            t = _target(rf, costmap, labels, "", rid, portals[i].point, portals[i].reach, portals[i].rooms, sight=True)
             if t is None:
                 continue
             for j, row_j in idx[a + 1:]:
                 d = float(t.via[row_j])
                 if math.isfinite(d):
                     hops[(i, j, rid)] = (d, int(t.seed_of[row_j]))
+        if store is not None:
+            store.cache.put(rf, (dist, step))
+            rf._dist, rf._step, rf.store = None, None, store
+        del dist, step
+
+    targets: dict[str, Target] = {}
+    for rid in fields:
+        t = room_targets[rid]
+        if t is not None:
+            targets[t.node] = t
+    for obj in smap.objects.values():
+        t = object_targets.get(obj.id) if obj.room in fields else None
+        if t:
+            targets[t.node] = t
+        else:
+            warnings.append(f"object:{obj.id} cannot be reached by a robot of radius {radius} m")
     return NavGraph(weakref.ref(smap), costmap, radius, closed, sources, portals, fields, targets, hops, warnings)
 
 
@@ -721,45 +776,52 @@ def layers_signature(smap: SemanticMap) -> Hashable:
             tuple((o.id, o.x, o.y, o.size, o.room) for o in smap.objects.values()))
 
 
-def navgraph(smap: SemanticMap, *, robot_radius: float | None = None, opening_spacing: float = 0.5) -> NavGraph:
+def navgraph(smap: SemanticMap, *, robot_radius: float | None = None, opening_spacing: float = 0.5,
+             field_bytes: int | None = None) -> NavGraph:
     """The :class:`NavGraph` of ``smap`` for ``robot_radius`` metres (default: the map's),
-    built on first use and kept, per map object, while :func:`layers_signature` stays the same."""
+    built on first use (its fields within ``field_bytes``, if given: :func:`build_navgraph`)
+    and kept, per map object, while :func:`layers_signature` stays the same."""
     radius = smap.robot_radius if robot_radius is None else float(robot_radius)
     per_map = _cache(smap)
     signature = layers_signature(smap)
     hit = per_map.get((radius, opening_spacing))
     if hit is None or hit[0] != signature:
-        hit = (signature, build_navgraph(smap, robot_radius=radius, opening_spacing=opening_spacing))
+        hit = (signature, build_navgraph(smap, robot_radius=radius, opening_spacing=opening_spacing,
+                                         field_bytes=field_bytes))
         per_map[(radius, opening_spacing)] = hit
     elif hit[1].map_ref() is None:  # kept for a copy with the same layers that is gone
         hit[1].map_ref = weakref.ref(smap)
     return hit[1]
 
 
-def _planner_ready(smap: SemanticMap, radius: float | None, spacing: float) -> NavGraph:
+def _planner_ready(smap: SemanticMap, radius: float | None, spacing: float, field_bytes: int | None) -> NavGraph:
     """A worker's part of :func:`build_navgraphs`: the navigation graph of ``smap`` with the
     routing and the portal-to-portal paths of its default cost model (its closed doors closed)."""
-    nav = build_navgraph(smap, robot_radius=radius, opening_spacing=spacing, workers=1)
+    nav = build_navgraph(smap, robot_radius=radius, opening_spacing=spacing, workers=1, field_bytes=field_bytes)
     nav.trace_routes(nav.routing(CostModel(closed_doors=frozenset(d.id for d in smap.doors.values()
                                                                   if not d.is_open))))
     return nav
 
 
 def build_navgraphs(maps: list[SemanticMap], *, robot_radius: float | None = None, opening_spacing: float = 0.5,
-                    workers: int | None = None) -> list[NavGraph]:
+                    workers: int | None = None, field_bytes: int | None = None) -> list[NavGraph]:
     """The navigation graphs of several maps (a building's floors), one worker process per
     map (up to ``workers``, default the cores: :mod:`.parallel`), each with its default cost
     model's routing and portal paths made; each map keeps its own (:func:`navgraph` finds it).
-    The graphs are those :func:`navgraph` builds one by one."""
+    The graphs are those :func:`navgraph` builds one by one. ``field_bytes``: the budget of
+    all their fields together, shared in proportion to the maps' cells (:func:`build_navgraph`)."""
     w = parallel.default_workers() if workers is None else max(1, workers)
     todo = [m for m in maps if kept_navgraph(m, robot_radius=robot_radius, opening_spacing=opening_spacing) is None]
+    cells = sum(m.grid.data.size for m in maps)
+    budget = {id(m): None if field_bytes is None else int(field_bytes * m.grid.data.size / cells) for m in maps}
     if w > 1 and len(todo) > 1:
         # plain copies go to the workers: a map's own caches (graphs, rustworkx) stay here
-        built = parallel.run_many([(_planner_ready, (replace(m), robot_radius, opening_spacing)) for m in todo],
-                                  workers=min(w, len(todo)))
+        built = parallel.run_many([(_planner_ready, (replace(m), robot_radius, opening_spacing, budget[id(m)]))
+                                   for m in todo], workers=min(w, len(todo)))
         for m, nav in zip(todo, built, strict=True):
             remember(nav, m, opening_spacing)
-    return [navgraph(m, robot_radius=robot_radius, opening_spacing=opening_spacing) for m in maps]
+    return [navgraph(m, robot_radius=robot_radius, opening_spacing=opening_spacing, field_bytes=budget[id(m)])
+            for m in maps]
 
 
 def kept_navgraph(smap: SemanticMap, *, robot_radius: float | None = None,

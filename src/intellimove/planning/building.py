@@ -187,22 +187,27 @@ class BuildingPlanner:
     """Plans across the floors of ``building`` for one robot radius (m; default each floor
     map's). Builds one :class:`SemanticPlanner` per floor (``build_seconds`` per floor); the
     floors' navigation graphs are built side by side in worker processes when the building is
-    large (:data:`PARALLEL_CELLS`)."""
+    large (:data:`PARALLEL_CELLS`). ``field_bytes`` bounds the fields of all floors together
+    (shared by their cells; :class:`SemanticPlanner`)."""
 
     def __init__(self, building: Building, *, robot_radius: float | None = None,
-                 ranker: RoomRanker | None = None, costs: BuildingCosts | None = None) -> None:
+                 ranker: RoomRanker | None = None, costs: BuildingCosts | None = None,
+                 field_bytes: int | None = None) -> None:
         t0 = time.perf_counter()
         self.building = building
         self.costs = costs or BuildingCosts()
         self._check_closed(self.costs)  # before the (slow) per-floor planners
         self.planners: dict[str, SemanticPlanner] = {}
         self.build_seconds: dict[str, float] = {}
-        if sum(f.map.grid.data.size for f in building.floors) >= PARALLEL_CELLS:
+        cells = sum(f.map.grid.data.size for f in building.floors)
+        if cells >= PARALLEL_CELLS:
             # the floors' navigation graphs side by side, one worker process per floor
-            build_navgraphs([f.map for f in building.floors], robot_radius=robot_radius)
+            build_navgraphs([f.map for f in building.floors], robot_radius=robot_radius, field_bytes=field_bytes)
         for f in building.floors:
             t = time.perf_counter()
-            self.planners[f.name] = SemanticPlanner(f.map, robot_radius=robot_radius, ranker=ranker)
+            share = None if field_bytes is None else int(field_bytes * f.map.grid.data.size / cells)
+            self.planners[f.name] = SemanticPlanner(f.map, robot_radius=robot_radius, ranker=ranker,
+                                                    field_bytes=share)
             self.build_seconds[f.name] = time.perf_counter() - t
         order = building.floor_index
         self.ends: list[_End] = [_End(i, s, order[s.floor]) for i, c in enumerate(building.connectors)

@@ -216,18 +216,22 @@ class SemanticPlanner:
 
     ``smap`` is the map, or the :class:`~intellimove.graph.editor.MapEditor` that owns its
     changes (the planner then plans on the editor's navigation graph and follows its edits);
-    for a map, the planner makes its own editor (:attr:`editor`).
+    for a map, the planner makes its own editor (:attr:`editor`). ``field_bytes`` keeps the
+    rooms' fields within that many bytes when the planner builds the navigation graph (those
+    that go are made again when a plan starts or ends in their room); default: keep them all.
     """
 
     def __init__(self, smap: SemanticMap | MapEditor, *, robot_radius: float | None = None,
-                 ranker: RoomRanker | None = None, opening_spacing: float = 0.5) -> None:
+                 ranker: RoomRanker | None = None, opening_spacing: float = 0.5,
+                 field_bytes: int | None = None) -> None:
         t0 = time.perf_counter()
         if isinstance(smap, MapEditor):
             if robot_radius is not None and float(robot_radius) != smap.robot_radius:
                 raise MapValueError(f"robot radius {robot_radius} m differs from the editor's {smap.robot_radius} m")
             self.editor = smap
         else:
-            self.editor = MapEditor(smap, robot_radius=robot_radius, opening_spacing=opening_spacing)
+            self.editor = MapEditor(smap, robot_radius=robot_radius, opening_spacing=opening_spacing,
+                                    field_bytes=field_bytes)
         self.smap = self.editor.smap
         self.nav: NavGraph = self.editor.navgraph
         self.ranker: RoomRanker = ranker or PriorsRanker()
