@@ -13,7 +13,9 @@ Cases (each in its own process, so that its peak RSS is its own):
   (``_synthetic.warehouse``, 0.05 m cells);
 * ``stack 10 x N M``: ten copies of ``school__Valleceppi_P1_updated.xml`` 4 m apart with
   ``connectors: auto`` (its lift and stairways), imported at the resolution that gives N M cells
-  per floor, planned across floors by a ``BuildingPlanner`` (floors built in parallel).
+  per floor, planned across floors by a ``BuildingPlanner`` (floors built in parallel); with
+  ``, X GB fields`` the floors' fields are kept within X GB together (``field_bytes``: a plan
+  into a room whose fields went makes them again).
 
 Columns: **import** (s: reading, rasterising, categorising, furnishing and the map's graph; for
 the synthetic floors the tiling plus the graph), **build** (s: the planner's build from the
@@ -61,7 +63,7 @@ CASES = {
     "magenta 1 M": ("magenta", 1.0), "magenta 5 M": ("magenta", 5.0), "magenta 20 M": ("magenta", 20.0),
     "wings 20 M": ("wings", 20.0), "wings 50 M": ("wings", 50.0),
     "warehouse 20 M": ("warehouse", 20.0), "warehouse 50 M": ("warehouse", 50.0),
-    "stack 10 x 5 M": ("stack", 5.0),
+    "stack 10 x 5 M": ("stack", 5.0), "stack 10 x 5 M, 1.2 GB fields": ("stack", 5.0),
 }
 QUICK = ["magenta 1 M", "magenta 5 M", "warehouse 5 M", "stack 3 x 1 M"]
 
@@ -206,7 +208,8 @@ def run_floor(name: str, kind: str, mcells: float, data: Path, queries: int) -> 
             "astar_cost_ms": None if astar_cost is None else statistics.median(astar_cost)}
 
 
-def run_stack(name: str, floors: int, mcells: float, data: Path, queries: int) -> dict:
+def run_stack(name: str, floors: int, mcells: float, data: Path, queries: int,
+              field_bytes: int | None = None) -> dict:
     from intellimove.core.errors import NoPathError
     from intellimove.importers.floorplan import import_xml_file
     from intellimove.pipeline import import_building
@@ -230,7 +233,7 @@ def run_stack(name: str, floors: int, mcells: float, data: Path, queries: int) -
     gc.collect()
     rss0 = rss_mb()
     c0, t0 = cpu(), time.perf_counter()
-    planner = BuildingPlanner(building)
+    planner = BuildingPlanner(building, field_bytes=field_bytes)
     build_s, build_cpu = time.perf_counter() - t0, cpu() - c0
     rss1 = rss_mb()
     rng = random.Random(0)
@@ -270,8 +273,10 @@ def run_stack(name: str, floors: int, mcells: float, data: Path, queries: int) -
 def run_case(name: str, data: Path, queries: int) -> dict:
     kind, size = name.split(" ", 1)
     if kind == "stack":
+        size, _, budget = size.partition(", ")
         floors, _, mcells, _ = size.split(" ")
-        return run_stack(name, int(floors), float(mcells), data, queries)
+        field_bytes = int(float(budget.split(" ")[0]) * 2**30) if budget else None
+        return run_stack(name, int(floors), float(mcells), data, queries, field_bytes)
     return run_floor(name, kind, float(size.split(" ")[0]), data, queries)
 
 
@@ -283,13 +288,13 @@ def row(r: dict) -> str:
     else:
         astar = (f"{r['astar_ms']:6.1f} {r['astar_ms'] / r['p50']:4.0f}x, {r['astar_cost_ms']:6.1f} "
                  f"{r['astar_cost_ms'] / r['p50']:4.0f}x")
-    return (f"| {r['name']:16s} | {mc:6.2f} | {r['import_s']:6.1f} | {r['build_s']:6.1f} | "
+    return (f"| {r['name']:29s} | {mc:6.2f} | {r['import_s']:6.1f} | {r['build_s']:6.1f} | "
             f"{r['build_cpu'] / mc:5.2f} | {r['first_ms']:6.1f} | {r['p50']:5.2f} / {r['p99']:5.2f} | "
             f"{r['rss']:6.0f} | {held} ({r['grow_b_cell']:4.0f}) | {astar} |")
 
 
-HEAD = ("| case             | M cells | import s | build s | CPU s/M | first ms | plan p50 / p99 ms | peak RSS MB "
-        "| B/cell (RSS) | A* ms, ratio: unit / cost+1 weights |\n|---|---|---|---|---|---|---|---|---|---|")
+HEAD = ("| case                          | M cells | import s | build s | CPU s/M | first ms | plan p50 / p99 ms "
+        "| peak RSS MB | B/cell (RSS) | A* ms, ratio: unit / cost+1 weights |\n|---|---|---|---|---|---|---|---|---|---|")
 
 
 def main() -> int:
@@ -314,7 +319,7 @@ def main() -> int:
         proc = subprocess.run([sys.executable, __file__, "--case", name, "--queries", str(queries),
                                "--data", str(args.data)], capture_output=True, text=True, check=False)
         if proc.returncode != 0:
-            print(f"| {name:16s} | failed: {proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else '?'} |",
+            print(f"| {name:29s} | failed: {proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else '?'} |",
                   flush=True)
             continue
         rows.append(json.loads(proc.stdout.strip().splitlines()[-1]))
