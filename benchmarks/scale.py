@@ -294,7 +294,8 @@ def row(r: dict) -> str:
 
 
 HEAD = ("| case                          | M cells | import s | build s | CPU s/M | first ms | plan p50 / p99 ms "
-        "| peak RSS MB | B/cell (RSS) | A* ms, ratio: unit / cost+1 weights |\n|---|---|---|---|---|---|---|---|---|---|")
+        "| peak RSS MB | B/cell (RSS) | A* ms, ratio: unit / cost+1 weights |\n"
+        "|---|---|---|---|---|---|---|---|---|---|")
 
 
 def main() -> int:
