@@ -65,7 +65,10 @@ def reachable_cells(costmap: Costmap, labels: np.ndarray, point: tuple[float, fl
     if r0 >= r1 or c0 >= c1:
         return empty
     lab = labels[r0:r1, c0:c1]
-    walk = (costmap.data[r0:r1, c0:c1] < COST_INSCRIBED) & np.isin(lab, rooms)
+    ours = lab == rooms[0]
+    for r in rooms[1:]:
+        ours |= lab == r
+    walk = (costmap.data[r0:r1, c0:c1] < COST_INSCRIBED) & ours
     rr, cc = np.nonzero(walk)
     if len(rr) == 0:
         return empty
@@ -77,10 +80,15 @@ def reachable_cells(costmap: Costmap, labels: np.ndarray, point: tuple[float, fl
         return empty
     _, comp = cv2.connectedComponents(walk.astype(np.uint8), connectivity=4)
     pieces = comp[rr, cc]
+    candidates = np.unique(pieces[near])
+    if len(candidates) == 1:  # one piece within reach: it is the one
+        m = near & (pieces == candidates[0])
+        return rr[m] + r0, cc[m] + c0, d[m]
     best, best_key = -1, None
-    for piece in np.unique(pieces[near]):
+    for piece in candidates:
         m = near & (pieces == piece)
-        key = (-len(np.unique(lab[rr[m], cc[m]])), float(d[m].min()))
+        spans = 1 if len(rooms) == 1 else len(np.unique(lab[rr[m], cc[m]]))
+        key = (-spans, float(d[m].min()))
         if best_key is None or key < best_key:
             best, best_key = int(piece), key
     m = near & (pieces == best)
