@@ -233,7 +233,7 @@ def run_stack(name: str, floors: int, mcells: float, data: Path, queries: int,
     gc.collect()
     rss0 = rss_mb()
     c0, t0 = cpu(), time.perf_counter()
-    planner = BuildingPlanner(building, field_bytes=field_bytes)
+    planner = BuildingPlanner(building, **({} if field_bytes is None else {"field_bytes": field_bytes}))
     build_s, build_cpu = time.perf_counter() - t0, cpu() - c0
     rss1 = rss_mb()
     rng = random.Random(0)
