@@ -42,6 +42,7 @@ from ..core.errors import GoalNotFound, IntelliMoveError, MapValueError, NoPathE
 from ..core.semantic_map import Room
 from ..graph.costs import CostModel
 from ..graph.editor import ChangeKind, MapChange
+from ..graph.navgraph import build_navgraphs
 from ..places.rankers import RoomRanker
 from .goals import Goal, ResolvedGoal
 from .planner import Plan, SemanticPlanner
@@ -177,21 +178,36 @@ class _End:
     floor_idx: int
 
 
+#: Cells of all floors from which a building's floors are built in worker processes
+#: (:func:`~intellimove.graph.navgraph.build_navgraphs`); smaller buildings build in the process.
+PARALLEL_CELLS = 2_000_000
+
+
 class BuildingPlanner:
     """Plans across the floors of ``building`` for one robot radius (m; default each floor
-    map's). Builds one :class:`SemanticPlanner` per floor (``build_seconds`` per floor)."""
+    map's). Builds one :class:`SemanticPlanner` per floor (``build_seconds`` per floor); the
+    floors' navigation graphs are built side by side in worker processes when the building is
+    large (:data:`PARALLEL_CELLS`). ``field_bytes`` bounds the fields of all floors together
+    (shared by their cells; :class:`SemanticPlanner`)."""
 
     def __init__(self, building: Building, *, robot_radius: float | None = None,
-                 ranker: RoomRanker | None = None, costs: BuildingCosts | None = None) -> None:
+                 ranker: RoomRanker | None = None, costs: BuildingCosts | None = None,
+                 field_bytes: int | None = None) -> None:
         t0 = time.perf_counter()
         self.building = building
         self.costs = costs or BuildingCosts()
         self._check_closed(self.costs)  # before the (slow) per-floor planners
         self.planners: dict[str, SemanticPlanner] = {}
         self.build_seconds: dict[str, float] = {}
+        cells = sum(f.map.grid.data.size for f in building.floors)
+        if cells >= PARALLEL_CELLS:
+            # the floors' navigation graphs side by side, one worker process per floor
+            build_navgraphs([f.map for f in building.floors], robot_radius=robot_radius, field_bytes=field_bytes)
         for f in building.floors:
             t = time.perf_counter()
-            self.planners[f.name] = SemanticPlanner(f.map, robot_radius=robot_radius, ranker=ranker)
+            share = None if field_bytes is None else int(field_bytes * f.map.grid.data.size / cells)
+            self.planners[f.name] = SemanticPlanner(f.map, robot_radius=robot_radius, ranker=ranker,
+                                                    field_bytes=share)
             self.build_seconds[f.name] = time.perf_counter() - t
         order = building.floor_index
         self.ends: list[_End] = [_End(i, s, order[s.floor]) for i, c in enumerate(building.connectors)

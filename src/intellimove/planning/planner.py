@@ -146,7 +146,7 @@ def _room_table(targets: list[Target], cols: np.ndarray) -> _RoomTable:
     ts = [targets[i] for i in cols]
     return _RoomTable(
         cols, np.stack([t.via for t in ts], axis=1),
-        np.concatenate([t.points[t.sample] for t in ts]), np.concatenate([t.offsets[t.sample] for t in ts]),
+        np.concatenate([t.sample_points for t in ts]), np.concatenate([t.sample_offsets for t in ts]),
         np.repeat(np.arange(len(ts)), [len(t.sample) for t in ts]), np.concatenate([t.sample for t in ts]))
 
 
@@ -216,24 +216,28 @@ class SemanticPlanner:
 
     ``smap`` is the map, or the :class:`~intellimove.graph.editor.MapEditor` that owns its
     changes (the planner then plans on the editor's navigation graph and follows its edits);
-    for a map, the planner makes its own editor (:attr:`editor`).
+    for a map, the planner makes its own editor (:attr:`editor`). ``field_bytes`` keeps the
+    rooms' fields within that many bytes when the planner builds the navigation graph (those
+    that go are made again when a plan starts or ends in their room); default: keep them all.
     """
 
     def __init__(self, smap: SemanticMap | MapEditor, *, robot_radius: float | None = None,
-                 ranker: RoomRanker | None = None, opening_spacing: float = 0.5) -> None:
+                 ranker: RoomRanker | None = None, opening_spacing: float = 0.5,
+                 field_bytes: int | None = None) -> None:
         t0 = time.perf_counter()
         if isinstance(smap, MapEditor):
             if robot_radius is not None and float(robot_radius) != smap.robot_radius:
                 raise MapValueError(f"robot radius {robot_radius} m differs from the editor's {smap.robot_radius} m")
             self.editor = smap
         else:
-            self.editor = MapEditor(smap, robot_radius=robot_radius, opening_spacing=opening_spacing)
+            self.editor = MapEditor(smap, robot_radius=robot_radius, opening_spacing=opening_spacing,
+                                    field_bytes=field_bytes)
         self.smap = self.editor.smap
         self.nav: NavGraph = self.editor.navgraph
-        self.nav.trace_all()
         self.ranker: RoomRanker = ranker or PriorsRanker()
         self.resolver = GoalResolver(self.smap, self.ranker.knows)
         self.closed = {d.id for d in self.smap.doors.values() if not d.is_open}
+        self._default_costs: CostModel | None = None
         self._all: _Tables | None = None
         self._anchor_cache: _Bounded[tuple, np.ndarray] = _Bounded(9)
         self._cand_cache: _Bounded[tuple, tuple[np.ndarray, list[int]]] = _Bounded(512)
@@ -243,6 +247,8 @@ class SemanticPlanner:
         default = CostModel(closed_doors=frozenset(self.closed))
         self._candidates([])
         self._anchor_costs(default, self.nav.routing(default))
+        # the portal-to-portal paths plans under it can use (others: traced on first use)
+        self.nav.trace_routes(self.nav.routing(default))
         self.build_seconds = time.perf_counter() - t0
 
     @property
@@ -301,8 +307,7 @@ class SemanticPlanner:
         """Plan from ``start`` (a map-frame ``(x, y)`` in metres, or anything a goal can
         name) to ``goal``. Raises :class:`GoalNotFound` or :class:`NoPathError`."""
         t0, c0 = time.perf_counter(), time.thread_time()
-        costs = costs or CostModel()
-        costs = replace(costs, closed_doors=frozenset(costs.closed_doors | self.closed))
+        costs = self._with_closed(costs)
         resolved = self.resolve(goal)
         starts = self._starts(start)
         ranked: list[RankedRoom] = []
@@ -352,6 +357,16 @@ class SemanticPlanner:
             timing_ms={"semantic": (t1 - t0) * 1e3, "total": (t2 - t0) * 1e3,
                        "semantic_cpu": (c1 - c0) * 1e3, "total_cpu": (c2 - c0) * 1e3}, notes=notes,
         )
+
+    def _with_closed(self, costs: CostModel | None) -> CostModel:
+        """``costs`` (default: distance) with the map's closed doors closed too; the default
+        one is made once per set of closed doors."""
+        if costs is None:
+            closed = frozenset(self.closed)
+            if self._default_costs is None or self._default_costs.closed_doors != closed:
+                self._default_costs = CostModel(closed_doors=closed)
+            return self._default_costs
+        return replace(costs, closed_doors=frozenset(costs.closed_doors | self.closed))
 
     # --- costs without a metric path (the building planner combines floors with these) ------
     def start_point(self, start: Point | str | Goal) -> Point:
@@ -504,7 +519,21 @@ class SemanticPlanner:
         row, col = (int(v) for v in cm.world_to_cell(*point))
         if not cm.in_bounds(row, col):
             raise NoPathError(f"start ({point[0]:.2f}, {point[1]:.2f}) lies outside the map")
-        k = math.ceil(SNAP_RADIUS / cm.resolution)
+        # the 3 x 3 cells around it first: a cell farther in index is at least 1.5 cells away,
+        # so a walkable one nearer than that is the one the whole snapping window would give
+        found = self._snap(point, row, col, 1, 1.5 * cm.resolution)
+        if found is None:
+            found = self._snap(point, row, col, math.ceil(SNAP_RADIUS / cm.resolution), math.inf)
+        if found is not None:
+            return found
+        raise NoPathError(f"start ({point[0]:.2f}, {point[1]:.2f}) is not on free space: no cell a robot of "
+                          f"radius {self.robot_radius} m can stand on within {SNAP_RADIUS} m")
+
+    def _snap(self, point: Point, row: int, col: int, k: int, bound: float) -> _Start | None:
+        """The start on the walkable room cell nearest map ``point`` (m) among those within
+        ``k`` cells of ``(row, col)`` (ties: the first in row-major order) and ``SNAP_RADIUS``
+        of it, if nearer than ``bound`` metres; else ``None``."""
+        cm = self.nav.costmap
         r0, c0 = max(0, row - k), max(0, col - k)
         labels = self.smap.room_labels[r0:row + k + 1, c0:col + k + 1]
         walk = (cm.data[r0:row + k + 1, c0:col + k + 1] < 253) & (labels > 0)
@@ -513,7 +542,7 @@ class SemanticPlanner:
             x, y = cm.cell_to_world(rr + r0, cc + c0)
             d = np.hypot(x - point[0], y - point[1])
             for i in np.argsort(d, kind="stable"):
-                if d[i] > SNAP_RADIUS:
+                if d[i] > SNAP_RADIUS or d[i] >= bound:
                     break
                 room = int(labels[rr[i], cc[i]])
                 rf = self.nav.fields.get(room)
@@ -523,8 +552,7 @@ class SemanticPlanner:
                                                 cc[i] + c0 - rf.space.window[1].start])
                 if node >= 0:
                     return _Start(point, room, node, float(d[i]), rf.dist[:, node].astype(np.float64) + float(d[i]))
-        raise NoPathError(f"start ({point[0]:.2f}, {point[1]:.2f}) is not on free space: no cell a robot of "
-                          f"radius {self.robot_radius} m can stand on within {SNAP_RADIUS} m")
+        return None
 
     def _specs(self, resolved: ResolvedGoal) -> list[Spec]:
         targets = self.nav.targets
@@ -718,7 +746,7 @@ class SemanticPlanner:
         spec = route.spec
         if route.kind == "los":
             assert isinstance(spec, Target)
-            add(cell(spec.points[route.row]))
+            add(cell(spec.sample_points[int(np.flatnonzero(spec.sample == route.row)[0])]))
         elif route.kind == "direct":
             assert isinstance(spec, Target)
             there = traced_cells(rf_s, route.row, st.node)
