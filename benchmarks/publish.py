@@ -4,13 +4,16 @@
                                                          # replaces its section of docs/benchmarks.md
     python benchmarks/publish.py --list                  # the benchmarks and the date of their section
 
-Each benchmark has one section in ``docs/benchmarks.md`` between ``<!-- bench:NAME -->`` and
-``<!-- /bench:NAME -->``: its protocol (the benchmark's own docstring), the command that ran, the
-commit it ran on (``git describe``; ``+dirty`` when the tree had changes), the date, the machine's
-load and what the benchmark printed on stdout, verbatim. The section is written only when the
-benchmark exits 0, and the page is replaced in one rename: a figure in the docs is always one a
-benchmark printed on a named commit. ``tests/test_benchmarks_doc.py`` checks that every benchmark
-has its section.
+Each run has one section in ``docs/benchmarks.md`` between ``<!-- bench:KEY -->`` and
+``<!-- /bench:KEY -->``, its key the benchmark's name and its arguments (``room_segmentation
+--no-clean`` is a section of its own beside ``room_segmentation``): its protocol (the
+benchmark's own docstring), the command that ran, the commit it ran on (``+dirty`` when the tree
+had changes), the date, the machine's load and what the benchmark printed on stdout, verbatim.
+The section is written only when the benchmark exits 0, and the page is replaced in one rename:
+a figure in the docs is always one a benchmark printed on a named commit (the page's own changes
+do not make a commit dirty).
+``tests/test_docs.py`` checks that every benchmark has a section and that the README's headline
+figures appear in the section of the command they name.
 """
 
 from __future__ import annotations
@@ -52,19 +55,20 @@ def commit() -> str:
         return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True).stdout.strip()
 
     rev = git("rev-parse", "--short=12", "HEAD") or "unknown"
-    return rev + ("+dirty" if git("status", "--porcelain", "--untracked-files=no") else "")
+    dirty = git("status", "--porcelain", "--untracked-files=no", "--", ".", f":!{PAGE.relative_to(ROOT)}")
+    return rev + ("+dirty" if dirty else "")
 
 
-def section(name: str, command: str, output: str, rev: str) -> str:
+def section(name: str, key: str, command: str, output: str, rev: str) -> str:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     when = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
     body = protocol(name)
-    return (f"<!-- bench:{name} -->\n## {name}\n\n{body}\n\n`{command}` on commit `{rev}`, {when}, load average "
-            f"{load:.1f} at the end:\n\n````text\n{output.rstrip()}\n````\n<!-- /bench:{name} -->\n")
+    return (f"<!-- bench:{key} -->\n## {key}\n\n{body}\n\n`{command}` on commit `{rev}`, {when}, load average "
+            f"{load:.1f} at the end:\n\n````text\n{output.rstrip()}\n````\n<!-- /bench:{key} -->\n")
 
 
-def replace_section(page: str, name: str, text: str) -> str:
-    pattern = re.compile(rf"<!-- bench:{re.escape(name)} -->.*?<!-- /bench:{re.escape(name)} -->\n", re.S)
+def replace_section(page: str, key: str, text: str) -> str:
+    pattern = re.compile(rf"<!-- bench:{re.escape(key)} -->.*?<!-- /bench:{re.escape(key)} -->\n", re.S)
     if pattern.search(page):
         return pattern.sub(lambda _: text, page)
     return page.rstrip("\n") + "\n\n" + text
@@ -86,8 +90,10 @@ def main() -> None:
     page = PAGE.read_text(encoding="utf-8") if PAGE.is_file() else HEAD
     if a.list or a.name is None:
         for name in benchmarks():
-            m = re.search(rf"<!-- bench:{name} -->.*?on commit `([^`]*)`, ([^,]*),", page, re.S)
-            print(f"{name:<22} {'(no section yet)' if m is None else m.group(1) + ', ' + m.group(2)}")
+            pattern = rf"<!-- bench:({re.escape(name)}(?: [^>]*?)?) -->.*?on commit `([^`]*)`, ([^,]*),"
+            runs = re.findall(pattern, page, re.S)
+            for key, rev, when in runs or [(name, "(no section yet)", "")]:
+                print(f"{key:<36} {rev}{', ' + when if when else ''}")
         return
     if a.name not in benchmarks():
         raise SystemExit(f"publish.py: no benchmark {a.name!r} (benchmarks: {', '.join(benchmarks())})")
@@ -98,8 +104,10 @@ def main() -> None:
     if proc.returncode != 0:
         raise SystemExit(f"publish.py: {command} exited with {proc.returncode}; {PAGE.name} left as it was")
     sys.stdout.write(proc.stdout)
-    write_page(replace_section(page, a.name, section(a.name, command, proc.stdout, rev)))
-    print(f"\n(written to {PAGE.relative_to(ROOT)}, section '{a.name}', commit {rev})")
+    key = " ".join([a.name, *a.args])
+    page = PAGE.read_text(encoding="utf-8") if PAGE.is_file() else HEAD  # another run may have written meanwhile
+    write_page(replace_section(page, key, section(a.name, key, command, proc.stdout, rev)))
+    print(f"\n(written to {PAGE.relative_to(ROOT)}, section '{key}', commit {rev})")
 
 
 if __name__ == "__main__":
