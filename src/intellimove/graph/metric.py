@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 import cv2
 import numpy as np
 
-from ..core.geodesic import trace
+from ..core.geodesic import trace_steps
 from ..core.grid import COST_INSCRIBED, Costmap
 
 if TYPE_CHECKING:
@@ -121,7 +121,7 @@ def octile(p: tuple[float, float], q: tuple[float, float]) -> float:
 def traced_cells(rf: RoomField, row: int, node: int, *, costmap: Costmap | None = None,
                  sees: tuple[float, float] | None = None) -> np.ndarray:
     """Global ``(row, col)`` cells from ``node`` back to the seeds of source ``row`` (in open
-    space only every few: the field's ``jump`` links, :func:`~.precompute.skip_table`); with
+    space only every few: the skips of :func:`~intellimove.core.geodesic.trace_steps`); with
     ``costmap`` and ``sees`` it stops early at a cell with a line of sight to that map point
     (the rest of the way is then a straight step)."""
     r0, c0 = rf.space.window[0].start, rf.space.window[1].start
@@ -133,7 +133,7 @@ def traced_cells(rf: RoomField, row: int, node: int, *, costmap: Costmap | None 
         def stop(n: int) -> bool:
             r, c = cells[n].tolist()
             return _sight(costmap, (r + r0, c + c0), target)
-    return cells[trace(rf.pred[row], node, jump=rf.jump[row], stop=stop, first=8)] + [r0, c0]
+    return cells[trace_steps(rf.step[row], node, open_=rf.open, stop=stop, first=8)] + [r0, c0]
 
 
 def simplify(costmap: Costmap, points: np.ndarray) -> np.ndarray:
@@ -155,7 +155,10 @@ def _kept(run: np.ndarray, simplified: np.ndarray) -> np.ndarray:
     kept at both places."""
     keys = np.ascontiguousarray(run, dtype=np.float32).view(np.int64).ravel()
     wanted = np.ascontiguousarray(simplified, dtype=np.float32).view(np.int64).ravel()
-    out = np.flatnonzero((keys[:, None] == wanted[None, :]).any(axis=1))
+    if len(keys) * len(wanted) <= 1 << 16:
+        out = np.flatnonzero((keys[:, None] == wanted[None, :]).any(axis=1))
+    else:  # the same, without a len(run) x len(simplified) table
+        out = np.flatnonzero(np.isin(keys, wanted))
     if len(out) == 0 or out[0] != 0:
         out = np.r_[0, out]
     return out if out[-1] == len(run) - 1 else np.r_[out, len(run) - 1]
@@ -171,7 +174,11 @@ def _split_blocked(costmap: Costmap, points: np.ndarray, kept: np.ndarray) -> np
         # moves, skips in open space, straight steps to crossing points from seeds in sight,
         # pieces between doors simplified (and checked) at build time
         a, b = a[long], b[long]
-        bad = ~segments_clear(costmap.data, points[a], points[b])
+        if len(a) == 1:  # the common case: one segment, checked with scalar set-up (same answer)
+            pa, pb = points[a[0]].tolist(), points[b[0]].tolist()
+            bad = np.array([not _sight(costmap, (pa[0], pa[1]), (pb[0], pb[1]))])
+        else:
+            bad = ~segments_clear(costmap.data, points[a], points[b])
         if not bad.any():
             return kept
         a, b = a[bad], b[bad]

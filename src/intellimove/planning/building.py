@@ -41,8 +41,10 @@ from ..core.building import LIFT_PER_FLOOR, LIFT_WAIT, STAIRS_PER_FLOOR, Buildin
 from ..core.errors import GoalNotFound, IntelliMoveError, MapValueError, NoPathError, brief
 from ..core.semantic_map import Room
 from ..graph.costs import CostModel
+from ..graph.editor import ChangeKind, MapChange
+from ..graph.navgraph import build_navgraphs
 from ..places.rankers import RoomRanker
-from .goals import Goal
+from .goals import Goal, ResolvedGoal
 from .planner import Plan, SemanticPlanner
 
 Point = tuple[float, float]
@@ -176,21 +178,36 @@ class _End:
     floor_idx: int
 
 
+#: Cells of all floors from which a building's floors are built in worker processes
+#: (:func:`~intellimove.graph.navgraph.build_navgraphs`); smaller buildings build in the process.
+PARALLEL_CELLS = 2_000_000
+
+
 class BuildingPlanner:
     """Plans across the floors of ``building`` for one robot radius (m; default each floor
-    map's). Builds one :class:`SemanticPlanner` per floor (``build_seconds`` per floor)."""
+    map's). Builds one :class:`SemanticPlanner` per floor (``build_seconds`` per floor); the
+    floors' navigation graphs are built side by side in worker processes when the building is
+    large (:data:`PARALLEL_CELLS`). ``field_bytes`` bounds the fields of all floors together
+    (shared by their cells; :class:`SemanticPlanner`)."""
 
     def __init__(self, building: Building, *, robot_radius: float | None = None,
-                 ranker: RoomRanker | None = None, costs: BuildingCosts | None = None) -> None:
+                 ranker: RoomRanker | None = None, costs: BuildingCosts | None = None,
+                 field_bytes: int | None = None) -> None:
         t0 = time.perf_counter()
         self.building = building
         self.costs = costs or BuildingCosts()
         self._check_closed(self.costs)  # before the (slow) per-floor planners
         self.planners: dict[str, SemanticPlanner] = {}
         self.build_seconds: dict[str, float] = {}
+        cells = sum(f.map.grid.data.size for f in building.floors)
+        if cells >= PARALLEL_CELLS:
+            # the floors' navigation graphs side by side, one worker process per floor
+            build_navgraphs([f.map for f in building.floors], robot_radius=robot_radius, field_bytes=field_bytes)
         for f in building.floors:
             t = time.perf_counter()
-            self.planners[f.name] = SemanticPlanner(f.map, robot_radius=robot_radius, ranker=ranker)
+            share = None if field_bytes is None else int(field_bytes * f.map.grid.data.size / cells)
+            self.planners[f.name] = SemanticPlanner(f.map, robot_radius=robot_radius, ranker=ranker,
+                                                    field_bytes=share)
             self.build_seconds[f.name] = time.perf_counter() - t
         order = building.floor_index
         self.ends: list[_End] = [_End(i, s, order[s.floor]) for i, c in enumerate(building.connectors)
@@ -201,8 +218,18 @@ class BuildingPlanner:
         self._walk_cache: dict[tuple, np.ndarray] = {}
         self._apsp_cache: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
         self._goal_cache: dict[tuple, float] = {}
+        for p in self.planners.values():
+            p.editor.subscribe(self._follow)
         self._apsp(self.costs, CostModel())  # the default model's walks, computed at build
         self.total_build_seconds = time.perf_counter() - t0
+
+    def _follow(self, change: MapChange) -> None:
+        """After an edit of a floor: a door opened or closed changes the walks between connector
+        ends; any edit may change what a goal costs from them."""
+        if change.kind is ChangeKind.DOOR:
+            self._walk_cache.clear()
+            self._apsp_cache.clear()
+        self._goal_cache.clear()
 
     # --- the connector graph --------------------------------------------------------------
     def _check_closed(self, costs: BuildingCosts) -> None:
@@ -281,20 +308,9 @@ class BuildingPlanner:
         (one for a goal the building holds; for a discovery, the rooms of each score level of
         the whole building's ranking, best first), and the mode."""
         names = [floor] if floor is not None else [f.name for f in self.building.floors]
-        found: dict[str, str | tuple[str, ...]] = {}
-        discovery: dict[str, Any] = {}
-        errors: list[str] = []
-        for name in names:
-            p = self.planners[name]
-            try:
-                r = p.resolve(text)
-            except GoalNotFound as e:
-                errors.append(str(e))
-                continue
-            if r.is_discovery:
-                discovery[name] = r
-            elif r.nodes:
-                found[name] = text
+        resolved, errors = self._resolve_on(names, text)
+        found: dict[str, str | tuple[str, ...]] = {n: text for n, r in resolved.items() if r.nodes}
+        discovery = {n: r for n, r in resolved.items() if r.is_discovery}
         if found:
             return [found], "targeted"
         if discovery:
@@ -333,20 +349,24 @@ class BuildingPlanner:
             self._goal_cache[key] = v
         return v
 
+    def _resolve_on(self, floors: list[str], goal: str | Goal) -> tuple[dict[str, ResolvedGoal], list[str]]:
+        """What ``goal`` names on each of ``floors`` (those where it names something), and the
+        messages of the floors where it names nothing."""
+        resolved: dict[str, ResolvedGoal] = {}
+        errors: list[str] = []
+        for name in floors:
+            try:
+                resolved[name] = self.planners[name].resolve(goal)
+            except GoalNotFound as e:
+                errors.append(str(e))
+        return resolved, errors
+
     def start_floor(self, start: str | Goal) -> str:
         """The one floor a start given by name (``lobby``, ``desk#2``) is on, or
         :class:`GoalNotFound` when it names nothing on any floor or something on several (the
         message lists them: give the floor)."""
-        floors: list[str] = []
-        errors: list[str] = []
-        for name, p in self.planners.items():
-            try:
-                r = p.resolve(start)
-            except GoalNotFound as e:
-                errors.append(str(e))
-                continue
-            if r.nodes:
-                floors.append(name)
+        resolved, errors = self._resolve_on(list(self.planners), start)
+        floors = [n for n, r in resolved.items() if r.nodes]
         text = start if isinstance(start, str) else start.text()
         if not floors:
             raise GoalNotFound(f"start {text!r} names nothing on any floor of building {self.building.name!r}"
