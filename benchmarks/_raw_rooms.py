@@ -34,6 +34,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import statistics
 import tempfile
 import time
@@ -248,7 +249,9 @@ def end_to_end(data: Path, picture_path: Path | None = None) -> None:
     if not log.is_file() or not (bench / "lab_intel.png").is_file():
         print("\nend to end: intel.gfs.log or lab_intel.png missing; skipped")
         return
-    cache = Path(tempfile.gettempdir()) / "intellimove-bench" / "intel_slam" / "map.yaml"
+    slam_code = sorted((Path(__file__).resolve().parents[1] / "src" / "intellimove" / "slam").glob("*.py"))
+    code = hashlib.sha256(b"".join(f.read_bytes() for f in slam_code))  # the map of this code, not an older one
+    cache = Path(tempfile.gettempdir()) / "intellimove-bench" / f"intel_slam-{code.hexdigest()[:12]}" / "map.yaml"
     t0 = time.perf_counter()
     if cache.is_file():
         grid = load_map(cache)

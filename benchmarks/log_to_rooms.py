@@ -24,7 +24,9 @@ turns on the spot at each room. Then it runs the user's command, ``python -m int
   count as missed; *laid*: B's rooms grown over the floor's free cells through free space (each
   takes the nearest room), as the room benchmark's prediction covers a plan. Recall / precision
   as ``evaluation.rooms.score`` defines them (parts of <= 100 px left out), mean over rooms, then
-  over floors.
+  over floors. These means do not see small rooms merged into one large room (each is wholly in
+  it), so **matched** gives the share of ground-truth rooms that one room of B covers one to one
+  (as warped, intersection over union above 0.5), over all rooms of the rows.
 * **doors**: drawn doors (between two counted ground-truth rooms) with a door of B within 0.5 m
   (found); B's doors with no drawn door within 0.5 m (false), and of those the ones at least 1 m
   inside one ground-truth room (mid-room).
@@ -92,6 +94,7 @@ class Row:
     metres: float
     rooms_truth: int
     rooms_found: int
+    rooms_matched: int
     skipped: int
     warped_r: float
     warped_p: float
@@ -187,10 +190,10 @@ def run_case(args: tuple[str, str, str, int, str | None, str]) -> Row:
             built, wall, cpu = (_build_in_process(log, Path(reuse)) if reuse else _build_cli(log, folder / "B"))
         except Exception as err:  # a failed build is a row, not the end of the benchmark
             return Row(stem, split_of(stem), variant, level, "bag" if bag else "carmen", len(tour.recording.scans),
-                       tour.length, 0, 0, len(tour.rooms_skipped), 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, sim, str(err))
+                       tour.length, 0, 0, 0, len(tour.rooms_skipped), 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, sim, str(err))
         s = score_map(floor, built, tour.first_pose, objects=objects, rooms=tour.rooms_visited)  # type: ignore[arg-type]
         return Row(stem, split_of(stem), variant, level, "bag" if bag else "carmen", len(tour.recording.scans),
-                   round(tour.length, 1), s.warped.n_rooms, len(built.rooms), len(tour.rooms_skipped),  # type: ignore[attr-defined]
+                   round(tour.length, 1), s.warped.n_rooms, len(built.rooms), s.warped.matched, len(tour.rooms_skipped),  # type: ignore[attr-defined]
                    s.warped.recall, s.warped.precision, s.laid.recall, s.laid.precision, s.coverage,
                    s.doors_drawn, s.doors_found, s.doors, s.doors_false, s.doors_mid_room, round(wall, 1),
                    round(cpu, 1), round(sim, 1))
@@ -202,8 +205,9 @@ def summary(rows: list[Row]) -> None:
     ok = [r for r in rows if not r.error]
     print()
     print("| split | variant | noise | floors | rooms as warped R / P % | rooms laid R / P % | doors found % "
-          "| false doors (mid-room) | rooms found / true | build s: median (max), CPU median |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+          "| false doors (mid-room) | rooms matched % (IoU > 0.5) | rooms built / true "
+          "| build s: median (max), CPU median |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for split in ("tune", "untuned", "all"):
         for variant in (*VARIANTS, "both"):
             for level in LEVELS:
@@ -217,6 +221,7 @@ def summary(rows: list[Row]) -> None:
                 print(f"| {split} | {variant} | {level} | {len(sel)} | {wr:.1f} / {wp:.1f} | {lr:.1f} / {lp:.1f} | "
                       f"{100 * sum(r.doors_found for r in sel) / max(drawn, 1):.1f} ({sum(r.doors_found for r in sel)}"
                       f" / {drawn}) | {sum(r.doors_false for r in sel)} ({sum(r.doors_mid for r in sel)}) | "
+                      f"{100 * sum(r.rooms_matched for r in sel) / max(sum(r.rooms_truth for r in sel), 1):.1f} | "
                       f"{sum(r.rooms_found for r in sel)} / {sum(r.rooms_truth for r in sel)} | "
                       f"{statistics.median(r.wall_s for r in sel):.0f} ({max(r.wall_s for r in sel):.0f}), "
                       f"{statistics.median(r.cpu_s for r in sel):.0f} |")
@@ -273,8 +278,9 @@ def main(argv: list[str] | None = None) -> int:
                         continue
                     print(f"{row.floor[:40]:40s} {row.split:7s} {row.variant:9s} {row.level:6s} {row.log:6s} "
                           f"scans {row.scans:5d} warped {100 * row.warped_r:5.1f} / {100 * row.warped_p:5.1f} "
-                          f"laid {100 * row.laid_r:5.1f} / {100 * row.laid_p:5.1f} rooms {row.rooms_found:3d}/"
-                          f"{row.rooms_truth:3d} doors {row.doors_found:3d}/{row.doors_drawn:3d} false "
+                          f"laid {100 * row.laid_r:5.1f} / {100 * row.laid_p:5.1f} matched {row.rooms_matched:3d} "
+                          f"built {row.rooms_found:3d}/{row.rooms_truth:3d} doors {row.doors_found:3d}/"
+                          f"{row.doors_drawn:3d} false "
                           f"{row.doors_false:3d} ({row.doors_mid:2d}) build {row.wall_s:5.0f} s cpu {row.cpu_s:5.0f} s",
                           flush=True)
     finally:

@@ -1,5 +1,6 @@
 """The documented tables list what the code does."""
 
+import re
 from pathlib import Path
 
 from intellimove.core.vocabulary import label_table
@@ -57,3 +58,39 @@ def test_the_docs_index_lists_every_page():
 def test_the_readme_is_a_front_page():
     lines = (DOCS.parent / "README.md").read_text().splitlines()
     assert len(lines) <= 200, f"README.md has {len(lines)} lines; the front page keeps to 200"
+
+
+def _publish():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("publish", DOCS.parent / "benchmarks" / "publish.py")
+    assert spec is not None and spec.loader is not None
+    publish = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(publish)
+    return publish
+
+
+def test_every_benchmark_has_its_section_in_the_benchmarks_page():
+    page = (DOCS / "benchmarks.md").read_text()
+    missing = [b for b in _publish().benchmarks() if not re.search(rf"<!-- bench:{b}( [^>]*)? -->", page)]
+    assert not missing, f"docs/benchmarks.md has no section for {missing}: run python benchmarks/publish.py NAME"
+
+
+def test_the_readme_headline_figures_are_what_the_benchmarks_printed():
+    """Each number of the README's headline figures appears in the output its command printed
+    into docs/benchmarks.md (so the front page cannot drift from the code)."""
+    readme = (DOCS.parent / "README.md").read_text()
+    table = readme.split("<!-- headline-figures -->", 1)[1].split("\n\n", 1)[0]
+    page = (DOCS / "benchmarks.md").read_text()
+    rows = table.splitlines()[2:]
+    assert rows, "README: the headline figures table is empty"
+    for row in rows:
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        ours, command = cells[1], cells[3].strip("`")
+        m = re.fullmatch(r"python benchmarks/(\w+)\.py ?(.*)", command)
+        assert m is not None, f"README: {command!r} ({cells[0]}) is not a 'python benchmarks/NAME.py ARGS' command"
+        key = " ".join(k for k in m.groups() if k)
+        section = re.search(rf"<!-- bench:{re.escape(key)} -->(.*?)<!-- /bench:{re.escape(key)} -->", page, re.S)
+        assert section is not None, f"docs/benchmarks.md has no section {key!r}: python benchmarks/publish.py {key}"
+        for number in re.findall(r"\d+(?:[.,]\d+)*", ours):
+            assert number in section.group(1), f"README: {number!r} ({cells[0]}) is not in what {command} printed"

@@ -231,12 +231,10 @@ class SlamResult:
 def occupancy_grid(recording: Recording, trajectory: Trajectory, occupancy: OccupancyConfig | None = None, *,
                    trinary: bool = True) -> OccupancyGrid:
     """The occupancy grid of ``recording``'s scans taken at ``trajectory``'s base poses (map
-    frame): log-odds ray casting (:func:`intellimove.slam.occupancy.integrate_scans`), as
+    frame): ray casting (:func:`intellimove.slam.occupancy.integrate_scans`, its ``model``), as
     :func:`map_recording` makes it after SLAM."""
     occupancy = occupancy or OccupancyConfig()
-    log_odds = integrate_scans(recording.scans, trajectory.poses, occupancy)
-    return log_odds.to_occupancy(trinary=trinary, occupied_threshold=occupancy.occupied_threshold,
-                                 free_threshold=occupancy.free_threshold)
+    return integrate_scans(recording.scans, trajectory.poses, occupancy).to_grid(occupancy, trinary=trinary)
 
 
 def map_recording(

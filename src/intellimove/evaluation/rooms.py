@@ -26,12 +26,18 @@ if TYPE_CHECKING:
 
 @dataclass(frozen=True)
 class Score:
-    """Recall and precision of one segmentation, in [0, 1], with the counts behind them."""
+    """Recall and precision of one segmentation, in [0, 1], with the counts behind them.
+
+    ``matched``: ground-truth rooms whose best segment covers them one to one (intersection over
+    union above 0.5, so no two rooms share a segment). Recall and precision are means over rooms and
+    segments, blind to several small rooms merged into one large segment (each small room is
+    wholly inside it: recall 1; one segment of many loses precision); ``matched`` is not."""
 
     recall: float
     precision: float
     n_rooms: int
     n_segments: int
+    matched: int = 0
 
 
 def rooms_from_ground_truth(grey: np.ndarray, *, threshold: int = 250) -> np.ndarray:
@@ -51,8 +57,8 @@ def score(predicted: np.ndarray, truth: np.ndarray, *, min_pixels: int = 100) ->
     --------
     >>> t = np.zeros((20, 20), int); t[:, :10] = 1; t[:, 10:] = 2
     >>> p = np.ones((20, 20), int)            # one segment for both rooms
-    >>> s = score(p, t); (s.recall, s.precision)
-    (1.0, 0.5)
+    >>> s = score(p, t); (s.recall, s.precision, s.matched)
+    (1.0, 0.5, 0)
     """
     if predicted.shape != truth.shape:
         raise MapValueError(f"prediction has shape {predicted.shape}, ground truth {truth.shape}")
@@ -75,7 +81,13 @@ def score(predicted: np.ndarray, truth: np.ndarray, *, min_pixels: int = 100) ->
         1.0 if not len(rooms) else 0.0)
     if not len(rooms) and len(segs):
         precision = 0.0
-    return Score(recall, precision, len(rooms), len(segs))
+    matched = 0
+    if len(rooms) and len(segs):
+        inter = pairs[rooms][:, segs]
+        best = inter.argmax(axis=1)
+        top = inter[np.arange(len(rooms)), best]
+        matched = int((top > 0.5 * (t_size[rooms] + p_size[segs][best] - top)).sum())
+    return Score(recall, precision, len(rooms), len(segs), matched)
 
 
 def importer_truth(smap: SemanticMap) -> np.ndarray:

@@ -44,7 +44,7 @@ import cv2
 import numpy as np
 
 from ..core.errors import MapValueError
-from ..core.grid import OCCUPIED, OccupancyGrid
+from ..core.grid import OCCUPIED, OccupancyGrid, distance_to_zero
 from ..core.recording import LaserScan, Recording
 from ..core.se2 import between, compose, inverse
 from ..core.semantic_map import DoorKind, ObjectInstance, SemanticMap
@@ -496,7 +496,6 @@ def score_map(floor: SemanticMap, built: SemanticMap, first_pose: np.ndarray, *,
             if g == 0:
                 continue
             if g not in depth:
-                depth[g] = cv2.distanceTransform((truth_all == g).astype(np.uint8), cv2.DIST_L2,
-                                                 cv2.DIST_MASK_PRECISE) * floor.grid.resolution
+                depth[g] = distance_to_zero(truth_all == g) * floor.grid.resolution
             mid += int(depth[g][rr, cc] >= mid_room)
     return TourScore(warped, laid, len(drawn), found, len(mine), int(false.sum()), mid, coverage)

@@ -163,7 +163,7 @@ def segment_rooms(grid: OccupancyGrid, method: str = DEFAULT_METHOD, *, source: 
     Examples
     --------
     >>> data = np.full((12, 25), 100, np.int8)
-    >>> data[1:11, 1:12] = 0; data[1:11, 13:24] = 0; data[5:8, 12] = 0   # two rooms, one door
+    >>> data[1:11, 1:12] = 0; data[1:11, 13:24] = 0; data[4:9, 12] = 0   # two rooms, a 0.5 m door
     >>> seg = segment_rooms(OccupancyGrid(data, 0.1), "constriction")
     >>> seg.n_rooms, len(seg.doors), seg.doors[0].rooms
     (2, 1, (1, 2))

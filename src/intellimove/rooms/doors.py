@@ -17,24 +17,29 @@ import numpy as np
 
 from ..core.errors import MapValueError
 from ..core.grid import OccupancyGrid
-from ..core.semantic_map import Door, DoorKind
+from ..core.semantic_map import DEFAULT_ROBOT_RADIUS, Door, DoorKind
 
 #: Contacts wider than this (m) are open cuts between spaces (``DoorKind.OPENING``), not doorways.
 OPENING_WIDTH = 2.0
+#: Contacts narrower than this (m) are no door: the width of a robot of the default radius, the
+#: narrowest passage one fits through. Rooms of a SLAM map touch through holes in a wall seen in
+#: pieces (0.05-0.2 m); a doorway is wider.
+MIN_WIDTH = 2 * DEFAULT_ROBOT_RADIUS
 
 
 def find_doors(labels: np.ndarray, grid: OccupancyGrid, *, min_width: float | None = None,
                opening_width: float = OPENING_WIDTH) -> list[Door]:
     """Doors (ids 1..N) between the rooms of ``labels`` (``(row, col)`` ints, 0 = no room).
 
-    ``min_width`` (metres, default two cells) drops contacts narrower than that, such as
-    two rooms touching at one corner cell. Contacts wider than ``opening_width`` metres
+    ``min_width`` (metres, default :data:`MIN_WIDTH`, at least two cells) drops contacts
+    narrower than that, such as two rooms touching at one corner cell or through a hole in a
+    wall. Contacts wider than ``opening_width`` metres
     are of kind ``opening`` (an open cut), the others ``door``.
     """
     if labels.shape != grid.shape:
         raise MapValueError(f"labels have shape {labels.shape}, the grid {grid.shape}")
     res = grid.resolution
-    min_w = 2 * res if min_width is None else float(min_width)
+    min_w = max(MIN_WIDTH, 2 * res) if min_width is None else float(min_width)
     lab = np.asarray(labels)
     h, w = lab.shape
     rows, cols, pairs = [], [], []

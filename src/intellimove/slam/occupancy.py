@@ -1,4 +1,4 @@
-"""Occupancy-grid mapping by log-odds ray casting (Moravec & Elfes; Thrun et al., *Probabilistic Robotics* 9.2).
+"""Occupancy-grid mapping by ray casting: hit counts or log-odds (Moravec & Elfes; Thrun et al. 9.2).
 
 Every beam is a ray from the laser's position (map frame) to its end point, traced cell by
 cell with Bresenham's algorithm (OpenCV's ``polylines`` on a per-scan mask, sub-cell
@@ -11,11 +11,21 @@ without a return (or with one beyond ``max_range``) marks nothing and clears the
 same idea, with the same default of 5 m): the space in front of the laser was free, but an
 arbitrarily long ray through a window would open the map to the outside.
 
+Each cell also counts the scans that had a return in it (*hits*) and those whose rays only
+passed through it (*misses*). The default model (``model="count"``) is the maximum-likelihood
+reflection map (the counting model GMapping uses): a cell is occupied when at least
+``hit_fraction`` (5 %) of the scans that saw it had a return in it, else free. The log-odds sum
+(``model="log_odds"``) lets misses outvote hits: a thin wall crossed by grazing beams, or seen
+from both sides with poses a few centimetres apart, is crossed by more rays than end in it, and
+it erodes into a dotted line the room segmentation looks through (offices merged with their
+corridor); the counts keep it (``benchmarks/log_to_rooms.py``, docs/rooms.md).
+
 The result converts to an :class:`~intellimove.core.grid.OccupancyGrid` either as probabilities
-(0..100, −1 where no ray passed) or *trinary* like ROS ``map_saver``: 100 where
-``p >= occupied_threshold``, 0 where ``p <= free_threshold``, −1 otherwise. The grid's origin
-is the lower-left corner of its lower-left cell (``map_server`` convention) and its axes are
-aligned with the map frame.
+(0..100: the hit share, or the log-odds probability; −1 where no ray passed) or *trinary* like
+ROS ``map_saver``: by counts, 100 where the hit share reaches ``hit_fraction`` and 0 elsewhere; by
+log-odds, 100 where ``p >= occupied_threshold``, 0 where ``p <= free_threshold``, −1 otherwise.
+The grid's origin is the lower-left corner of its lower-left cell (``map_server`` convention)
+and its axes are aligned with the map frame.
 """
 
 from __future__ import annotations
@@ -23,6 +33,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Literal
 
 import cv2
 import numpy as np
@@ -54,8 +65,14 @@ class OccupancyConfig:
     margin: float = 0.5
     hit_margin: float = 0.0
     line_gap: float = 0.0
+    model: Literal["count", "log_odds"] = "count"
+    hit_fraction: float = 0.05
 
     def __post_init__(self) -> None:
+        if self.model not in ("log_odds", "count"):
+            raise ValueError(f"model must be 'log_odds' or 'count', got {self.model!r}")
+        if not 0.0 < self.hit_fraction <= 1.0:
+            raise ValueError(f"hit_fraction must lie in (0, 1], got {self.hit_fraction}")
         if not (self.resolution > 0 and math.isfinite(self.resolution)):
             raise ValueError(f"resolution must be a finite number > 0 (metres), got {self.resolution}")
         if not (0.5 < self.p_hit < 1.0 and 0.0 < self.p_miss < 0.5):
@@ -73,6 +90,37 @@ class LogOddsGrid:
     observed: np.ndarray
     resolution: float
     origin: tuple[float, float, float]
+    hits: np.ndarray | None = None
+    misses: np.ndarray | None = None
+
+    @property
+    def reflection(self) -> np.ndarray:
+        """Share of the scans that saw a cell which had a return in it (``hits / (hits +
+        misses)``; 0 where unobserved): the maximum-likelihood reflection map."""
+        if self.hits is None or self.misses is None:
+            raise ValueError("this grid keeps no hit counts")
+        seen = self.hits + self.misses
+        return np.divide(self.hits, seen, out=np.zeros(seen.shape, np.float32), where=seen > 0)
+
+    def to_grid(self, config: OccupancyConfig, *, trinary: bool = True) -> OccupancyGrid:
+        """As an :class:`OccupancyGrid` by ``config.model``: :meth:`to_reflection_occupancy` with
+        ``config.hit_fraction``, or :meth:`to_occupancy` with its thresholds."""
+        if config.model == "count":
+            return self.to_reflection_occupancy(config.hit_fraction, trinary=trinary)
+        return self.to_occupancy(trinary=trinary, occupied_threshold=config.occupied_threshold,
+                                 free_threshold=config.free_threshold)
+
+    def to_reflection_occupancy(self, hit_fraction: float, *, trinary: bool = True) -> OccupancyGrid:
+        """As an :class:`OccupancyGrid` from the counts: occupied where at least ``hit_fraction``
+        of the scans that saw the cell had a return in it, else free (trinary), or the share as
+        0..100; unobserved cells unknown."""
+        ratio = self.reflection
+        if trinary:
+            data = np.where(ratio >= hit_fraction - 1e-6, 100, 0).astype(np.int8)
+        else:
+            data = np.rint(ratio * 100.0).astype(np.int8)
+        data[~self.observed] = -1
+        return OccupancyGrid(data, self.resolution, self.origin)
 
     @property
     def probability(self) -> np.ndarray:
@@ -165,6 +213,8 @@ def integrate_scans(scans: Sequence[LaserScan], poses: np.ndarray,
     H = math.ceil((hi[1] - lo[1]) / res)
     L = np.zeros((H, W), np.float32)
     observed = np.zeros((H, W), bool)
+    n_hits = np.zeros((H, W), np.float32)
+    n_misses = np.zeros((H, W), np.float32)
     l_hit, l_miss = logit(config.p_hit), logit(config.p_miss)
     scale = float(1 << _SHIFT)
 
@@ -201,5 +251,7 @@ def integrate_scans(scans: Sequence[LaserScan], poses: np.ndarray,
         roi[free] += l_miss
         roi[hits] += l_hit
         np.clip(roi, -config.clamp, config.clamp, out=roi)
+        n_hits[r0:r1, c0:c1][hits] += 1.0
+        n_misses[r0:r1, c0:c1][free] += 1.0
         observed[r0:r1, c0:c1] |= free | hits
-    return LogOddsGrid(L, observed, res, (float(lo[0]), float(lo[1]), 0.0))
+    return LogOddsGrid(L, observed, res, (float(lo[0]), float(lo[1]), 0.0), n_hits, n_misses)
