@@ -1,6 +1,7 @@
 """The documented tables list what the code does."""
 
 import re
+import shlex
 from pathlib import Path
 
 from intellimove.core.vocabulary import label_table
@@ -89,7 +90,7 @@ def test_the_readme_headline_figures_are_what_the_benchmarks_printed():
         ours, command = cells[1], cells[3].strip("`")
         m = re.fullmatch(r"python benchmarks/(\w+)\.py ?(.*)", command)
         assert m is not None, f"README: {command!r} ({cells[0]}) is not a 'python benchmarks/NAME.py ARGS' command"
-        key = " ".join(k for k in m.groups() if k)
+        key = " ".join([m.group(1), *shlex.split(m.group(2))])  # as publish.py names the run
         section = re.search(rf"<!-- bench:{re.escape(key)} -->(.*?)<!-- /bench:{re.escape(key)} -->", page, re.S)
         assert section is not None, f"docs/benchmarks.md has no section {key!r}: python benchmarks/publish.py {key}"
         for number in re.findall(r"\d+(?:[.,]\d+)*", ours):
