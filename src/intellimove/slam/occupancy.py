@@ -21,7 +21,7 @@ it erodes into a dotted line the room segmentation looks through (offices merged
 corridor); the counts keep it (``benchmarks/log_to_rooms.py``, docs/rooms.md).
 
 The result converts to an :class:`~intellimove.core.grid.OccupancyGrid` either as probabilities
-(0..100: the hit share, or the log-odds probability; −1 where no ray passed) or *trinary* like
+(0..100, the log-odds probability for either model; −1 where no ray passed) or *trinary* like
 ROS ``map_saver``: by counts, 100 where the hit share reaches ``hit_fraction`` and 0 elsewhere; by
 log-odds, 100 where ``p >= occupied_threshold``, 0 where ``p <= free_threshold``, −1 otherwise.
 The grid's origin is the lower-left corner of its lower-left cell (``map_server`` convention)
@@ -103,9 +103,11 @@ class LogOddsGrid:
         return np.divide(self.hits, seen, out=np.zeros(seen.shape, np.float32), where=seen > 0)
 
     def to_grid(self, config: OccupancyConfig, *, trinary: bool = True) -> OccupancyGrid:
-        """As an :class:`OccupancyGrid` by ``config.model``: :meth:`to_reflection_occupancy` with
-        ``config.hit_fraction``, or :meth:`to_occupancy` with its thresholds."""
-        if config.model == "count":
+        """As an :class:`OccupancyGrid` by ``config.model``: trinary, :meth:`to_reflection_occupancy`
+        with ``config.hit_fraction`` or :meth:`to_occupancy` with its thresholds; probabilities
+        (``trinary=False``) are the log-odds ones for both models, since a hit share of 5 % is
+        no probability a ``map_server`` reader could threshold."""
+        if config.model == "count" and trinary:
             return self.to_reflection_occupancy(config.hit_fraction, trinary=trinary)
         return self.to_occupancy(trinary=trinary, occupied_threshold=config.occupied_threshold,
                                  free_threshold=config.free_threshold)
