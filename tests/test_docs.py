@@ -81,7 +81,7 @@ def test_the_readme_headline_figures_are_what_the_benchmarks_printed():
     """Each number of the README's headline figures appears in the output its command printed
     into docs/benchmarks.md (so the front page cannot drift from the code)."""
     readme = (DOCS.parent / "README.md").read_text()
-    table = readme.split("<!-- headline-figures -->", 1)[1].split("\n\n", 1)[0]
+    table = readme.split("<!-- headline-figures -->", 1)[1].strip().split("\n\n", 1)[0]
     page = (DOCS / "benchmarks.md").read_text()
     rows = table.splitlines()[2:]
     assert rows, "README: the headline figures table is empty"
