@@ -7,6 +7,8 @@ message as one line on stderr and exits with code 2.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 
 class IntelliMoveError(Exception):
     """Base class of every error IntelliMove raises on purpose."""
@@ -25,7 +27,21 @@ class UnknownIdError(MapValueError):
 
 
 class GoalNotFound(IntelliMoveError):
-    """A goal names nothing the map holds."""
+    """A goal names nothing the map holds.
+
+    ``hint``, when given, makes the end of the message (the closest names) when the message is
+    first read, not when the error is raised: a building asks every floor for a goal and reads
+    only the messages of a goal no floor knows, and the suggestions cost milliseconds."""
+
+    def __init__(self, message: str, hint: Callable[[], str] | None = None) -> None:
+        super().__init__(message)
+        self._hint = hint
+
+    def __str__(self) -> str:
+        if self._hint is not None:
+            self.args = (self.args[0] + self._hint(),)
+            self._hint = None
+        return str(self.args[0]) if self.args else ""
 
 
 class NoPathError(IntelliMoveError):

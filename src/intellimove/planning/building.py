@@ -334,7 +334,7 @@ class BuildingPlanner:
                 {k: tuple(v) for k, v in scored[s].items()} for s in sorted(scored, reverse=True)]
             return levels, "discovery"
         scope = f"floor {floor}" if floor is not None else f"building {self.building.name!r}"
-        raise GoalNotFound(errors[0] if errors and floor is not None else
+        raise GoalNotFound(str(errors[0]) if errors and floor is not None else
                            f"goal {text!r} names nothing on any floor of {scope}"
                            + (f" ({errors[0]})" if errors else ""))
 
@@ -349,16 +349,16 @@ class BuildingPlanner:
             self._goal_cache[key] = v
         return v
 
-    def _resolve_on(self, floors: list[str], goal: str | Goal) -> tuple[dict[str, ResolvedGoal], list[str]]:
+    def _resolve_on(self, floors: list[str], goal: str | Goal) -> tuple[dict[str, ResolvedGoal], list[GoalNotFound]]:
         """What ``goal`` names on each of ``floors`` (those where it names something), and the
         messages of the floors where it names nothing."""
         resolved: dict[str, ResolvedGoal] = {}
-        errors: list[str] = []
+        errors: list[GoalNotFound] = []
         for name in floors:
             try:
                 resolved[name] = self.planners[name].resolve(goal)
             except GoalNotFound as e:
-                errors.append(str(e))
+                errors.append(e)  # its message (the closest names: milliseconds) made only if read
         return resolved, errors
 
     def start_floor(self, start: str | Goal) -> str:

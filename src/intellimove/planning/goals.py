@@ -285,15 +285,18 @@ class GoalResolver:
             return None
         same = sorted(((abs(_number(n) - number), n) for n, r in self.room_names.items()
                        if self.smap.rooms[r].category == category), key=lambda t: (t[0], t[1]))
-        names = [n for _, n in same[:3]]
-        names += [n for n in difflib.get_close_matches(phrase, list(self.room_names), n=5, cutoff=0.0)
-                  if n not in names]
         ordered = sorted((n for _, n in same), key=lambda n: (_number(n), n))
         has = (f"its rooms of category {category!r}: {ordered[0]!r}" if len(ordered) == 1 else
                f"its {len(ordered)} rooms of category {category!r}: {ordered[0]!r} ... {ordered[-1]!r}"
                if ordered else f"it has no room of category {category!r}")
-        hint = f"; closest room names: {', '.join(repr(n) for n in names[:5])}" if names else ""
-        return GoalNotFound(f"goal {text[:100]!r}: this map has no room named {phrase!r} ({has}){hint}")
+
+        def hint() -> str:
+            names = [n for _, n in same[:3]]
+            names += [n for n in difflib.get_close_matches(phrase, list(self.room_names), n=5, cutoff=0.0)
+                      if n not in names]
+            return f"; closest room names: {', '.join(repr(n) for n in names[:5])}" if names else ""
+
+        return GoalNotFound(f"goal {text[:100]!r}: this map has no room named {phrase!r} ({has})", hint)
 
     def vocabulary(self) -> list[str]:
         words = set(self.labels) | set(self.room_names) | set(self.category_of) | set(self.synonym_of)
@@ -303,14 +306,16 @@ class GoalResolver:
         """The error for a phrase shaped like a name or a code (:func:`looks_like_name`) that
         names no room, source label or object of this map: the five names of the map (rooms,
         source labels, object labels) closest in spelling, whatever their score."""
-        names = sorted(set(self.room_names) | set(self.source_labels) | set(self.labels))
-        close = difflib.get_close_matches(phrase, names, n=5, cutoff=0.0)
-        hint = f"; closest names: {', '.join(repr(c) for c in close)}" if close else ""
+        def hint() -> str:
+            names = sorted(set(self.room_names) | set(self.source_labels) | set(self.labels))
+            close = difflib.get_close_matches(phrase, names, n=5, cutoff=0.0)
+            return f"; closest names: {', '.join(repr(c) for c in close)}" if close else ""
+
         spaced = " ".join(phrase.replace("_", " ").split())
         also = f" (for an object to search for, write it in words: {spaced!r})" \
             if "_" in phrase and not re.search(r"\d", phrase) else ""
         return GoalNotFound(f"goal {text[:100]!r}: {phrase[:100]!r} looks like a name or a code (it has a digit or "
-                            f"an underscore) and names no room or object of this map{also}{hint}")
+                            f"an underscore) and names no room or object of this map{also}", hint)
 
     def _names_nothing(self, text: str, phrase: str) -> GoalNotFound | None:
         """The error for a phrase that names nothing (:func:`why_names_nothing`), unless the
@@ -322,12 +327,14 @@ class GoalResolver:
         why = why_names_nothing(phrase)
         if why is None:
             return None
-        return GoalNotFound(f"goal {text[:100]!r}: {phrase[:100]!r} {why}{closest(phrase, self.vocabulary())}")
+        return GoalNotFound(f"goal {text[:100]!r}: {phrase[:100]!r} {why}", lambda: closest(phrase, self.vocabulary()))
 
     def _not_found(self, text: str, phrase: str, what: str = "nothing in this map") -> GoalNotFound:
-        close = difflib.get_close_matches(phrase, self.vocabulary(), n=5, cutoff=0.6)
-        hint = f"; closest known: {', '.join(repr(c) for c in close)}" if close else ""
-        return GoalNotFound(f"goal {text!r}: {phrase!r} matches {what}{hint}")
+        def hint() -> str:
+            close = difflib.get_close_matches(phrase, self.vocabulary(), n=5, cutoff=0.6)
+            return f"; closest known: {', '.join(repr(c) for c in close)}" if close else ""
+
+        return GoalNotFound(f"goal {text!r}: {phrase!r} matches {what}", hint)
 
     # --- resolution ----------------------------------------------------------------------
     def resolve(self, goal: str | Goal) -> ResolvedGoal:
