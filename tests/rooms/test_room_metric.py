@@ -58,3 +58,15 @@ def test_errors():
         score(np.zeros((2, 2), int), np.zeros((3, 3), int))
     with pytest.raises(MapValueError, match="2D grey"):
         rooms_from_ground_truth(np.zeros((2, 2, 3), np.uint8))
+
+
+def test_matched_counts_rooms_covered_one_to_one():
+    t = np.zeros((40, 40), int)
+    t[:, :10], t[:, 10:20], t[:, 20:] = 1, 2, 3  # two small rooms and a large one
+    assert score(t, t).matched == 3
+    merged = np.where(t == 3, 3, 1)  # the small rooms in one segment: recall stays 1
+    s = score(merged, t)
+    assert (s.recall, s.precision, s.matched) == (1.0, 0.75, 1)
+    grown = t.copy()
+    grown[:, 18:20] = 3  # room 2 loses a fifth of itself to room 3: still each its own
+    assert score(grown, t).matched == 3

@@ -85,3 +85,18 @@ def test_config_is_validated():
         OccupancyConfig(resolution=0.0)
     with pytest.raises(ValueError, match="p_hit"):
         OccupancyConfig(p_hit=0.4)
+
+
+def test_a_thin_wall_crossed_by_more_rays_than_end_in_it_stays_a_wall_by_counts():
+    # a wall cell at x = 1.0 m seen head-on by 1 scan out of 5; the other 4 scans pass rays
+    # through it (a return beyond it, as a pose a few cm off or a grazing beam gives)
+    cfg = OccupancyConfig(resolution=0.1, margin=0.0, no_return_range=0.0)
+    scans = [beam([1.0], [0.0])] + [beam([1.5], [0.0])] * 4
+    g = integrate_scans(scans, np.zeros((5, 3)) + [0.05, 0.05, 0.0], cfg)
+    row, col = (int(v) for v in g.to_occupancy().world_to_cell(1.05, 0.05))
+    assert g.reflection[row, col] == pytest.approx(0.2)
+    assert g.to_grid(cfg).data[row, col] == 100                     # counts: 20 % >= 5 %
+    assert g.to_grid(OccupancyConfig(model="log_odds")).data[row, col] == 0   # log-odds: 1 hit, 4 misses: free
+    assert g.to_grid(cfg, trinary=False).data[row, col] == g.to_occupancy(trinary=False).data[row, col]
+    with pytest.raises(ValueError, match="model"):
+        OccupancyConfig(model="bayes")  # type: ignore[arg-type]
