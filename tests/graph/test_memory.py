@@ -8,22 +8,15 @@ import numpy as np
 import pytest
 
 from conftest import two_routes_map
-from intellimove.core.geodesic import (
-    distance_fields,
-    preds_of,
-    region_graph,
-    skip_links,
-    steps_of,
-    trace,
-    trace_steps,
-)
+from intellimove.core.geodesic import distance_fields, region_graph, steps_of, trace_steps
 from intellimove.graph import build_graph, navgraph
 from intellimove.graph.cache import ByteCache
 from intellimove.graph.edges import semantic_edges
-from intellimove.graph.navgraph import edge_layer, skip_table
+from intellimove.graph.navgraph import edge_layer
 from intellimove.graph.spaces import reachable_cells
 from intellimove.places.rankers import FurnishingRanker
 from intellimove.planning import SemanticPlanner
+from skiptables import preds_of, skip_links, tables, trace
 
 
 @pytest.fixture
@@ -68,8 +61,7 @@ def test_traces_on_steps_keep_the_nodes_of_traces_on_skip_tables(smap):
     nav = navgraph(smap)
     checked = 0
     for rf in nav.fields.values():
-        pred = rf.pred
-        jump = skip_table(rf.space, pred)
+        pred, jump = tables(rf)
         for row in range(len(rf.kinds)):
             for node in range(0, rf.space.graph.n, 7):
                 want = trace(pred[row], node, jump=jump[row])

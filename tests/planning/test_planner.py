@@ -19,6 +19,7 @@ from intellimove.graph.metric import polyline_length, segments_clear
 from intellimove.pipeline import example_office_path, import_floorplan
 from intellimove.places.rankers import FurnishingRanker
 from intellimove.planning import SemanticPlanner, visiting_order
+from skiptables import tables
 
 
 @pytest.fixture
@@ -195,7 +196,7 @@ def test_trace_skips_go_back_along_the_field_and_their_chords_stay_walkable(plan
     cm, longest = planner.navgraph.costmap, 0
     for rf in planner.navgraph.fields.values():
         cells = (rf.space.graph.cells + [rf.space.window[0].start, rf.space.window[1].start]).astype(float)
-        for pred, jump in zip(rf.pred, rf.jump, strict=True):
+        for pred, jump in zip(*tables(rf), strict=True):
             nodes = np.flatnonzero((jump >= 0) & (jump != pred))
             cur, moves, todo = nodes.copy(), np.zeros(len(nodes), int), np.ones(len(nodes), bool)
             for k in range(1, 17):

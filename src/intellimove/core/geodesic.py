@@ -185,20 +185,16 @@ def steps_of(pred: np.ndarray) -> np.ndarray:
     return step.astype(np.int32 if wide else np.int16)
 
 
-def preds_of(step: np.ndarray) -> np.ndarray:
-    """The predecessors (-1 for none) of :func:`steps_of`'s steps, int32."""
-    nodes = np.arange(step.shape[-1], dtype=np.int32)
-    return np.where(step != 0, step.astype(np.int32) + nodes, -1).astype(np.int32)
-
-
 def trace_steps(step: np.ndarray, node: int, *, open_: np.ndarray | None = None,
                 stop: Callable[[int], bool] | None = None, first: int = 32) -> list[int]:
-    """:func:`trace` on one field's :func:`steps_of` (a 1D row), with the skip links made on
-    the way instead of read from a table: where ``open_[node]`` (uint8 per node) is 2 the path
+    """Nodes from ``node`` back along one field's :func:`steps_of` (a 1D row) to its seed (both
+    included), with skips made on the way: where ``open_[node]`` (uint8 per node) is 2 the path
     moves 16 steps at once when the seeds are at least 16 moves away, where it is at least 1
-    four steps when they are at least 4 away, else one -- the nodes :func:`trace` keeps with
-    ``jump = skip table`` (:func:`skip_links` of 4 and 16 moves where the node's class allows).
-    ``stop`` and ``first`` as for :func:`trace`."""
+    four steps when they are at least 4 away, else one; the last few up to the seed one by one
+    (``tests/skiptables.py`` holds the predecessor and skip tables this walk replaced, and the
+    tests check it keeps their nodes). ``stop(node) -> bool``, when given, is asked after
+    ``first`` nodes and then at doubling intervals whether the rest of the way can be skipped;
+    the path then ends at that node."""
     s = step.data
     path = [int(node)]
     ask = first
@@ -253,41 +249,6 @@ def trace_steps(step: np.ndarray, node: int, *, open_: np.ndarray | None = None,
             if stop(cur):
                 return path
             ask *= 2
-
-
-def skip_links(pred: np.ndarray, steps: int) -> np.ndarray:
-    """Predecessors ``steps`` links back: for each node of each field (``pred`` as
-    :func:`distance_fields` returns it, ``(k, N)``), the node ``steps`` moves nearer the seeds,
-    or -1 when the seeds are fewer moves away."""
-    out = np.maximum(pred, -1)  # any negative (scipy marks unreached nodes -9999) as -1
-    ext = np.concatenate([out, np.full(out.shape[:-1] + (1,), -1, out.dtype)], axis=-1)
-    for _ in range(steps - 1):
-        out = np.take_along_axis(ext, out, axis=-1)  # -1 picks the appended column: stays -1
-    return out
-
-
-def trace(pred: np.ndarray, node: int, *, jump: np.ndarray | None = None, stop: Callable[[int], bool] | None = None,
-          first: int = 32) -> list[int]:
-    """Nodes from ``node`` back along one field's predecessors to its seed (both included).
-
-    With ``jump`` (that field's :func:`skip_links`) the path holds every k-th node, then the
-    last few up to the seed one by one. ``stop(node) -> bool``, when given, is asked after
-    ``first`` nodes and then at doubling intervals whether the rest of the way can be
-    skipped; the path then ends at that node.
-    """
-    path = [int(node)]
-    ask = first
-    # ndarray.data is the array's memoryview: plain-int indexing, faster than ndarray.item
-    for links in [pred.data] if jump is None else [jump.data, pred.data]:
-        nxt = links[path[-1]]
-        while nxt >= 0:
-            path.append(nxt)
-            if stop is not None and len(path) == ask:
-                if stop(nxt):
-                    return path
-                ask *= 2
-            nxt = links[nxt]
-    return path
 
 
 def distance_field_image(graph: RegionGraph, field: np.ndarray) -> np.ndarray:

@@ -38,7 +38,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import shortest_path
 
 from ..core.errors import MapValueError
-from ..core.geodesic import RegionGraph, distance_fields, field_blocks, preds_of, skip_links, steps_of, trace_steps
+from ..core.geodesic import RegionGraph, distance_fields, field_blocks, steps_of, trace_steps
 from ..core.grid import COST_INSCRIBED, Costmap, distance_to_zero, inflate
 from ..core.semantic_map import DoorKind, ObjectInstance, SemanticMap, object_node, room_node
 from . import parallel
@@ -49,7 +49,7 @@ from .spaces import RoomSpace, door_passable, door_reach, object_reach, room_spa
 
 _SQRT2 = math.sqrt(2.0)
 #: Grid moves a traced path skips at once where the room is open enough for each
-#: (:func:`skip_table`): fewer kept cells make tracing and simplifying long paths cheaper.
+#: (:func:`_skip_classes`): fewer kept cells make tracing and simplifying long paths cheaper.
 TRACE_STRIDES = (4, 16)
 
 
@@ -114,8 +114,7 @@ class RoomField:
     ``step[k, node]`` the move back towards source k (:func:`~intellimove.core.geodesic.steps_of`:
     the predecessor's node number minus the node's, 0 at the source's seeds; int16 where the
     room allows); ``open[node]`` how far a trace may skip there (0: one move, 1: four, 2:
-    sixteen: :func:`skip_table`'s classes). ``pred`` and ``jump`` give the predecessors and
-    skip links as whole tables (made on each call; plans walk ``step`` instead). ``seeds`` are
+    sixteen: :func:`_skip_classes`). ``seeds`` are
     the sources' seeds; with a ``store`` (a budget in bytes: :class:`FieldStore`) the fields
     live there and are made again from them when asked for after they went."""
 
@@ -147,16 +146,6 @@ class RoomField:
             return self._step
         assert self.store is not None
         return self.store.get(self)[1]
-
-    @property
-    def pred(self) -> np.ndarray:
-        """``(k, N)`` int32 predecessors (-1 at the seeds), made from ``step`` on each call."""
-        return preds_of(self.step)
-
-    @property
-    def jump(self) -> np.ndarray:
-        """``(k, N)`` int32 skip links for tracing paths (:func:`skip_table`, made on each call)."""
-        return skip_table(self.space, self.pred)
 
     @property
     def edge_nodes(self) -> list[str]:
@@ -553,7 +542,7 @@ def edge_layer(smap: SemanticMap, *, robot_radius: float | None = None) -> EdgeL
 
 def _skip_classes(space: RoomSpace) -> np.ndarray:
     """Per node of ``space``: 2 where every cell within ``16 sqrt(2) + 1`` cells is walkable
-    room, 1 where that holds within ``4 sqrt(2) + 1``, else 0 (:func:`skip_table`)."""
+    room, 1 where that holds within ``4 sqrt(2) + 1``, else 0: how far a trace may skip there."""
     graph = space.graph
     clearance = distance_to_zero(graph.mask.astype(np.uint8), border_is_zero=True)[graph.cells[:, 0], graph.cells[:, 1]]
     out = np.zeros(graph.n, np.uint8)
@@ -723,24 +712,6 @@ def build_navgraph(smap: SemanticMap, *, robot_radius: float | None = None, open
         else:
             warnings.append(f"object:{obj.id} cannot be reached by a robot of radius {radius} m")
     return NavGraph(weakref.ref(smap), costmap, radius, closed, sources, portals, fields, targets, hops, warnings)
-
-
-def skip_table(space: RoomSpace, pred: np.ndarray) -> np.ndarray:
-    """The ``jump`` links of one room's fields: the longest of :data:`TRACE_STRIDES` moves
-    back (:func:`~intellimove.core.geodesic.skip_links`) for which every cell within
-    ``stride * sqrt(2) + 1`` cells of the node is walkable room, so the straight chord to where
-    it jumps touches only walkable cells; one move back (``pred``) where none is, or where
-    the seeds are nearer than the stride."""
-    mask = space.graph.mask.astype(np.uint8)
-    clearance = distance_to_zero(mask, border_is_zero=True)
-    cells = space.graph.cells
-    clearance = clearance[cells[:, 0], cells[:, 1]]
-    jump, links, moves = pred, pred, 1
-    for stride in TRACE_STRIDES:
-        links = skip_links(links, stride // moves)  # `stride` moves back: links of `moves` moves, composed
-        moves = stride
-        jump = np.where((clearance > stride * _SQRT2 + 1.0)[None, :] & (links >= 0), links, jump)
-    return jump
 
 
 #: Where a map keeps its navigation graphs: an attribute of the map object itself (like its
