@@ -242,6 +242,10 @@ class SemanticPlanner:
         self._anchor_cache: _Bounded[tuple, np.ndarray] = _Bounded(9)
         self._cand_cache: _Bounded[tuple, tuple[np.ndarray, list[int]]] = _Bounded(512)
         self._resolve_cache: _Bounded[str, ResolvedGoal] = _Bounded(1024)
+        # a start's snapped cell and field pass, and its costs to every portal: a building plan
+        # asks for both up to three times from one point (connector costs, goal cost, the leg)
+        self._start_cache: _Bounded[Point, _Start] = _Bounded(8)
+        self._portal_cache: _Bounded[tuple, tuple[np.ndarray, np.ndarray]] = _Bounded(8)
         self.editor.subscribe(self._follow)
         # the default cost model's tables, ready before the first plan
         default = CostModel(closed_doors=frozenset(self.closed))
@@ -366,6 +370,8 @@ class SemanticPlanner:
             if self._default_costs is None or self._default_costs.closed_doors != closed:
                 self._default_costs = CostModel(closed_doors=closed)
             return self._default_costs
+        if self.closed <= costs.closed_doors:
+            return costs
         return replace(costs, closed_doors=frozenset(costs.closed_doors | self.closed))
 
     # --- costs without a metric path (the building planner combines floors with these) ------
@@ -378,8 +384,7 @@ class SemanticPlanner:
         """What a plan from map point ``start`` to each of ``nodes`` (room or object node ids)
         would minimise (metres, or seconds for a time model), ``inf`` where one cannot be
         reached or is no target; one pass over the cached fields, no metric path."""
-        costs = costs or CostModel()
-        costs = replace(costs, closed_doors=frozenset(costs.closed_doors | self.closed))
+        costs = self._with_closed(costs)
         st = self._start_at((float(start[0]), float(start[1])))
         known = [n for n in nodes if n in self._table.column]
         out = np.full(len(nodes), np.inf)
@@ -400,8 +405,7 @@ class SemanticPlanner:
         """The cost :meth:`plan` would minimise from map point ``start`` to ``goal`` (a goal, or
         a list of node ids), without the metric path; ``inf`` when it cannot be reached.
         Discovery goals go to the best-ranked rooms, as :meth:`plan` does."""
-        costs = costs or CostModel()
-        costs = replace(costs, closed_doors=frozenset(costs.closed_doors | self.closed))
+        costs = self._with_closed(costs)
         routing = self.nav.routing(costs)
         st = self._start_at((float(start[0]), float(start[1])))
         if isinstance(goal, str | Goal):
@@ -515,6 +519,9 @@ class SemanticPlanner:
         return (float(x), float(y))
 
     def _start_at(self, point: Point) -> _Start:
+        hit = self._start_cache.get(point)
+        if hit is not None:
+            return hit
         cm = self.nav.costmap
         row, col = (int(v) for v in cm.world_to_cell(*point))
         if not cm.in_bounds(row, col):
@@ -525,7 +532,7 @@ class SemanticPlanner:
         if found is None:
             found = self._snap(point, row, col, math.ceil(SNAP_RADIUS / cm.resolution), math.inf)
         if found is not None:
-            return found
+            return self._start_cache.put(point, found)
         raise NoPathError(f"start ({point[0]:.2f}, {point[1]:.2f}) is not on free space: no cell a robot of "
                           f"radius {self.robot_radius} m can stand on within {SNAP_RADIUS} m")
 
@@ -597,7 +604,15 @@ class SemanticPlanner:
         return cached
 
     def _portal_costs(self, st: _Start, costs: CostModel, routing: Routing) -> tuple[np.ndarray, np.ndarray]:
-        """Cost from the start to every portal, and the start room's portal each leaves by."""
+        """Cost from the start to every portal, and the start room's portal each leaves by
+        (cached per start point and cost model: callers only read them)."""
+        key = (st.point, costs.key())
+        hit = self._portal_cache.get(key)
+        if hit is None:
+            hit = self._portal_cache.put(key, self._portal_pass(st, costs, routing))
+        return hit
+
+    def _portal_pass(self, st: _Start, costs: CostModel, routing: Routing) -> tuple[np.ndarray, np.ndarray]:
         data = self.nav
         rf_s = data.fields[st.room]
         f_s = self._factor(costs, st.room, leaving=True)
