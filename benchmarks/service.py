@@ -13,7 +13,9 @@ or object label as goal; plans the map cannot make are dropped in a warm-up pass
 Rows: the client's own ceiling on ``/healthz`` (so the figures below are the server's, not the
 client's), plans per map and client count, then the office again with a detector streaming 10
 frames/s (the project's detection simulator along a tour) and an edit a second (a door, an
-object moved) beside 8 and 32 plan clients. Latency is wall time per request (ms). The run ends
+object moved) beside 8 and 32 plan clients. Latency is wall time per request (ms); the server's
+CPU time per request (user + system, from Linux's ``/proc``) is what a request costs the server
+whatever share of the two cores the load client takes in that run. The run ends
 by checking that every acknowledged change is in the map, over HTTP and in the folder after the
 server stopped (``load_bundle`` replays its journal).
 """
@@ -138,20 +140,42 @@ def edit_bodies(path: Path, n: int) -> list[tuple[str, str, dict]]:
     return out
 
 
-def row(name: str, clients: int, res: Result, extra: str = "") -> str:
+def cpu_seconds(pid: int) -> float | None:
+    """CPU seconds (user + system, every thread) process ``pid`` has used, from Linux's
+    ``/proc``; ``None`` elsewhere."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def row(name: str, clients: int, res: Result, extra: str = "", cpu: float | None = None) -> str:
+    """A table row; ``cpu``: the server's CPU seconds over the run (per request in the row)."""
     if res.conflicts:
         extra = f"{extra}; {res.conflicts} answered 409 (a door the edits closed)".lstrip("; ")
+    per = f"{cpu / len(res.latencies) * 1e3:.2f}" if cpu is not None and res.latencies else "-"
     return (f"| {name} | {clients} | {res.rate:,.0f} | {res.pct(50) * 1e3:.2f} | {res.pct(99) * 1e3:.2f} | "
-            f"{res.failures} | {extra} |")
+            f"{res.failures} | {per} | {extra} |")
 
 
-async def bench(port: int, maps: dict[str, Path], clients: list[int], duration: float) -> tuple[list[str], dict]:
-    lines = ["| what | clients | requests/s | p50 ms | p99 ms | errors | note |", "|---|---|---|---|---|---|---|"]
+async def bench(port: int, pid: int, maps: dict[str, Path], clients: list[int],
+                duration: float) -> tuple[list[str], dict]:
+    lines = ["| what | clients | requests/s | p50 ms | p99 ms | errors | server CPU ms / request | note |",
+             "|---|---|---|---|---|---|---|---|"]
     cap = 20_000
+
+    async def measured(work):  # the run's result and the server's CPU seconds during it
+        before = cpu_seconds(pid)
+        res = await work
+        after = cpu_seconds(pid)
+        return res, (None if before is None or after is None else after - before)
+
     health = request("GET", "/healthz")
     for n in clients:
-        res = await run(port, lambda c, k: health, clients=n, duration=min(duration, 3.0), max_requests=cap)
-        lines.append(row("/healthz (client ceiling)", n, res))
+        res, cpu = await measured(run(port, lambda c, k: health, clients=n, duration=min(duration, 3.0),
+                                      max_requests=cap))
+        lines.append(row("/healthz (client ceiling)", n, res, cpu=cpu))
     checks: dict = {}
     for name, path in maps.items():
         bodies = plan_bodies(path, 400, seed=0)
@@ -161,9 +185,9 @@ async def bench(port: int, maps: dict[str, Path], clients: list[int], duration: 
         ok = [b for b, s in zip(bodies, warm.statuses, strict=False) if s == 200]
         note = f"{len(ok)} of {len(bodies)} requests plannable"
         for n in clients:
-            res = await run(port, lambda c, k, b=ok, n=n, r=route: request("POST", r, b[(k * n + c) % len(b)]),
-                            clients=n, duration=duration, max_requests=cap)
-            lines.append(row(f"plan, {name}", n, res, note))
+            res, cpu = await measured(run(port, lambda c, k, b=ok, n=n, r=route: request(
+                "POST", r, b[(k * n + c) % len(b)]), clients=n, duration=duration, max_requests=cap))
+            lines.append(row(f"plan, {name}", n, res, note, cpu))
             note = ""
     # detections and edits beside the plans, on the office
     office = maps["office"]
@@ -251,7 +275,7 @@ def main() -> None:
             print(f"maps ready and served in {time.perf_counter() - t0:.0f} s; server pid {server.pid}, port {port}")
             import httpx
 
-            lines, checks = asyncio.run(bench(port, maps, clients, args.duration))
+            lines, checks = asyncio.run(bench(port, server.pid, maps, clients, args.duration))
             print("\n".join(lines))
             doors, objects = expected_state(checks)
             base = f"http://127.0.0.1:{port}/api/v1/maps/office"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import ipaddress
 import os
 from pathlib import Path
@@ -93,7 +94,11 @@ def serve(paths: tuple[Path, ...], host: str, port: int, token_file: Path | None
     scheme_host = f"[{host}]" if ":" in host else host
     out.print(f"serving {len(services)} map(s) on http://{scheme_host}:{port}/ "
               f"({'token required' if token else 'no token: this machine only'}); Ctrl-C stops")
-    config = uvicorn.Config(app, host=host, port=port, log_level="warning", access_log=False, lifespan="off",
+    # the maps' ~10^5 Python objects live as long as the process: out of the cyclic collector's
+    # sight, a full collection no longer stalls every request behind it (~20 ms on the clinic)
+    gc.collect()
+    gc.freeze()
+    config = uvicorn.Config(app, host=host, port=port, log_level="warning", access_log=False, lifespan="off", proxy_headers=False,
                             loop="auto", http="auto", ws="auto")
     try:
         uvicorn.Server(config).run()

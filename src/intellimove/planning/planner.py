@@ -632,10 +632,14 @@ class SemanticPlanner:
         d_p, _ = self._portal_costs(st, costs, routing)
         cols = np.array([table.column[n] for n in nodes], dtype=np.int64)
         out = np.full(len(table.targets), np.inf)
-        sel = np.flatnonzero(np.isin(table.col, cols))
+        wanted = np.zeros(len(table.targets), bool)
+        wanted[cols] = True
+        sel = np.flatnonzero(wanted[table.col])
         if len(sel):
-            f = np.array([self._factor(costs, int(r)) for r in table.rooms[table.col[sel]]])
-            val = np.where(np.isfinite(f), table.val[sel] * np.where(np.isfinite(f), f, 1.0), np.inf)
+            val = table.val[sel]
+            if costs.key() != _PLAIN:
+                f = np.array([self._factor(costs, int(r)) for r in table.rooms[table.col[sel]]])
+                val = np.where(np.isfinite(f), val * np.where(np.isfinite(f), f, 1.0), np.inf)
             np.minimum.at(out, table.col[sel], d_p[table.portal[sel]] + val)
         room = table.by_room.get(st.room)
         if room is not None:
