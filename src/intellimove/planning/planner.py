@@ -484,9 +484,12 @@ class SemanticPlanner:
 
     def forget_goals(self) -> None:
         """Drop the per-goal caches (resolved goal texts, candidate sets): the next plan to any
-        goal costs what a first plan to it costs (the benchmark times plans this way)."""
+        goal costs what a first plan to it costs (the benchmark times plans this way); the
+        recent starts too, so a repeated query is no cheaper than its first plan."""
         self._cand_cache.clear()
         self._resolve_cache.clear()
+        self._start_cache.clear()
+        self._portal_cache.clear()
 
     # --- starts and goals -------------------------------------------------------------------
     def _starts(self, start: Point | str | Goal) -> list[tuple[_Start, str | None]]:
