@@ -2,8 +2,10 @@
 
 * **Raw maps** (``../shared/data/room_segmentation_raw``, ROSE²'s data): the 8 full maps and the
   partial maps 3..16 of the Bremen exploration (map 17 is the full ``map17``): 22 maps. Each is
-  read as the data README says (grey > 230 free, the background grey +-3 unknown, the rest
-  obstacles), segmented with the default method, and scored as ROSE² scores it (Bormann's recall
+  read as ``intellimove segment map.png`` reads an image without flags (``read_image_map``: the
+  greys found in the image; the table says which, and on how many maps that is the data README's
+  reading: grey > 230 free, the background grey +-3 unknown, the rest obstacles), segmented with
+  the default method, and scored as ROSE² scores it (Bormann's recall
   and precision, mean over rooms then maps, GT regions and segments of <= 200 px ignored).
   Resolution: the documented one (0.05 m, Freiburg 101 0.1 m; 0.05 m assumed for the two maps of
   unknown origin); the table also prints the estimate of ``intellimove.rooms.resolution`` and the
@@ -45,13 +47,15 @@ import numpy as np
 
 from intellimove.core.grid import OccupancyGrid
 from intellimove.evaluation.rooms import id_stability, rooms_from_colour_ground_truth, rooms_from_ground_truth, score
-from intellimove.io.image_map import load_image_map, read_grey_image
+from intellimove.io.image_map import ImageLevels, load_image_map, read_grey_image, read_image_map
 from intellimove.rooms import segment_rooms
 from intellimove.rooms._common import grow
 from intellimove.rooms.resolution import estimate_resolution
 
-FREE_ABOVE = 231  # grey > 230 is free (the GT was thresholded there)
-UNKNOWN_TOLERANCE = 3
+#: The reading the data README documents (grey > 230 free, the GT was thresholded there; the
+#: background +- 3 unknown): the maps are read as ``segment`` reads an image without flags
+#: (``read_image_map``), and the table says on how many that is this reading.
+DOCUMENTED = ImageLevels(231, None, 3)
 
 #: name -> (folder, building, documented resolution or None, tuned?)
 RAW_MAPS: dict[str, tuple[str, str, float | None, bool]] = {
@@ -78,20 +82,32 @@ ROSE2: dict[str, tuple[float, float]] = {
 }
 
 
-def read_raw(raw_dir: Path, name: str, resolution: float) -> tuple[OccupancyGrid, np.ndarray]:
-    """The grid and GT labels of one raw map (the map cropped to the GT where they differ by a pixel)."""
+def readme_levels(path: Path) -> ImageLevels:
+    """How the data README reads raw map ``path``: grey > 230 free, the most common grey below
+    that +- 3 unknown."""
+    grey = read_grey_image(path)
+    background = int(np.argmax(np.bincount(grey[grey < DOCUMENTED.free_threshold], minlength=256)))
+    return ImageLevels(DOCUMENTED.free_threshold, background, DOCUMENTED.tolerance)
+
+
+def raw_path(raw_dir: Path, name: str) -> Path:
+    return raw_dir / (RAW_MAPS[name][0] if name in RAW_MAPS else "incremental_bremen") / f"{name}.png"
+
+
+def read_raw(raw_dir: Path, name: str, resolution: float) -> tuple[OccupancyGrid, np.ndarray, ImageLevels]:
+    """The grid (read as ``segment`` reads an image without flags), GT labels and the grey levels
+    of one raw map (the map cropped to the GT where they differ by a pixel)."""
     from PIL import Image
 
-    folder = raw_dir / RAW_MAPS[name][0] if name in RAW_MAPS else raw_dir / "incremental_bremen"
-    with Image.open(folder / f"{name}_gt.png") as img:
+    path = raw_path(raw_dir, name)
+    with Image.open(path.with_name(f"{name}_gt.png")) as img:
         truth = rooms_from_colour_ground_truth(np.asarray(img.convert("RGB")))
-    grid = load_image_map(folder / f"{name}.png", resolution, free_threshold=FREE_ABOVE,
-                          unknown_tolerance=UNKNOWN_TOLERANCE)
+    grid, levels = read_image_map(path, resolution)
     if grid.shape != truth.shape:
         h, w = min(grid.shape[0], truth.shape[0]), min(grid.shape[1], truth.shape[1])
         grid = OccupancyGrid(grid.data[:h, :w], grid.resolution)
         truth = truth[:h, :w]
-    return grid, truth
+    return grid, truth, levels
 
 
 def _timed(grid: OccupancyGrid, repeat: int):
@@ -106,14 +122,17 @@ def _timed(grid: OccupancyGrid, repeat: int):
 def raw_table(raw_dir: Path, repeat: int = 1) -> list[dict]:
     """One row per raw map (module docstring); prints the table and the means."""
     rows = []
-    print("\nRaw SLAM maps (ROSE² data): recall / precision %, Bormann's averages, parts <= 200 px ignored")
-    head = ("| map | building | split | res. used (m) | res. estimated (m) | R / P % | time (s) | R / P at 0.8x res. "
-            "| R / P at 1.2x res. | ROSE² R / P % |")
+    as_documented = 0
+    print("\nRaw SLAM maps (ROSE² data): recall / precision %, Bormann's averages, parts <= 200 px ignored; "
+          "each map read as `segment` reads an image without flags (free from / unknown grey +- 3)")
+    head = ("| map | building | split | read as | res. used (m) | res. estimated (m) | R / P % | time (s) "
+            "| R / P at 0.8x res. | R / P at 1.2x res. | ROSE² R / P % |")
     print(head)
     print("|" + "---|" * (head.count("|") - 1))
     for name, (_folder, building, documented, tuned) in RAW_MAPS.items():
         res = documented or 0.05
-        grid, truth = read_raw(raw_dir, name, res)
+        grid, truth, levels = read_raw(raw_dir, name, res)
+        as_documented += levels == readme_levels(raw_path(raw_dir, name))
         seg, dt = _timed(grid, repeat)
         s = score(seg.labels, truth, min_pixels=200)
         est, _n = estimate_resolution(grid)
@@ -127,7 +146,8 @@ def raw_table(raw_dir: Path, repeat: int = 1) -> list[dict]:
                "R08": off[0][0], "P08": off[0][1], "R12": off[1][0], "P12": off[1][1], "roseR": rr, "roseP": rp}
         rows.append(row)
         used = f"{res:.2f}" if documented else f"{res:.2f} (assumed)"
-        print(f"| {name} | {building} | {'tuned' if tuned else 'untuned'} | {used} | {est:.3f} | "
+        read = f"{levels.free_threshold} / {levels.unknown}" if levels.unknown is not None else f"{levels.free_threshold} / -"
+        print(f"| {name} | {building} | {'tuned' if tuned else 'untuned'} | {read} | {used} | {est:.3f} | "
               f"{100 * s.recall:.1f} / {100 * s.precision:.1f} | {dt:.2f} | "
               f"{100 * off[0][0]:.1f} / {100 * off[0][1]:.1f} | {100 * off[1][0]:.1f} / {100 * off[1][1]:.1f} "
               f"| {rr:.1f} / {rp:.1f} |", flush=True)
@@ -138,9 +158,11 @@ def raw_table(raw_dir: Path, repeat: int = 1) -> list[dict]:
             return 100 * float(np.mean([r[k] for r in sel]))
 
         times = [r["t"] for r in sel]
-        print(f"| **mean, {label}: {len(sel)} maps** | | | | | **{m('R'):.1f} / {m('P'):.1f}** | "
+        print(f"| **mean, {label}: {len(sel)} maps** | | | | | | **{m('R'):.1f} / {m('P'):.1f}** | "
               f"median {statistics.median(times):.2f}, max {max(times):.2f} | {m('R08'):.1f} / {m('P08'):.1f} | "
               f"{m('R12'):.1f} / {m('P12'):.1f} | {m('roseR') / 100:.1f} / {m('roseP') / 100:.1f} |")
+    print(f"read without flags as the data README documents (grey > 230 free, the background +- 3 unknown): "
+          f"{as_documented} of {len(rows)} maps")
     return rows
 
 
@@ -197,7 +219,7 @@ def _read_incremental(raw_dir: Path, k: int) -> tuple[OccupancyGrid, np.ndarray]
     folder = raw_dir / "incremental_bremen"
     with Image.open(folder / f"map{k}_gt.png") as img:
         truth = rooms_from_colour_ground_truth(np.asarray(img.convert("RGB")))
-    grid = load_image_map(folder / f"map{k}.png", 0.05, free_threshold=FREE_ABOVE, unknown_tolerance=UNKNOWN_TOLERANCE)
+    grid, _levels = read_image_map(folder / f"map{k}.png", 0.05)
     return grid, truth
 
 

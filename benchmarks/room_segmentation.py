@@ -3,12 +3,15 @@
     python benchmarks/room_segmentation.py            # every method, every map (a few minutes)
     python benchmarks/room_segmentation.py --methods constriction --no-floors
     python benchmarks/room_segmentation.py --no-clean        # only the raw SLAM maps (issue 17)
+    python benchmarks/room_segmentation.py --methods constriction --no-raw --no-e2e --no-floors --image-levels auto
 
 Benchmark maps (``../shared/data/room_segmentation``, Bormann et al. 2016): each map and its
 ``_furnitures`` variant is read with the benchmark's convention (grey >= 250 free, 0.05 m),
 segmented, and scored against ``<map>_gt_segmentation.png`` exactly as the data README says
 (recall / precision per room / segment, parts of <= 100 px dropped, mean over rooms then over
-maps). Time is the segmentation alone (grid in memory -> labels and doors), median of
+maps); with ``--image-levels auto`` each image is read instead as ``intellimove segment map.png``
+reads it without flags (the greys found in it: most of these drawings have a dominant grey
+outside the building, which becomes unknown). Time is the segmentation alone (grid in memory -> labels and doors), median of
 ``--repeat`` runs.
 
 Importer floors (``../shared/data/floorplans/offices/*.xml``): each floor is rasterised by
@@ -34,7 +37,7 @@ from intellimove.core.grid import OccupancyGrid
 from intellimove.evaluation.rooms import importer_truth, rooms_from_ground_truth, score
 from intellimove.importers.floorplan import rasterise_floorplan
 from intellimove.io.floorplan_xml import read_floorplan_xml
-from intellimove.io.image_map import load_image_map, read_grey_image
+from intellimove.io.image_map import load_image_map, read_grey_image, read_image_map
 from intellimove.rooms import METHODS, segment_rooms
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -76,6 +79,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=3,
                     help="runs per benchmark map for its time (median; importer floors run once)")
     ap.add_argument("--per-map", action="store_true", help="print one row per map too")
+    ap.add_argument("--image-levels", choices=["benchmark", "auto"], default="benchmark",
+                    help="clean maps: the benchmark's reading (grey >= 250 free, the rest obstacles) or the greys "
+                         "found in each image, as `segment map.png` reads it without flags")
     ap.add_argument("--no-clean", action="store_true", help="skip the clean benchmark maps and the floors")
     ap.add_argument("--no-raw", action="store_true", help="skip the raw SLAM maps and the id stability")
     ap.add_argument("--no-e2e", action="store_true", help="skip the Intel lab from its log")
@@ -105,7 +111,8 @@ def main(argv: list[str] | None = None) -> int:
         truth = rooms_from_ground_truth(read_grey_image(BENCH / f"{name}_gt_segmentation.png"))
         for variant in args.variants:
             file = BENCH / (f"{name}.png" if variant == "plain" else f"{name}_furnitures.png")
-            grid = load_image_map(file, RESOLUTION)
+            grid = (load_image_map(file, RESOLUTION) if args.image_levels == "benchmark"
+                    else read_image_map(file, RESOLUTION)[0])
             for method in args.methods:
                 seg, dt = timed(grid, method, args.repeat, params)
                 s = score(seg.labels, truth)

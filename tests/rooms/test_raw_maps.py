@@ -219,6 +219,12 @@ def test_cli_segment_reads_unknown_reports_exterior_and_keeps_ids(tmp_path):
                "--unknown-tolerance", 3, "-o", tmp_path / "a.png")
     assert proc.returncode == 0, proc.stderr
     assert "2 rooms, 1 doors" in proc.stdout and "exterior (label 0)" in proc.stdout
+    # without flags the image's own greys say the same (map_saver's 205 is its unknown)
+    proc = run("segment", tmp_path / "slam.png", "--resolution", RES, "-o", tmp_path / "auto.png")
+    assert proc.returncode == 0, proc.stderr
+    assert "read as grey >= 231 free, 205 +- 3 unknown" in proc.stdout and "2 rooms, 1 doors" in proc.stdout
+    with Image.open(tmp_path / "a.png") as a, Image.open(tmp_path / "auto.png") as b:
+        assert (np.asarray(a) == np.asarray(b)).all()
     # the same map again with the first result as previous: the same ids
     save_map(loaded, tmp_path / "map.yaml")
     proc = run("segment", tmp_path / "map.yaml", "-o", tmp_path / "b.png", "--previous", tmp_path / "a.png")

@@ -30,31 +30,35 @@ def method_option(f: Callable[..., Any]) -> Callable[..., Any]:
 @click.option("-o", "--output", type=PATH, required=True, help="16-bit PNG of room ids to write.")
 @click.option("--resolution", type=float, default=None,
               help="Metres per pixel; required when MAP is an image rather than a map.yaml.")
-@click.option("--free-threshold", type=click.IntRange(1, 255), default=250, show_default=True,
-              help="Images only: grey at or above this is free.")
+@click.option("--free-threshold", type=click.IntRange(1, 255), default=None,
+              help="Images only: grey at or above this is free (default: read from the image, see below).")
 @click.option("--unknown-tolerance", type=click.IntRange(0, 255), default=None,
               help="Images only: the most common non-free grey (a SLAM render's background) and greys within "
-                   "this many levels of it are unknown, not obstacles (needed to find the exterior).")
+                   "this many levels of it are unknown, not obstacles (default: read from the image).")
 @click.option("--previous", type=PATH, default=None,
               help="An earlier segmentation of this map (a bundle directory, or a room-id PNG written by segment): "
                    "rooms that overlap one of its rooms keep its id; new rooms get fresh ids. A bundle is aligned "
                    "through the map frame when MAP is a map.yaml; a PNG (or any previous for an image MAP) by the "
                    "shift that best lays its rooms onto MAP's free space, so a map may grow on any side.")
-def segment(map_path: Path, method: str, output: Path, resolution: float | None, free_threshold: int,
+def segment(map_path: Path, method: str, output: Path, resolution: float | None, free_threshold: int | None,
             unknown_tolerance: int | None, previous: Path | None) -> None:
-    """Segment MAP (map.yaml, or an image: grey >= 250 free) into rooms: one id per room, 0 = none.
+    """Segment MAP (map.yaml, or an image) into rooms: one id per room, 0 = none.
 
-    Free space outside the building (laser rays through windows and doors) is left out (0) and
-    reported as exterior."""
+    An image's greys are read from its histogram unless --free-threshold or --unknown-tolerance
+    say otherwise: a grey holding 10 % of the pixels between 100 and 239 (map_saver's 205, a
+    rendered SLAM map's background) is unknown, grey 231 and up free, the rest obstacles; an image
+    without such a grey (a drawing) is free from 250 up. Free space outside the building (laser
+    rays through windows and doors) is left out (0) and reported as exterior."""
     from PIL import Image
 
     from ..io.atomic import atomic_file, check_output_path
-    from ..io.image_map import load_image_map
+    from ..io.image_map import load_image_map, read_image_map
     from ..io.mapserver import load_map
 
     if output.suffix.lower() != ".png":
         raise IntelliMoveError(f"{output}: the output must be a .png file (16-bit room ids)")
     check_output_path(output, "-o/--output")
+    read_as = ""
     if map_path.suffix.lower() in (".yaml", ".yml"):
         if resolution is not None:
             raise IntelliMoveError(f"{map_path}: --resolution is for images only; a map.yaml gives its own")
@@ -65,8 +69,12 @@ def segment(map_path: Path, method: str, output: Path, resolution: float | None,
         if not (math.isfinite(resolution) and resolution > 0):
             raise IntelliMoveError(f"{map_path}: --resolution must be a finite number > 0 (metres per pixel), "
                                    f"got {resolution}")
-        grid = load_image_map(map_path, resolution, free_threshold=free_threshold,
-                              unknown_tolerance=unknown_tolerance)
+        if free_threshold is None and unknown_tolerance is None:
+            grid, levels = read_image_map(map_path, resolution)
+            read_as = f"read as {levels.describe()}; "
+        else:
+            grid = load_image_map(map_path, resolution, free_threshold=free_threshold or 250,
+                                  unknown_tolerance=unknown_tolerance)
     prev_labels, prev_grid = _previous(previous)
     if map_path.suffix.lower() not in (".yaml", ".yml"):
         prev_grid = None  # an image has no origin: align by content
@@ -92,7 +100,7 @@ def segment(map_path: Path, method: str, output: Path, resolution: float | None,
         kept = (f"; {len(now & old)} room ids kept from {previous.name if previous else ''}, {len(now - old)} new "
                 f"(aligned {how}: its cell (0, 0) at row {offset[0]}, col {offset[1]})")
     out.print(f"{map_path.name}: {seg.n_rooms} rooms, {len(seg.doors)} doors in {area:.0f} m^2 of free space{extra} "
-              f"({method}, {seg.seconds:.2f} s) -> {output}{kept}")
+              f"({read_as}{method}, {seg.seconds:.2f} s) -> {output}{kept}")
 
 
 def _previous(path: Path | None) -> tuple[Any, Any]:
