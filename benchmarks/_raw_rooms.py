@@ -146,7 +146,7 @@ def raw_table(raw_dir: Path, repeat: int = 1) -> list[dict]:
                "R08": off[0][0], "P08": off[0][1], "R12": off[1][0], "P12": off[1][1], "roseR": rr, "roseP": rp}
         rows.append(row)
         used = f"{res:.2f}" if documented else f"{res:.2f} (assumed)"
-        read = f"{levels.free_threshold} / {levels.unknown}" if levels.unknown is not None else f"{levels.free_threshold} / -"
+        read = f"{levels.free_threshold} / {'-' if levels.unknown is None else levels.unknown}"
         print(f"| {name} | {building} | {'tuned' if tuned else 'untuned'} | {read} | {used} | {est:.3f} | "
               f"{100 * s.recall:.1f} / {100 * s.precision:.1f} | {dt:.2f} | "
               f"{100 * off[0][0]:.1f} / {100 * off[0][1]:.1f} | {100 * off[1][0]:.1f} / {100 * off[1][1]:.1f} "

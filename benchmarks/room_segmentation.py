@@ -11,8 +11,8 @@ segmented, and scored against ``<map>_gt_segmentation.png`` exactly as the data 
 (recall / precision per room / segment, parts of <= 100 px dropped, mean over rooms then over
 maps); with ``--image-levels auto`` each image is read instead as ``intellimove segment map.png``
 reads it without flags (the greys found in it: most of these drawings have a dominant grey
-outside the building, which becomes unknown). Time is the segmentation alone (grid in memory -> labels and doors), median of
-``--repeat`` runs.
+outside the building, which becomes unknown). Time is the segmentation alone (grid in memory ->
+labels and doors), median of ``--repeat`` runs.
 
 Importer floors (``../shared/data/floorplans/offices/*.xml``): each floor is rasterised by
 ``intellimove.importers.floorplan.rasterise_floorplan`` at 0.05 m; the occupancy grid is segmented and

@@ -98,8 +98,8 @@ def serve(paths: tuple[Path, ...], host: str, port: int, token_file: Path | None
     # sight, a full collection no longer stalls every request behind it (~20 ms on the clinic)
     gc.collect()
     gc.freeze()
-    config = uvicorn.Config(app, host=host, port=port, log_level="warning", access_log=False, lifespan="off", proxy_headers=False,
-                            loop="auto", http="auto", ws="auto")
+    config = uvicorn.Config(app, host=host, port=port, log_level="warning", access_log=False, lifespan="off",
+                            proxy_headers=False, loop="auto", http="auto", ws="auto")
     try:
         uvicorn.Server(config).run()
     finally:
