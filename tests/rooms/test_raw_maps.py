@@ -334,3 +334,31 @@ def test_cli_previous_png_aligns_a_map_that_grew_left_and_down(tmp_path):
     with Image.open(tmp_path / "rooms2.png") as img:
         second = np.asarray(img)
     assert second[cells(2.0) + r0, cells(2.0) + c0] == first.labels[cells(2.0), cells(2.0)] > 0
+
+
+def test_a_room_cut_from_its_furniture_to_a_wall_is_one_room_but_a_wall_seen_in_pieces_keeps_two():
+    h, w = cells(6.0), cells(8.0)
+    labels = np.zeros((h, w), np.int32)
+    wall = np.zeros((h, w), bool)
+    # one 6 m x 8 m room cut by a 3 m line: from a desk (its inside unseen, no wall) in the
+    # middle to the right wall, which runs across the line
+    labels[:, :] = 1
+    labels[cells(3.0):, :] = 2
+    wall[:, -1] = True
+    labels[cells(2.6): cells(3.4), : cells(4.0)] = 0  # the desk: no room, no seen wall inside
+    merged = raw.join_wide_contacts(labels, wall, RES, 1.4)
+    assert len(np.unique(merged[merged > 0])) == 1
+    # the same cut, but seen wall continues its line beyond both ends: a wall with a 3 m gap
+    wall2 = np.zeros((h, w), bool)
+    wall2[cells(3.0), : cells(2.0)] = True
+    wall2[cells(3.0), cells(5.0):] = True
+    labels2 = np.ones((h, w), np.int32)
+    labels2[cells(3.0):, :] = 2
+    labels2[wall2] = 0
+    kept = raw.join_wide_contacts(labels2, wall2, RES, 1.4)
+    assert len(np.unique(kept[kept > 0])) == 2
+    # a door-wide contact is never joined, walls or not
+    labels3 = labels2.copy()
+    labels3[cells(3.0) - 1: cells(3.0) + 1, cells(2.0): cells(5.0)] = 0
+    labels3[cells(3.0) - 1: cells(3.0) + 1, cells(3.0): cells(3.9)] = 1
+    assert len(np.unique(raw.join_wide_contacts(labels3, np.zeros_like(wall), RES, 1.4))) == 3

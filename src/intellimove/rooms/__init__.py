@@ -183,7 +183,7 @@ def segment_rooms(grid: OccupancyGrid, method: str = DEFAULT_METHOD, *, source: 
     if not free.any():
         labels = np.zeros(grid.shape, np.int32)
     elif use_prepare:
-        prep = raw.prepare(free, grid.resolution, grid.unknown, **{k: v for k, v in pp.items() if k != "join"})
+        prep = raw.prepare(free, grid.resolution, grid.unknown, **{k: v for k, v in pp.items() if k not in ("join", "wide_contact")})
         exterior = prep.exterior
         labels = fn(prep.space, grid.resolution, **params) if prep.space.any() else np.zeros(grid.shape, np.int32)
         if prep.raw:
@@ -192,6 +192,8 @@ def segment_rooms(grid: OccupancyGrid, method: str = DEFAULT_METHOD, *, source: 
         if (inside & ~prep.space & (labels == 0)).any():  # free cells under closed wall gaps
             labels = grow(labels, inside)
         labels = relabel(np.where(inside, labels, 0))
+        if prep.raw:
+            labels = raw.join_wide_contacts(labels, ~free & ~grid.unknown, grid.resolution, pp["wide_contact"])
     else:
         labels = fn(free, grid.resolution, **params)
     if int(labels.max(initial=0)) > 65535:

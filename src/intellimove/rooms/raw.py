@@ -44,6 +44,10 @@ free space ends at walls):
 6. *Cut corridors* (after the segmentation): two segments whose contact is at least ``join``
    times the widest disk that fits in the narrower of the two are one space cut by noise, not two
    rooms behind a door (a door is narrower than the spaces beside it): :func:`join_passages`.
+7. *Furniture cuts* (after the segmentation): two segments that touch along a stretch longer than
+   ``wide_contact`` m (wider than a door) are one room, unless seen wall continues that stretch's
+   line beyond both of its ends (a wall seen in pieces between two rooms): a furnished room that
+   the segmentation cut from a desk to a wall is one room again (:func:`join_wide_contacts`).
 
 Without unknown cells (a clean plan, an image read with every non-free grey an obstacle) none of
 this changes anything but the specks. All lengths are metres, areas square metres, masks
@@ -77,7 +81,7 @@ class Prepared:
 #: Defaults of :func:`prepare` (metres / square metres / fractions), reported with the segmentation.
 DEFAULTS: dict[str, float] = {"speck_fill": 0.05, "raw_speck_fill": 0.25, "ray_width": 0.4, "ray_reach": 0.4,
                               "fan_area": 4.0, "envelope_gap": 4.0, "line_gap": 5.0, "passage": 3.0,
-                              "raw_frontier": 0.02, "join": 0.7}
+                              "raw_frontier": 0.02, "join": 0.7, "wide_contact": 1.4}
 
 
 def fill_specks(free: np.ndarray, max_cells: float) -> np.ndarray:
@@ -334,3 +338,87 @@ def join_passages(labels: np.ndarray, space: np.ndarray, resolution: float, rati
                 parent[max(ra, rb)] = min(ra, rb)
     roots = np.array([find(i) for i in range(top + 1)], np.int64)
     return relabel(roots[labels])
+
+
+def join_wide_contacts(labels: np.ndarray, wall: np.ndarray, resolution: float, width: float, *,
+                       reach: float = 0.6, band: float = 0.15, share: float = 0.5) -> np.ndarray:
+    """Merge adjacent segments that touch along a stretch longer than ``width`` m (its ends
+    farther apart than that) that is not a gap in a wall: a room cut across by its furniture,
+    not two rooms. A stretch is a gap in a wall when seen ``wall`` cells continue its line
+    beyond both of its ends (within ``band`` m of the line on at least ``share`` of the first
+    ``reach`` m): a wall seen in pieces between two rooms keeps them apart; a cut from a piece
+    of furniture to a wall has the wall across its line and the furniture's unseen inside
+    beyond its other end. ``labels`` ``(row, col)`` int32, renumbered 1..N."""
+    from ._common import relabel
+
+    top = int(labels.max(initial=0))
+    if top < 2 or width <= 0:
+        return labels
+    limit = width / resolution
+    n_reach = max(2, round(reach / resolution))
+    offsets = np.arange(-round(band / resolution), round(band / resolution) + 1)
+    parent = np.arange(top + 1, dtype=np.int64)
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = int(parent[i])
+        return i
+
+    for (a, b), p in _contacts(labels).items():
+        lo, hi = p.min(axis=0), p.max(axis=0)
+        if math.hypot(*(hi - lo)) <= limit:
+            continue  # no stretch of it can be that long
+        img = np.zeros(tuple(hi - lo + 1), np.uint8)
+        img[p[:, 0] - lo[0], p[:, 1] - lo[1]] = 1
+        _n, comp, stats, _ = cv2.connectedComponentsWithStats(img, connectivity=8)
+        which = comp[p[:, 0] - lo[0], p[:, 1] - lo[1]]
+        long = np.flatnonzero(np.hypot(stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT]) > limit)
+        if any(min(line_sides(p[which == k].astype(np.float64), wall, n_reach, offsets)) < share
+               for k in long if k > 0):
+            ra, rb = find(a), find(b)
+            if ra != rb:
+                parent[max(ra, rb)] = min(ra, rb)
+    roots = np.array([find(i) for i in range(top + 1)], np.int64)
+    return relabel(roots[labels])
+
+
+def line_sides(points: np.ndarray, wall: np.ndarray, n_reach: int, offsets: np.ndarray) -> tuple[float, float]:
+    """The share of the ``n_reach`` cells beyond each end of the line through ``points``
+    (``(n, 2)`` ``(row, col)``, along their principal axis) that have a ``wall`` cell within
+    ``offsets`` (cells) across the line."""
+    h, w = wall.shape
+    centre = points.mean(axis=0)
+    _, _, vt = np.linalg.svd(points - centre, full_matrices=False)
+    u = vt[0]
+    v = np.array([-u[1], u[0]])
+    along = (points - centre) @ u
+    out = []
+    for sign, end in ((1.0, float(along.max())), (-1.0, float(-along.min()))):
+        t = centre + sign * u * (end + 1.0 + np.arange(n_reach))[:, None]
+        pts = t[:, None, :] + offsets[None, :, None] * v[None, None, :]
+        r = np.clip(np.rint(pts[..., 0]).astype(np.intp), 0, h - 1)
+        c = np.clip(np.rint(pts[..., 1]).astype(np.intp), 0, w - 1)
+        out.append(float(wall[r, c].any(axis=1).mean()))
+    return out[0], out[1]
+
+
+def _contacts(labels: np.ndarray) -> dict[tuple[int, int], np.ndarray]:
+    """The cells (``(n, 2)`` int, ``(row, col)``) of segment ``a`` that touch segment ``b``
+    (4-neighbours) and of ``b`` that touch ``a``, per pair ``(a < b)``."""
+    out: dict[tuple[int, int], list[np.ndarray]] = {}
+    for a, b, dr, dc in ((labels[:, :-1], labels[:, 1:], 0, 1), (labels[:-1, :], labels[1:, :], 1, 0)):
+        m = (a != b) & (a > 0) & (b > 0)
+        rr, cc = np.nonzero(m)
+        if not len(rr):
+            continue
+        x, y = a[m].astype(np.int64), b[m].astype(np.int64)
+        keys = np.minimum(x, y) << 32 | np.maximum(x, y)
+        order = np.argsort(keys, kind="stable")
+        keys, rr, cc = keys[order], rr[order], cc[order]
+        starts = np.flatnonzero(np.r_[True, keys[1:] != keys[:-1]])
+        for s, e in zip(starts, np.r_[starts[1:], len(keys)], strict=True):
+            k = int(keys[s])
+            both = np.concatenate([np.column_stack([rr[s:e], cc[s:e]]), np.column_stack([rr[s:e] + dr, cc[s:e] + dc])])
+            out.setdefault((k >> 32, k & 0xFFFFFFFF), []).append(both)
+    return {k: np.unique(np.concatenate(v), axis=0) for k, v in out.items()}
