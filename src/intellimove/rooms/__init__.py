@@ -183,7 +183,8 @@ def segment_rooms(grid: OccupancyGrid, method: str = DEFAULT_METHOD, *, source: 
     if not free.any():
         labels = np.zeros(grid.shape, np.int32)
     elif use_prepare:
-        prep = raw.prepare(free, grid.resolution, grid.unknown, **{k: v for k, v in pp.items() if k not in ("join", "wide_contact")})
+        after = ("join", "wide_contact")  # the repairs after the segmentation
+        prep = raw.prepare(free, grid.resolution, grid.unknown, **{k: v for k, v in pp.items() if k not in after})
         exterior = prep.exterior
         labels = fn(prep.space, grid.resolution, **params) if prep.space.any() else np.zeros(grid.shape, np.int32)
         if prep.raw:

@@ -312,9 +312,9 @@ def prepare(free: np.ndarray, resolution: float, unknown: np.ndarray | None = No
 def join_passages(labels: np.ndarray, space: np.ndarray, resolution: float, ratio: float) -> np.ndarray:
     """Merge adjacent segments whose contact is at least ``ratio`` times the widest disk that
     fits in the narrower of the two (a corridor cut into pieces, not a door: a door is
-    narrower than the spaces on both of its sides). Largest contacts first; ``labels``
-    ``(row, col)`` int32 on ``space``, renumbered 1..N."""
-    from ._common import adjacency, relabel
+    narrower than the spaces on both of its sides). ``labels`` ``(row, col)`` int32 on
+    ``space``, renumbered 1..N."""
+    from ._common import adjacency
 
     top = int(labels.max(initial=0))
     if top < 2 or ratio <= 0:
@@ -323,7 +323,15 @@ def join_passages(labels: np.ndarray, space: np.ndarray, resolution: float, rati
     widest = np.zeros(top + 1, np.float64)  # on every other cell: the maximum to a cell
     np.maximum.at(widest, labels[::2, ::2].ravel(), dist[::2, ::2].ravel().astype(np.float64))
     widest *= 2.0
-    parent = np.arange(top + 1, dtype=np.int64)
+    return _join(labels, [(a, b) for (a, b), c in adjacency(labels).items() if c >= ratio * min(widest[a], widest[b])])
+
+
+def _join(labels: np.ndarray, pairs: list[tuple[int, int]]) -> np.ndarray:
+    """``labels`` with each pair's two segments one (the smallest id of a group names it),
+    renumbered 1..N."""
+    from ._common import relabel
+
+    parent = np.arange(int(labels.max(initial=0)) + 1, dtype=np.int64)
 
     def find(i: int) -> int:
         while parent[i] != i:
@@ -331,12 +339,11 @@ def join_passages(labels: np.ndarray, space: np.ndarray, resolution: float, rati
             i = int(parent[i])
         return i
 
-    for (a, b), c in sorted(adjacency(labels).items(), key=lambda kv: -kv[1]):
-        if c >= ratio * min(widest[a], widest[b]):
-            ra, rb = find(a), find(b)
-            if ra != rb:
-                parent[max(ra, rb)] = min(ra, rb)
-    roots = np.array([find(i) for i in range(top + 1)], np.int64)
+    for a, b in pairs:
+        ra, rb = find(a), find(b)
+        if ra != rb:
+            parent[max(ra, rb)] = min(ra, rb)
+    roots = np.array([find(i) for i in range(len(parent))], np.int64)
     return relabel(roots[labels])
 
 
@@ -349,22 +356,13 @@ def join_wide_contacts(labels: np.ndarray, wall: np.ndarray, resolution: float, 
     ``reach`` m): a wall seen in pieces between two rooms keeps them apart; a cut from a piece
     of furniture to a wall has the wall across its line and the furniture's unseen inside
     beyond its other end. ``labels`` ``(row, col)`` int32, renumbered 1..N."""
-    from ._common import relabel
-
     top = int(labels.max(initial=0))
     if top < 2 or width <= 0:
         return labels
     limit = width / resolution
     n_reach = max(2, round(reach / resolution))
     offsets = np.arange(-round(band / resolution), round(band / resolution) + 1)
-    parent = np.arange(top + 1, dtype=np.int64)
-
-    def find(i: int) -> int:
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = int(parent[i])
-        return i
-
+    pairs = []
     for (a, b), p in _contacts(labels).items():
         lo, hi = p.min(axis=0), p.max(axis=0)
         if math.hypot(*(hi - lo)) <= limit:
@@ -376,11 +374,8 @@ def join_wide_contacts(labels: np.ndarray, wall: np.ndarray, resolution: float, 
         long = np.flatnonzero(np.hypot(stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT]) > limit)
         if any(min(line_sides(p[which == k].astype(np.float64), wall, n_reach, offsets)) < share
                for k in long if k > 0):
-            ra, rb = find(a), find(b)
-            if ra != rb:
-                parent[max(ra, rb)] = min(ra, rb)
-    roots = np.array([find(i) for i in range(top + 1)], np.int64)
-    return relabel(roots[labels])
+            pairs.append((a, b))
+    return _join(labels, pairs)
 
 
 def line_sides(points: np.ndarray, wall: np.ndarray, n_reach: int, offsets: np.ndarray) -> tuple[float, float]:
