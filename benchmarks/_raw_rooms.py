@@ -52,10 +52,11 @@ from intellimove.rooms import segment_rooms
 from intellimove.rooms._common import grow
 from intellimove.rooms.resolution import estimate_resolution
 
-#: The reading the data README documents (grey > 230 free, the GT was thresholded there; the
-#: background +- 3 unknown): the maps are read as ``segment`` reads an image without flags
-#: (``read_image_map``), and the table says on how many that is this reading.
-DOCUMENTED = ImageLevels(231, None, 3)
+#: The reading the data README documents: grey > 230 free (the GT was thresholded there), the
+#: background +- 3 unknown. The maps are read as ``segment`` reads an image without flags
+#: (``read_image_map``); the table says on how many that is this reading.
+FREE_ABOVE = 231
+UNKNOWN_TOLERANCE = 3
 
 #: name -> (folder, building, documented resolution or None, tuned?)
 RAW_MAPS: dict[str, tuple[str, str, float | None, bool]] = {
@@ -86,8 +87,8 @@ def readme_levels(path: Path) -> ImageLevels:
     """How the data README reads raw map ``path``: grey > 230 free, the most common grey below
     that +- 3 unknown."""
     grey = read_grey_image(path)
-    background = int(np.argmax(np.bincount(grey[grey < DOCUMENTED.free_threshold], minlength=256)))
-    return ImageLevels(DOCUMENTED.free_threshold, background, DOCUMENTED.tolerance)
+    background = int(np.argmax(np.bincount(grey[grey < FREE_ABOVE], minlength=256)))
+    return ImageLevels(FREE_ABOVE, background, UNKNOWN_TOLERANCE)
 
 
 def raw_path(raw_dir: Path, name: str) -> Path:

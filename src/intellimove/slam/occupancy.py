@@ -108,19 +108,15 @@ class LogOddsGrid:
         (``trinary=False``) are the log-odds ones for both models, since a hit share of 5 % is
         no probability a ``map_server`` reader could threshold."""
         if config.model == "count" and trinary:
-            return self.to_reflection_occupancy(config.hit_fraction, trinary=trinary)
+            return self.to_reflection_occupancy(config.hit_fraction)
         return self.to_occupancy(trinary=trinary, occupied_threshold=config.occupied_threshold,
                                  free_threshold=config.free_threshold)
 
-    def to_reflection_occupancy(self, hit_fraction: float, *, trinary: bool = True) -> OccupancyGrid:
-        """As an :class:`OccupancyGrid` from the counts: occupied where at least ``hit_fraction``
-        of the scans that saw the cell had a return in it, else free (trinary), or the share as
-        0..100; unobserved cells unknown."""
-        ratio = self.reflection
-        if trinary:
-            data = np.where(ratio >= hit_fraction - 1e-6, 100, 0).astype(np.int8)
-        else:
-            data = np.rint(ratio * 100.0).astype(np.int8)
+    def to_reflection_occupancy(self, hit_fraction: float) -> OccupancyGrid:
+        """As a trinary :class:`OccupancyGrid` from the counts: occupied where at least
+        ``hit_fraction`` of the scans that saw the cell had a return in it, else free;
+        unobserved cells unknown."""
+        data = np.where(self.reflection >= hit_fraction - 1e-6, 100, 0).astype(np.int8)
         data[~self.observed] = -1
         return OccupancyGrid(data, self.resolution, self.origin)
 
